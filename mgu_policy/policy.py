@@ -24,8 +24,26 @@ class Policy(nn.Module, ABC):
 
     Subclasses hold their config in ``self.config`` and their normaliser (action mean/std)
     as buffers, so a checkpoint of the module's ``state_dict`` plus ``config.json`` is the
-    whole model.
+    whole model. The buffers are named ``action_mean`` and ``action_std`` (float32 ``(A,)``),
+    so that the training loop can fill them with :meth:`set_action_stats`.
     """
+
+    def set_action_stats(self, mean: np.ndarray | torch.Tensor, std: np.ndarray | torch.Tensor):
+        """Store the training split's per-dimension action mean and std in the buffers.
+
+        Raises:
+            ValueError: a shape differs from the ``action_mean``/``action_std`` buffers, or a
+                std is not positive.
+        """
+        for name, value in (("action_mean", mean), ("action_std", std)):
+            buffer = getattr(self, name)
+            value = torch.as_tensor(value, dtype=buffer.dtype)
+            if value.shape != buffer.shape:
+                raise ValueError(f"{name} must have shape {tuple(buffer.shape)}, "
+                                 f"got {tuple(value.shape)}")
+            if name == "action_std" and not bool((value > 0).all()):
+                raise ValueError(f"action_std must be positive, got {value.tolist()}")
+            buffer.copy_(value)
 
     @abstractmethod
     def reset(self) -> None:

@@ -1,0 +1,58 @@
+"""The shared starting layout of all five tasks, randomised per episode.
+
+Every object starts at its nominal spot (the MJCF's placement) shifted by a uniform offset in
+x and y and turned by a uniform yaw. The lids ride on the pot and on the plate. The ranges are
+wide enough (a 5 cm square per object) that a policy must look at the scene to succeed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from kitchen_sim.dimensions import BALL, PAN, PLATE, POT
+
+NOMINAL = {name: spec["pos"] for name, spec in  # (x, y) in the robot base frame, metres
+           {"pot": POT, "pan": PAN, "plate": PLATE, "ball": BALL}.items()}
+POSITION_RANGE = 0.025  # +- metres, per object and axis
+PAN_YAW_RANGE = 0.15  # +- rad about the handle pointing at the robot
+LID_ON_RANGE = 0.004  # +- metres, lid offset on its pot or plate
+
+# Goal spot of lid_opening, relative to the pot: in front of it on the counter.
+LID_OPENING_GOAL_OFFSET = (0.14, -0.07)
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Sampled (x, y) of each object and the pan's yaw; lids given as offsets on their base."""
+
+    pot: tuple[float, float]
+    pan: tuple[float, float]
+    pan_yaw: float
+    plate: tuple[float, float]
+    ball: tuple[float, float]
+    lid_a_offset: tuple[float, float]
+    lid_b_offset: tuple[float, float]
+    yaws: dict[str, float]  # cosmetic yaws of the round objects
+
+    @property
+    def lid_opening_goal(self) -> tuple[float, float]:
+        return (self.pot[0] + LID_OPENING_GOAL_OFFSET[0], self.pot[1] + LID_OPENING_GOAL_OFFSET[1])
+
+
+def sample_layout(rng: np.random.Generator) -> Layout:
+    """Draw a layout from `rng` (the env's `np_random`)."""
+
+    def jitter(name: str) -> tuple[float, float]:
+        x, y = NOMINAL[name]
+        dx, dy = rng.uniform(-POSITION_RANGE, POSITION_RANGE, size=2)
+        return (x + float(dx), y + float(dy))
+
+    pot, pan, plate, ball = (jitter(n) for n in ("pot", "pan", "plate", "ball"))
+    pan_yaw = math.atan2(pan[1], pan[0]) + float(rng.uniform(-PAN_YAW_RANGE, PAN_YAW_RANGE))
+    lid_a = tuple(float(v) for v in rng.uniform(-LID_ON_RANGE, LID_ON_RANGE, size=2))
+    lid_b = tuple(float(v) for v in rng.uniform(-LID_ON_RANGE, LID_ON_RANGE, size=2))
+    yaws = {n: float(rng.uniform(-math.pi, math.pi)) for n in ("pot", "plate", "lid_a", "lid_b", "ball")}
+    return Layout(pot, pan, pan_yaw, plate, ball, lid_a, lid_b, yaws)

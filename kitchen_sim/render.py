@@ -1,0 +1,115 @@
+"""Headless rendering: pick EGL or OSMesa before MuJoCo loads, one renderer per process.
+
+`MUJOCO_GL` is read once, when `mujoco` is first imported, so `select_backend()` runs when this
+module is imported (kitchen_sim imports it before mujoco). An explicit `MUJOCO_GL` wins.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+BACKENDS = ("egl", "osmesa")
+INSTALL_HINT = (
+    "No headless OpenGL backend works. Install one of:\n"
+    "  EGL (Mesa, works without a GPU):  sudo apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri\n"
+    "  OSMesa:                           sudo apt-get install libosmesa6\n"
+    "then run `mgu doctor`. To force a backend set MUJOCO_GL=egl or MUJOCO_GL=osmesa."
+)
+
+
+class RenderBackendError(RuntimeError):
+    """Neither EGL nor OSMesa can create an offscreen OpenGL context."""
+
+
+def _probe(backend: str) -> bool:
+    """Whether `backend` can create a context, tried in a child process (a failed GL init can abort)."""
+    code = "import mujoco; c = mujoco.GLContext(8, 8); c.make_current(); c.free()"
+    env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
+    try:
+        done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return done.returncode == 0
+
+
+def select_backend() -> str:
+    """Set MUJOCO_GL (and PYOPENGL_PLATFORM) to the first working backend, EGL first."""
+    chosen = os.environ.get("MUJOCO_GL")
+    if chosen:
+        os.environ.setdefault("PYOPENGL_PLATFORM", chosen if chosen in BACKENDS else "")
+        return chosen
+    if "mujoco" in sys.modules:  # too late to choose; mujoco picked its default
+        return os.environ.get("MUJOCO_GL", "")
+    for backend in BACKENDS:
+        if _probe(backend):
+            os.environ["MUJOCO_GL"] = backend
+            os.environ["PYOPENGL_PLATFORM"] = backend
+            return backend
+    os.environ["MUJOCO_GL"] = "egl"  # rendering will fail with INSTALL_HINT; physics still works
+    os.environ["PYOPENGL_PLATFORM"] = "egl"
+    return "none"
+
+
+BACKEND = select_backend()
+
+import mujoco  # noqa: E402  (must follow the backend choice)
+import numpy as np  # noqa: E402
+
+
+class CameraRenderer:
+    """Renders named cameras of one model to uint8 HWC images, optionally supersampled.
+
+    The GL context is created lazily on the first render, so building an env costs nothing
+    until pixels are needed, and one renderer per process is reused for every camera.
+
+    Args:
+        model: the compiled scene.
+        supersample: render at `supersample` times the size and area-average down
+            (anti-aliasing without MSAA); 1 renders at the final size.
+    """
+
+    def __init__(self, model: mujoco.MjModel, supersample: int = 1):
+        if supersample < 1:
+            raise ValueError(f"supersample must be >= 1, got {supersample}")
+        self.model = model
+        self.supersample = supersample
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+
+    def _renderer(self, height: int, width: int) -> mujoco.Renderer:
+        key = (height * self.supersample, width * self.supersample)
+        if key not in self._renderers:
+            try:
+                self._renderers[key] = mujoco.Renderer(self.model, *key)
+            except Exception as exc:  # mujoco raises several types for a missing GL
+                raise RenderBackendError(f"MUJOCO_GL={BACKEND!r} failed: {exc}\n{INSTALL_HINT}") from exc
+        return self._renderers[key]
+
+    def render(self, data: mujoco.MjData, camera: str, height: int, width: int) -> np.ndarray:
+        """The view of `camera` as uint8 (height, width, 3)."""
+        renderer = self._renderer(height, width)
+        renderer.update_scene(data, camera=camera)
+        image = renderer.render()
+        s = self.supersample
+        if s > 1:
+            image = image.reshape(height, s, width, s, 3).mean(axis=(1, 3)).round().astype(np.uint8)
+        return image
+
+    def close(self) -> None:
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
+
+
+def gl_info() -> dict[str, str]:
+    """GL vendor/renderer/version of the current backend (creates a throwaway context)."""
+    ctx = mujoco.GLContext(8, 8)
+    ctx.make_current()
+    try:
+        from OpenGL import GL
+
+        return {k: GL.glGetString(getattr(GL, f"GL_{k.upper()}")).decode()
+                for k in ("vendor", "renderer", "version")}
+    finally:
+        ctx.free()

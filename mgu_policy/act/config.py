@@ -1,0 +1,190 @@
+"""Configuration of the modified ACT baseline (Table I, row "ACT [22] (modified)")."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from typing import Any, Literal, get_args
+
+from mgu_policy.config import DEFAULT_CAMERAS, DEFAULT_IMAGE_SHAPES, DEFAULT_TASKS, config_to_dict
+
+TaskConditioning = Literal["concat", "token", "both"]
+
+
+@dataclass
+class ACTConfig:
+    """Action Chunking with Transformers (Zhao et al., 2023), modified as in the paper's §V-A.
+
+    Inputs are the three camera images and the 5-D task one-hot only: no joint state (the
+    paper withholds proprioception from every model), so ACT's proprio token is gone.
+
+    Data flow (training; at test time z = 0 and the style encoder is not run)::
+
+        a[t:t+k] ──► style encoder [CLS, a_t .. a_t+k-1] ──► mu, logvar ──► z (32-D)
+        image_cam ──► ConvBackbone_cam (own weights per camera) ──► 3x4 grid (3x3 for top)
+                  ──► concat task one-hot at every cell ──► linear ──► + pos(row, col, cam)
+        [z token, task token, 33 image tokens] ──► transformer encoder (4 layers)
+        k learned queries ──► transformer decoder (2 layers, cross-attention) ──► a_hat[t:t+k]
+        loss = L1(a_hat, a) over real steps + kl_weight * KL(q(z | a) || N(0, I))
+
+    Choices and departures from the paper and from ACT, and why:
+
+    - Backbone: ACT runs an ImageNet ResNet18 per camera (one instance reused for every camera
+      in the released code) on 480x640 images. At 48x64 a ResNet18 leaves a 2x2 map, so every
+      camera gets its *own* residual CNN trained from scratch: four stride-2 stages with
+      ``backbone_channels`` (32, 64, 128, 128), one residual block each, GroupNorm (batch
+      independent, so one-frame inference matches training). Stride 16 gives 3x4 cells (3x3
+      for ``top``), 33 image tokens: stride 8 (132 tokens) made the transformer 8x slower
+      (5.6 s against 0.7 s per batch of 160 samples on 2 cores) for a map that is still 6x8.
+    - Task label (§V-A): the one-hot is concatenated to the features of every image cell
+      before the per-camera projection to ``dim_model`` (the paper's wording), and a learned
+      task token joins the encoder input as well (``task_conditioning="both"``), so attention
+      has one place to read the task from. ``"concat"`` alone is the literal paper variant.
+    - Size: ACT's dim 512 / 8 heads / ff 3200 / 4 encoder + 7 decoder layers (~80 M
+      parameters) becomes ``dim_model`` 128 / 8 heads / ff 512 / 4 + 2 layers (~5 M, of which
+      2.8 M in the three backbones) for a 2-core CPU and 160 training episodes. The decoder
+      really runs all ``n_decoder_layers``: the released ACT returns after the first of its
+      7 (act#25, act#52) and LeRobot sets 1; 2 costs little with 15 queries.
+    - Transformer layers: torch's pre-norm layers (GELU, dropout 0.1, final LayerNorm) with
+      positional embeddings added once at the input; ACT adds them to queries and keys in
+      every post-norm layer (DETR style). Pre-norm trains stably without warm-up, which the
+      shared training loop does not have.
+    - Style encoder: ``n_vae_encoder_layers`` 4 over [CLS, a_t .. a_t+k-1] (padded steps
+      masked from attention), 32-D latent, ``kl_weight`` (beta) 10, all as ACT.
+    - Chunk size: ACT uses k = 100 for 400-step episodes (a quarter of the episode); ours have
+      60 steps, so k = 15. Tuning on validation rollouts may change it.
+    - Samples: a batch is 20 whole sequences; ``forward`` draws ``samples_per_sequence`` = 2
+      distinct real steps per sequence (ACT draws one per episode per epoch), i.e. 40 samples
+      per optimiser step, and builds each target a[t:t+k] with a validity mask: steps past
+      the episode's end add nothing, the L1 is averaged over the valid entries. Two rather
+      than more per sequence: at a fixed time budget more, smaller steps. Validation (eval
+      mode) uses the fixed steps 0, ``eval_stride``, 2 ``eval_stride``, ... of every sequence.
+    - Inference: temporal ensembling, a new chunk every step, w_i = exp(-m i) with
+      m = ``ensemble_decay`` = 0.01 and i = 0 for the oldest prediction (ACT's choice);
+      ``temporal_ensemble=False`` executes each chunk open loop, querying every k steps.
+    - Optimiser: AdamW, ``weight_decay`` 1e-4 as ACT; ``lr`` 1e-4 rather than ACT's 1e-5
+      since nothing is pretrained here; batch 20 sequences as the paper; constant lr.
+      ``epochs`` 450: 3600 steps (~23 min of model time on 2 cores, under 30 min with data
+      and validation), ~144 k samples, 15 visits per training frame, ACT's sim runs made
+      ~80 k samples.
+    - Augmentation: the same fields and defaults as the multi-view gating unit (MGU) rows
+      (crop, brightness, one view blanked, action noise), so that the comparison isolates the
+      model; ACT itself used none.
+    """
+
+    model: str = "act"
+
+    # inputs
+    camera_names: tuple[str, ...] = DEFAULT_CAMERAS
+    image_shapes: dict[str, tuple[int, int]] = field(
+        default_factory=lambda: dict(DEFAULT_IMAGE_SHAPES)
+    )
+    action_dim: int = 5
+    num_tasks: int = 5
+    task_names: tuple[str, ...] = DEFAULT_TASKS
+
+    # architecture
+    backbone_channels: tuple[int, ...] = (32, 64, 128, 128)
+    backbone_blocks: int = 1
+    dim_model: int = 128
+    n_heads: int = 8
+    dim_feedforward: int = 512
+    n_encoder_layers: int = 4
+    n_decoder_layers: int = 2
+    n_vae_encoder_layers: int = 4
+    latent_dim: int = 32
+    dropout: float = 0.1
+    task_conditioning: TaskConditioning = "both"
+    chunk_size: int = 15
+
+    # loss and sampling
+    kl_weight: float = 10.0
+    samples_per_sequence: int = 2
+    eval_stride: int = 4
+
+    # inference
+    temporal_ensemble: bool = True
+    ensemble_decay: float = 0.01
+
+    # training
+    lr: float = 1e-4
+    batch_size: int = 20
+    epochs: int = 450
+    weight_decay: float = 1e-4
+    crop_max_px: int = 3
+    brightness_range: tuple[float, float] = (0.8, 1.2)
+    occlusion_prob: float = 0.2
+    action_noise_std: float = 0.01
+
+    def __post_init__(self) -> None:
+        self.camera_names = tuple(self.camera_names)
+        self.task_names = tuple(self.task_names)
+        self.backbone_channels = tuple(int(c) for c in self.backbone_channels)
+        self.brightness_range = tuple(float(b) for b in self.brightness_range)
+        self.image_shapes = {k: tuple(int(x) for x in v) for k, v in self.image_shapes.items()}
+        _check(self.model == "act", f"model must be 'act' for ACTConfig, got {self.model!r}")
+        _check(len(self.camera_names) >= 1,
+               f"camera_names must be non-empty, got {self.camera_names}")
+        _check(len(set(self.camera_names)) == len(self.camera_names),
+               f"camera_names must be unique, got {self.camera_names}")
+        _check(set(self.image_shapes) == set(self.camera_names),
+               f"image_shapes must have one (H, W) per camera {list(self.camera_names)}, "
+               f"got keys {list(self.image_shapes)}")
+        stride = 2 ** len(self.backbone_channels)
+        for cam, shape in self.image_shapes.items():
+            _check(len(shape) == 2 and min(shape) >= stride,
+                   f"image_shapes[{cam!r}] must be (H, W) with both >= {stride} (the backbone "
+                   f"stride for {len(self.backbone_channels)} stages), got {shape}")
+        _check(len(self.task_names) == self.num_tasks,
+               f"task_names must list num_tasks={self.num_tasks} names, got {self.task_names}")
+        _check(len(self.backbone_channels) >= 1 and min(self.backbone_channels) >= 1,
+               f"backbone_channels must be >= 1 positive ints, got {self.backbone_channels}")
+        for name in ("action_dim", "num_tasks", "dim_model", "n_heads", "dim_feedforward",
+                     "n_encoder_layers", "n_decoder_layers", "n_vae_encoder_layers",
+                     "latent_dim", "chunk_size", "samples_per_sequence", "eval_stride",
+                     "batch_size"):
+            _check(getattr(self, name) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
+        _check(self.dim_model % self.n_heads == 0,
+               f"dim_model ({self.dim_model}) must be divisible by n_heads ({self.n_heads})")
+        for name in ("backbone_blocks", "epochs", "kl_weight", "ensemble_decay",
+                     "weight_decay", "crop_max_px", "action_noise_std"):
+            _check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
+        _check(self.task_conditioning in get_args(TaskConditioning),
+               f"task_conditioning must be one of {get_args(TaskConditioning)}, "
+               f"got {self.task_conditioning!r}")
+        _check(0.0 <= self.dropout < 1.0, f"dropout must be in [0, 1), got {self.dropout}")
+        _check(self.lr > 0, f"lr must be > 0, got {self.lr}")
+        _check(0.0 <= self.occlusion_prob <= 1.0,
+               f"occlusion_prob must be in [0, 1], got {self.occlusion_prob}")
+        lo, hi = self.brightness_range
+        _check(0 < lo <= hi, f"brightness_range must be (lo, hi) with 0 < lo <= hi, got {(lo, hi)}")
+        smallest = min(min(s) for s in self.image_shapes.values())
+        _check(2 * self.crop_max_px < smallest // 2,
+               f"crop_max_px must trim less than a quarter of the smallest side ({smallest}), "
+               f"got {self.crop_max_px}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (tuples become lists)."""
+        return config_to_dict(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ACTConfig:
+        """Rebuild from :meth:`to_dict`'s output; unknown keys raise a ValueError."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"ACTConfig has no fields {unknown}; valid fields: {sorted(known)}")
+        return cls(**data)
+
+    @classmethod
+    def from_json(cls, text: str) -> ACTConfig:
+        return cls.from_dict(json.loads(text))
+
+
+def _check(ok: Any, message: str) -> None:
+    if not ok:
+        raise ValueError(message)

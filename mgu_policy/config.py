@@ -1,0 +1,223 @@
+"""Configuration of the multi-view gating unit (MGU) policy family, saved as JSON."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, get_args
+
+DEFAULT_CAMERAS = ("top", "side", "hand")
+DEFAULT_IMAGE_SHAPES = {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
+DEFAULT_TASKS = ("lid_opening", "pan_transport", "ball_transport", "lid_closing", "lid_transport")
+Fusion = Literal["mgu", "uniform", "concat"]
+MissingView = Literal["blank", "renormalise"]
+
+
+@dataclass
+class MGUConfig:
+    """Every setting of one MGU-family model (the six non-ACT rows of Table I).
+
+    Values given by the paper (Sections III, IV-C, IV-D): latent_dim 16, gru_hidden 64,
+    lambda1 = lambda2 = 3e3, lambda3 = 10, kl_clip (alpha) 1.0, future_offset (F) 4, AdamW with
+    lr 0.002, batch 20, three conv + three fully connected layers per view encoder, a one-hidden-
+    layer MLP gate. Choices where the paper is silent, made here and measured on 2 CPU cores:
+
+    - Encoder: conv 4x4 stride 2 padding 1 with ``encoder_channels`` (16, 32, 32), ReLU; FC
+      sizes ``encoder_fc`` (128, 64) then 2 x latent_dim. h_{t-1} joins at the first FC layer.
+      Variance = softplus(raw) + ``min_variance`` (softplus is smooth and cannot overflow).
+    - Gate: ``gate_hidden`` 64 ReLU units. ``uniform`` fusion uses the same MLP inputs but emits
+      one logit per view, shared by all latent dimensions. ``concat`` feeds [z^1..z^N] to the GRU;
+      its KL term compares each view with the equal-weight average distribution.
+    - Action heads: one hidden layer of ``head_hidden`` (64) ReLU units each.
+    - Test-time sampling: none; every latent is its distribution's mean at inference (eval
+      mode), the samples are drawn only while training.
+    - Missing camera at inference (``missing_view``): ``blank`` feeds an all-zero frame, the
+      same thing the occlusion augmentation shows in training (default); ``renormalise`` also
+      zeroes that view's gate weight and renormalises the others (MGU and uniform fusion only).
+    - Loss: Eq. (12) is averaged (not summed) over valid steps and the batch; with AdamW this
+      is the same objective up to a constant. Reconstruction (``recon``): one decoder per view
+      mirroring its encoder (FC to the last conv grid, three 4x4 stride-2 transposed convs,
+      sigmoid) from the sampled z^n; loss ``recon_weight`` (1e3) x sum over views of the
+      per-pixel MSE on [0, 1] images, chosen so it starts at a size comparable to the action
+      terms, as the paper chose its lambdas.
+    - Training: ``epochs`` 300 (about 20 min for 160 sequences on 2 cores, see the README of
+      ``mgu_policy``), ``weight_decay`` 0.01 (AdamW default), constant lr, no grad clipping.
+    - Augmentation (training batches only): symmetric crop of 0..``crop_max_px`` px from each
+      side (drawn per sequence and view, same for every frame) then resized back; brightness
+      factor uniform in ``brightness_range`` per sequence and view; with probability
+      ``occlusion_prob`` one random view of a sequence is all zeros for the whole sequence;
+      Gaussian noise of std ``action_noise_std`` (normalised units) on the target actions.
+    """
+
+    model: str = "mgu"
+
+    # inputs
+    camera_names: tuple[str, ...] = DEFAULT_CAMERAS
+    image_shapes: dict[str, tuple[int, int]] = field(
+        default_factory=lambda: dict(DEFAULT_IMAGE_SHAPES)
+    )
+    action_dim: int = 5
+    num_tasks: int = 5
+    task_names: tuple[str, ...] = DEFAULT_TASKS
+
+    # architecture
+    latent_dim: int = 16
+    gru_hidden: int = 64
+    fusion: Fusion = "mgu"
+    gate_hidden: int = 64
+    encoder_channels: tuple[int, int, int] = (16, 32, 32)
+    encoder_fc: tuple[int, int] = (128, 64)
+    head_hidden: int = 64
+    min_variance: float = 1e-4
+    recon: bool = False
+    missing_view: MissingView = "blank"
+
+    # loss
+    lambda1: float = 3e3
+    lambda2: float = 3e3
+    lambda3: float = 10.0
+    kl_clip: float = 1.0
+    use_kl: bool = True
+    recon_weight: float = 1e3
+    future_offset: int = 4
+
+    # training
+    lr: float = 2e-3
+    batch_size: int = 20
+    epochs: int = 300
+    weight_decay: float = 0.01
+    crop_max_px: int = 3
+    brightness_range: tuple[float, float] = (0.8, 1.2)
+    occlusion_prob: float = 0.2
+    action_noise_std: float = 0.01
+
+    def __post_init__(self) -> None:
+        self.camera_names = tuple(self.camera_names)
+        self.task_names = tuple(self.task_names)
+        self.encoder_channels = tuple(self.encoder_channels)
+        self.encoder_fc = tuple(self.encoder_fc)
+        self.brightness_range = tuple(float(b) for b in self.brightness_range)
+        self.image_shapes = {k: tuple(int(x) for x in v) for k, v in self.image_shapes.items()}
+        _check(self.model == "mgu", f"model must be 'mgu' for MGUConfig, got {self.model!r}")
+        _check(len(self.camera_names) >= 1,
+               f"camera_names must be non-empty, got {self.camera_names}")
+        _check(
+            len(set(self.camera_names)) == len(self.camera_names),
+            f"camera_names must be unique, got {self.camera_names}",
+        )
+        _check(
+            set(self.image_shapes) == set(self.camera_names),
+            f"image_shapes must have one (H, W) per camera {list(self.camera_names)}, "
+            f"got keys {list(self.image_shapes)}",
+        )
+        for cam, shape in self.image_shapes.items():
+            _check(
+                len(shape) == 2 and min(shape) >= 8,
+                f"image_shapes[{cam!r}] must be (H, W) with both >= 8, got {shape}",
+            )
+        _check(self.task_names and len(self.task_names) == self.num_tasks,
+               f"task_names must list num_tasks={self.num_tasks} names, got {self.task_names}")
+        for name in ("action_dim", "latent_dim", "gru_hidden", "gate_hidden", "head_hidden",
+                     "batch_size", "future_offset"):
+            _check(getattr(self, name) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
+        _check(self.epochs >= 0, f"epochs must be >= 0, got {self.epochs}")
+        _check(self.fusion in get_args(Fusion),
+               f"fusion must be one of {get_args(Fusion)}, got {self.fusion!r}")
+        _check(self.missing_view in get_args(MissingView),
+               f"missing_view must be one of {get_args(MissingView)}, got {self.missing_view!r}")
+        _check(not (self.missing_view == "renormalise" and self.fusion == "concat"),
+               "missing_view='renormalise' needs a gate (fusion 'mgu' or 'uniform'), got 'concat'")
+        _check(len(self.encoder_channels) == 3 and min(self.encoder_channels) >= 1,
+               f"encoder_channels must be 3 positive ints, got {self.encoder_channels}")
+        _check(len(self.encoder_fc) == 2 and min(self.encoder_fc) >= 1,
+               f"encoder_fc must be 2 positive ints, got {self.encoder_fc}")
+        for name in ("lambda1", "lambda2", "lambda3", "recon_weight", "weight_decay",
+                     "crop_max_px", "action_noise_std"):
+            _check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
+        _check(self.kl_clip > 0, f"kl_clip (alpha) must be > 0, got {self.kl_clip}")
+        _check(self.min_variance > 0, f"min_variance must be > 0, got {self.min_variance}")
+        _check(self.lr > 0, f"lr must be > 0, got {self.lr}")
+        _check(0.0 <= self.occlusion_prob <= 1.0,
+               f"occlusion_prob must be in [0, 1], got {self.occlusion_prob}")
+        lo, hi = self.brightness_range
+        _check(0 < lo <= hi, f"brightness_range must be (lo, hi) with 0 < lo <= hi, got {(lo, hi)}")
+        smallest = min(min(s) for s in self.image_shapes.values())
+        _check(2 * self.crop_max_px < smallest // 2,
+               f"crop_max_px must trim less than a quarter of the smallest side ({smallest}), "
+               f"got {self.crop_max_px}")
+
+
+def _check(ok: Any, message: str) -> None:
+    if not ok:
+        raise ValueError(message)
+
+
+def config_to_dict(config: Any) -> dict[str, Any]:
+    """A JSON-ready dict of any dataclass config (tuples become lists)."""
+    return json.loads(json.dumps(dataclasses.asdict(config)))
+
+
+def config_class(model: str) -> type:
+    """The config dataclass of a model kind: ``"mgu"`` or ``"act"`` (imported lazily)."""
+    if model == "mgu":
+        return MGUConfig
+    if model == "act":
+        from mgu_policy.act.config import ACTConfig
+
+        return ACTConfig
+    raise ValueError(f"config 'model' must be one of ['mgu', 'act'], got {model!r}")
+
+
+def config_from_dict(data: dict[str, Any]) -> Any:
+    """Rebuild a config from its dict, dispatching on its ``model`` field.
+
+    Raises:
+        ValueError: an unknown model, or keys the config class does not have.
+    """
+    cls = config_class(data.get("model"))
+    if hasattr(cls, "from_dict"):
+        return cls.from_dict(data)
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ValueError(f"{cls.__name__} has no fields {unknown}; valid fields: {sorted(known)}")
+    return cls(**data)
+
+
+def save_config(config: Any, path: str | os.PathLike) -> None:
+    """Write ``config`` as indented JSON, atomically (temporary file then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(config_to_dict(config), f, indent=2)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+def load_config(path: str | os.PathLike) -> Any:
+    """Read a config written by :func:`save_config`.
+
+    Raises:
+        FileNotFoundError: the file is missing.
+        ValueError: the file is not valid JSON or not a valid config.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no config file at {path}; save the run again or point at "
+                                "the folder that holds config.json")
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{path} is not valid JSON ({err}); it is corrupt: retrain or restore "
+                         "it from a copy") from err
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} must hold a JSON object, got {type(data).__name__}")
+    try:
+        return config_from_dict(data)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{path} is not a valid config: {err}") from err

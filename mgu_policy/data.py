@@ -1,0 +1,218 @@
+"""Episode files (docs/dataset_format.md) -> in-RAM tensors, splits, normaliser and batches."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import h5py
+import torch
+
+from mgu_policy.policy import Batch
+
+SCHEMA_VERSION = 1
+MIN_STD = 1e-4
+
+
+@dataclass(frozen=True)
+class DatasetMeta:
+    """What a dataset says about its inputs, read from ``manifest.json``."""
+
+    camera_names: tuple[str, ...]
+    image_shapes: dict[str, tuple[int, int]]
+    action_names: tuple[str, ...]
+    task_names: tuple[str, ...]
+
+    @property
+    def action_dim(self) -> int:
+        return len(self.action_names)
+
+    def config_fields(self) -> dict[str, Any]:
+        """The input-group fields of a model config that this dataset fixes."""
+        return {
+            "camera_names": self.camera_names,
+            "image_shapes": dict(self.image_shapes),
+            "action_dim": self.action_dim,
+            "num_tasks": len(self.task_names),
+            "task_names": self.task_names,
+        }
+
+
+@dataclass
+class EpisodeData:
+    """Episodes of one split, padded to the longest, as tensors on the CPU."""
+
+    images: dict[str, torch.Tensor]  # camera -> uint8 (N, T, H, W, 3)
+    task: torch.Tensor  # int64 (N,)
+    action: torch.Tensor  # float32 (N, T, A), physical units unless normalised
+    mask: torch.Tensor  # bool (N, T)
+    files: list[str]
+
+    def __len__(self) -> int:
+        return int(self.task.shape[0])
+
+    def normalised(self, mean: torch.Tensor, std: torch.Tensor) -> EpisodeData:
+        """A view with actions mapped to (a - mean) / std (padding stays zero)."""
+        action = (self.action - mean) / std * self.mask.unsqueeze(-1)
+        return EpisodeData(self.images, self.task, action, self.mask, self.files)
+
+
+def read_manifest(data_dir: str | os.PathLike) -> dict[str, Any]:
+    """Load and sanity-check ``DIR/manifest.json``."""
+    path = Path(data_dir) / "manifest.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"no manifest at {path}: is {data_dir} a dataset folder written "
+                                "by `mgu demos`? (the manifest is written last)")
+    try:
+        manifest = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{path} is not valid JSON ({err}); regenerate with `mgu demos`") from err
+    version = manifest.get("schema_version")
+    if version != SCHEMA_VERSION:
+        raise ValueError(f"{path}: schema_version must be {SCHEMA_VERSION}, got {version!r}")
+    for key in ("task_names", "cameras", "action_names", "episodes"):
+        if key not in manifest:
+            raise ValueError(f"{path} lacks the key {key!r}; regenerate with `mgu demos`")
+    return manifest
+
+
+def read_meta(data_dir: str | os.PathLike) -> DatasetMeta:
+    """Cameras (in order), image shapes, action names and task names of a dataset."""
+    manifest = read_manifest(data_dir)
+    cameras = manifest["cameras"]
+    return DatasetMeta(
+        camera_names=tuple(cameras),
+        image_shapes={k: (int(v["height"]), int(v["width"])) for k, v in cameras.items()},
+        action_names=tuple(manifest["action_names"]),
+        task_names=tuple(manifest["task_names"]),
+    )
+
+
+def check_compatible(meta: DatasetMeta, config: Any) -> None:
+    """Raise a ValueError naming every input field where the data and the config disagree."""
+    problems = []
+    for name, value in meta.config_fields().items():
+        expected = getattr(config, name, None)
+        if expected is None:
+            continue
+        if name == "image_shapes":
+            value = {k: tuple(v) for k, v in value.items()}
+            expected = {k: tuple(v) for k, v in expected.items()}
+        elif isinstance(value, tuple):
+            expected = tuple(expected)
+        if value != expected:
+            problems.append(f"{name}: data has {value}, config has {expected}")
+    if problems:
+        raise ValueError("dataset does not match the model config (" + "; ".join(problems) +
+                         "); train a new model on this data or use data recorded with the "
+                         "config's cameras")
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _read_episode(path: Path, meta: DatasetMeta) -> tuple[dict[str, Any], Any, str]:
+    with h5py.File(path, "r") as f:
+        images = {}
+        for cam in meta.camera_names:
+            key = f"observations/images/{cam}"
+            if key not in f:
+                raise ValueError(f"{path} has no dataset /{key}; cameras in the manifest are "
+                                 f"{list(meta.camera_names)}")
+            images[cam] = f[key][()]
+        action, task = f["action"][()], f.attrs["task"]
+    steps = len(action)
+    for cam, frames in images.items():
+        expected = (steps, *meta.image_shapes[cam], 3)
+        if frames.shape != expected or frames.dtype.name != "uint8":
+            raise ValueError(f"{path}: /observations/images/{cam} must be uint8 {expected}, "
+                             f"got {frames.dtype} {frames.shape}")
+    if action.shape != (steps, meta.action_dim):
+        raise ValueError(f"{path}: /action must be ({steps}, {meta.action_dim}), "
+                         f"got {action.shape}")
+    return images, action, str(task)
+
+
+def load_split(data_dir: str | os.PathLike, split: str, *, verify: bool = True) -> EpisodeData:
+    """Read every episode of ``split`` ("train" or "val") as recorded in the manifest.
+
+    Args:
+        data_dir: the dataset folder.
+        split: which recorded split.
+        verify: check each file's sha256 against the manifest first.
+
+    Raises:
+        ValueError: a file that is corrupt, mismatching the manifest or of an unknown task.
+    """
+    data_dir = Path(data_dir)
+    manifest, meta = read_manifest(data_dir), read_meta(data_dir)
+    entries = [e for e in manifest["episodes"] if e.get("split") == split]
+    episodes = []
+    for entry in entries:
+        path = data_dir / entry["file"]
+        if not path.is_file():
+            raise FileNotFoundError(f"{path} is listed in the manifest but missing; "
+                                    "regenerate it with `mgu demos`")
+        if verify and _sha256(path) != entry["sha256"]:
+            raise ValueError(f"{path}: sha256 differs from manifest.json (file corrupt or "
+                             "rewritten); run `mgu validate` and regenerate it with `mgu demos`")
+        images, action, task = _read_episode(path, meta)
+        if task not in meta.task_names:
+            raise ValueError(f"{path}: task {task!r} is not in task_names {list(meta.task_names)}")
+        episodes.append((images, action, meta.task_names.index(task), entry["file"]))
+    steps = max((len(a) for _, a, _, _ in episodes), default=0)
+    n = len(episodes)
+    data = EpisodeData(
+        images={cam: torch.zeros(n, steps, *meta.image_shapes[cam], 3, dtype=torch.uint8)
+                for cam in meta.camera_names},
+        task=torch.tensor([e[2] for e in episodes], dtype=torch.int64),
+        action=torch.zeros(n, steps, meta.action_dim),
+        mask=torch.zeros(n, steps, dtype=torch.bool),
+        files=[e[3] for e in episodes],
+    )
+    for i, (images, action, _, _) in enumerate(episodes):
+        length = len(action)
+        for cam in meta.camera_names:
+            data.images[cam][i, :length] = torch.from_numpy(images[cam])
+        data.action[i, :length] = torch.from_numpy(action).float()
+        data.mask[i, :length] = True
+    return data
+
+
+def action_stats(data: EpisodeData) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-dimension mean and std ``(A,)`` of the real steps (std floored at 1e-4)."""
+    if not bool(data.mask.any()):
+        raise ValueError("cannot compute action statistics: the training split has no steps")
+    actions = data.action[data.mask]  # (steps, A)
+    return actions.mean(dim=0), actions.std(dim=0, correction=0).clamp_min(MIN_STD)
+
+
+def batches(
+    data: EpisodeData,
+    batch_size: int,
+    *,
+    generator: torch.Generator | None = None,
+    device: str | torch.device = "cpu",
+) -> Iterator[Batch]:
+    """Batches in the :data:`~mgu_policy.policy.Batch` format; shuffled when a generator is
+    given, in file order otherwise. The last batch may be smaller."""
+    n = len(data)
+    order = torch.randperm(n, generator=generator) if generator is not None else torch.arange(n)
+    for start in range(0, n, batch_size):
+        idx = order[start:start + batch_size]
+        yield {
+            "images": {cam: x[idx].to(device) for cam, x in data.images.items()},
+            "task": data.task[idx].to(device),
+            "action": data.action[idx].to(device),
+            "mask": data.mask[idx].to(device),
+        }

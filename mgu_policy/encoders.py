@@ -1,0 +1,108 @@
+"""Per-view image encoder (3 conv + 3 FC) to a 16-D diagonal Gaussian, and its decoder."""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+KERNEL, STRIDE, PADDING = 4, 2, 1
+
+
+def conv_grid(height: int, width: int) -> list[tuple[int, int]]:
+    """Spatial sizes after each of the three encoder convolutions."""
+    sizes = []
+    for _ in range(3):
+        height = (height + 2 * PADDING - KERNEL) // STRIDE + 1
+        width = (width + 2 * PADDING - KERNEL) // STRIDE + 1
+        sizes.append((height, width))
+    return sizes
+
+
+def images_to_float(images: torch.Tensor) -> torch.Tensor:
+    """uint8 ``(..., H, W, 3)`` -> float ``(..., 3, H, W)`` in [0, 1]."""
+    return images.movedim(-1, -3).float().div_(255.0)
+
+
+class ViewEncoder(nn.Module):
+    """One camera's encoder: p(z^n_t | I^n_t, h_{t-1}) = N(mu, v) (Eq. 4).
+
+    The convolutions see only the image, so they run for every time step of a batch in one
+    pass (:meth:`features`). The first FC layer takes [features, h_{t-1}]; it is stored as two
+    linear maps, one of the features (with the bias, also batched over time) and one of
+    h_{t-1} (inside the recurrence), whose sum equals one linear layer on the concatenation.
+    The variance is softplus(raw) + ``min_variance``.
+    """
+
+    def __init__(
+        self,
+        image_shape: tuple[int, int],
+        channels: tuple[int, int, int],
+        fc: tuple[int, int],
+        hidden_dim: int,
+        latent_dim: int,
+        min_variance: float,
+    ) -> None:
+        super().__init__()
+        c1, c2, c3 = channels
+        self.conv = nn.Sequential(
+            nn.Conv2d(3, c1, KERNEL, STRIDE, PADDING), nn.ReLU(),
+            nn.Conv2d(c1, c2, KERNEL, STRIDE, PADDING), nn.ReLU(),
+            nn.Conv2d(c2, c3, KERNEL, STRIDE, PADDING), nn.ReLU(),
+        )
+        gh, gw = conv_grid(*image_shape)[-1]
+        self.fc1_features = nn.Linear(c3 * gh * gw, fc[0])
+        self.fc1_hidden = nn.Linear(hidden_dim, fc[0], bias=False)
+        self.fc2 = nn.Linear(fc[0], fc[1])
+        self.fc3 = nn.Linear(fc[1], 2 * latent_dim)
+        self.latent_dim = latent_dim
+        self.min_variance = min_variance
+
+    def features(self, images: torch.Tensor) -> torch.Tensor:
+        """Image part of the first FC layer for every frame at once.
+
+        Args:
+            images: float ``(N, 3, H, W)`` in [0, 1].
+
+        Returns:
+            ``(N, fc[0])`` pre-activations still missing the h_{t-1} term.
+        """
+        return self.fc1_features(self.conv(images - 0.5).flatten(1))
+
+    def distribution(
+        self, features: torch.Tensor, hidden: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Mean and variance ``(B, D)`` each, from one step's features and h_{t-1} ``(B, H)``."""
+        x = F.relu(features + self.fc1_hidden(hidden))
+        x = F.relu(self.fc2(x))
+        mean, raw = self.fc3(x).chunk(2, dim=-1)
+        return mean, F.softplus(raw) + self.min_variance
+
+
+class ViewDecoder(nn.Module):
+    """Reconstructs one camera's image from its latent z^n, mirroring :class:`ViewEncoder`."""
+
+    def __init__(
+        self, image_shape: tuple[int, int], channels: tuple[int, int, int], latent_dim: int
+    ) -> None:
+        super().__init__()
+        c1, c2, c3 = channels
+        self.grid = conv_grid(*image_shape)
+        self.output_sizes = [self.grid[1], self.grid[0], tuple(image_shape)]
+        gh, gw = self.grid[-1]
+        self.fc = nn.Linear(latent_dim, c3 * gh * gw)
+        self.deconvs = nn.ModuleList([
+            nn.ConvTranspose2d(c3, c2, KERNEL, STRIDE, PADDING),
+            nn.ConvTranspose2d(c2, c1, KERNEL, STRIDE, PADDING),
+            nn.ConvTranspose2d(c1, 3, KERNEL, STRIDE, PADDING),
+        ])
+        self.c3 = c3
+
+    def forward(self, latent: torch.Tensor) -> torch.Tensor:
+        """``(N, D)`` latents -> ``(N, 3, H, W)`` images in [0, 1]."""
+        gh, gw = self.grid[-1]
+        x = F.relu(self.fc(latent)).view(-1, self.c3, gh, gw)  # (N, C3, h, w)
+        for i, (deconv, size) in enumerate(zip(self.deconvs, self.output_sizes, strict=True)):
+            x = deconv(x, output_size=list(size))
+            x = torch.sigmoid(x) if i == len(self.deconvs) - 1 else F.relu(x)
+        return x

@@ -1,0 +1,107 @@
+"""The training objective of Eq. (12): action MSE, F-step-ahead MSE, clipped KL alignment."""
+
+from __future__ import annotations
+
+import torch
+
+
+def gaussian_kl(
+    mean_p: torch.Tensor, var_p: torch.Tensor, mean_q: torch.Tensor, var_q: torch.Tensor
+) -> torch.Tensor:
+    """KL(N(mean_p, var_p) || N(mean_q, var_q)) of diagonal Gaussians, summed over the last dim.
+
+    Closed form: 0.5 * sum(log(var_q / var_p) + (var_p + (mean_p - mean_q)^2) / var_q - 1).
+    """
+    return 0.5 * (
+        torch.log(var_q) - torch.log(var_p) + (var_p + (mean_p - mean_q).square()) / var_q - 1.0
+    ).sum(dim=-1)
+
+
+def alignment_kl(
+    fused_mean: torch.Tensor,
+    fused_var: torch.Tensor,
+    view_means: torch.Tensor,
+    view_vars: torch.Tensor,
+    alpha: float,
+) -> torch.Tensor:
+    """J^KL_t of Eq. (11): min(sum_n KL(fused || view n), alpha).
+
+    Above ``alpha`` the value is constant, so its gradient is zero there (as ``torch.clamp``
+    gives), which is how the paper keeps the term from collapsing the latents early.
+
+    Args:
+        fused_mean: ``(..., D)``; fused_var likewise.
+        view_means: ``(..., V, D)``; view_vars likewise.
+        alpha: the clipping bound.
+
+    Returns:
+        ``(...)`` clipped KL per step.
+    """
+    kl = gaussian_kl(fused_mean.unsqueeze(-2), fused_var.unsqueeze(-2), view_means, view_vars)
+    return kl.sum(dim=-1).clamp(max=alpha)
+
+
+def masked_mean(values: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Mean of ``values`` ``(B, T)`` over the True entries of ``mask``; 0 when there are none."""
+    mask = mask.to(values.dtype)
+    return (values * mask).sum() / mask.sum().clamp_min(1.0)
+
+
+def policy_loss(
+    pred_now: torch.Tensor,
+    pred_future: torch.Tensor,
+    action: torch.Tensor,
+    mask: torch.Tensor,
+    kl_per_step: torch.Tensor | None,
+    *,
+    lambda1: float,
+    lambda2: float,
+    lambda3: float,
+    future_offset: int,
+) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """Eq. (12), averaged over valid steps of the batch.
+
+    The F-step-ahead term at step t compares ``pred_future[:, t]`` with ``action[:, t + F]``;
+    it counts only where both t and t + F are real steps (no wrap-around past the end).
+
+    Args:
+        pred_now: ``(B, T, A)`` predicted a_t.
+        pred_future: ``(B, T, A)`` predicted a_{t+F}.
+        action: ``(B, T, A)`` targets (normalised).
+        mask: bool ``(B, T)``, True on real steps.
+        kl_per_step: ``(B, T)`` clipped KL, or None to leave the term out.
+        lambda1: weight of the action term; lambda2, lambda3 of the others.
+        future_offset: F.
+
+    Returns:
+        The total loss and its unweighted terms ``action``, ``future``, ``kl``.
+    """
+    steps = action.shape[1]
+    action_mse = (pred_now - action).square().mean(dim=-1)  # (B, T)
+    terms = {"action": masked_mean(action_mse, mask)}
+
+    if future_offset < steps:
+        both_real = mask[:, :-future_offset] & mask[:, future_offset:]  # (B, T - F)
+        future_mse = (pred_future[:, :-future_offset] - action[:, future_offset:]).square()
+        terms["future"] = masked_mean(future_mse.mean(dim=-1), both_real)
+    else:
+        terms["future"] = pred_future.sum() * 0.0
+
+    total = lambda1 * terms["action"] + lambda2 * terms["future"]
+    if kl_per_step is not None:
+        terms["kl"] = masked_mean(kl_per_step, mask)
+        total = total + lambda3 * terms["kl"]
+    return total, terms
+
+
+def reconstruction_loss(
+    recon: torch.Tensor, target: torch.Tensor, mask: torch.Tensor
+) -> torch.Tensor:
+    """Per-pixel MSE of one view, averaged over valid steps.
+
+    Args:
+        recon: ``(B, T, 3, H, W)`` decoded images in [0, 1].
+        target: ``(B, T, 3, H, W)`` input images in [0, 1].
+        mask: bool ``(B, T)``.
+    """
+    return masked_mean((recon - target).square().flatten(2).mean(dim=-1), mask)

@@ -1,0 +1,204 @@
+"""The MGU policy: per-view encoders, gated fusion, a GRU and two action heads (Section III)."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from mgu_policy.config import MGUConfig
+from mgu_policy.encoders import ViewDecoder, ViewEncoder, images_to_float
+from mgu_policy.gating import fuse, make_gate, renormalise
+from mgu_policy.losses import alignment_kl, masked_mean, policy_loss, reconstruction_loss
+from mgu_policy.policy import Batch, Policy
+
+
+class Step(NamedTuple):
+    """What one recurrent step computes (batch-first tensors)."""
+
+    hidden: torch.Tensor  # (B, H) h_t
+    view_means: torch.Tensor  # (B, V, D) mu^n_t
+    view_vars: torch.Tensor  # (B, V, D) v^n_t
+    view_latents: torch.Tensor  # (B, V, D) z^n_t (samples in training, means otherwise)
+    weights: torch.Tensor  # (B, V, D) sigma^n_t
+    fused_mean: torch.Tensor  # (B, D) mu_t
+    fused_var: torch.Tensor  # (B, D) v_t
+
+
+def _mlp(in_dim: int, hidden: int, out_dim: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(in_dim, hidden), nn.ReLU(), nn.Linear(hidden, out_dim))
+
+
+def _sample(mean: torch.Tensor, var: torch.Tensor, sample: bool) -> torch.Tensor:
+    return mean + var.sqrt() * torch.randn_like(mean) if sample else mean
+
+
+class MGUPolicy(Policy):
+    """Every MGU-family row of Table I; ``config.fusion``, ``use_kl`` and ``recon`` pick it.
+
+    Training (``forward``) samples every latent with the reparameterisation trick; inference
+    (``act``, and ``forward`` in eval mode) uses the means.
+    """
+
+    def __init__(self, config: MGUConfig) -> None:
+        super().__init__()
+        self.config = c = config
+        self.cameras = c.camera_names
+        num_views = len(c.camera_names)
+        self.encoders = nn.ModuleDict({
+            cam: ViewEncoder(c.image_shapes[cam], c.encoder_channels, c.encoder_fc,
+                             c.gru_hidden, c.latent_dim, c.min_variance)
+            for cam in c.camera_names
+        })
+        self.gate = make_gate(c.fusion, num_views, c.latent_dim, c.gru_hidden, c.gate_hidden)
+        fused_dim = c.latent_dim * (num_views if c.fusion == "concat" else 1)
+        self.gru = nn.GRUCell(fused_dim + c.num_tasks, c.gru_hidden)
+        self.head_now = _mlp(c.gru_hidden, c.head_hidden, c.action_dim)
+        self.head_future = _mlp(c.gru_hidden, c.head_hidden, c.action_dim)
+        self.decoders = nn.ModuleDict({
+            cam: ViewDecoder(c.image_shapes[cam], c.encoder_channels, c.latent_dim)
+            for cam in c.camera_names
+        }) if c.recon else None
+        self.register_buffer("action_mean", torch.zeros(c.action_dim))
+        self.register_buffer("action_std", torch.ones(c.action_dim))
+        self._hidden: torch.Tensor | None = None
+        self._telemetry: dict[str, np.ndarray] = {}
+
+    def step(
+        self,
+        features: list[torch.Tensor],
+        hidden: torch.Tensor,
+        task_onehot: torch.Tensor,
+        sample: bool,
+        present: torch.Tensor | None = None,
+    ) -> Step:
+        """One time step: view Gaussians, gate, fused latent, GRU update (Eqs. 1, 4-10).
+
+        Args:
+            features: per view ``(B, F)`` from :meth:`ViewEncoder.features`.
+            hidden: ``(B, H)`` h_{t-1}.
+            task_onehot: ``(B, num_tasks)``.
+            sample: draw z^n_t and z_t (training) or use the means (inference).
+            present: optional bool ``(B, V)``; when given, the gate is renormalised over the
+                views present.
+        """
+        dists = [enc.distribution(f, hidden)
+                 for enc, f in zip(self.encoders.values(), features, strict=True)]
+        view_means = torch.stack([m for m, _ in dists], dim=1)  # (B, V, D)
+        view_vars = torch.stack([v for _, v in dists], dim=1)  # (B, V, D)
+        view_latents = _sample(view_means, view_vars, sample)
+        weights = self.gate(view_latents, hidden)  # (B, V, D)
+        if present is not None:
+            weights = renormalise(weights, present)
+        fused_mean, fused_var = fuse(weights, view_means, view_vars)
+        if self.config.fusion == "concat":
+            latent = view_latents.flatten(1)  # (B, V*D)
+        else:
+            latent = _sample(fused_mean, fused_var, sample)  # (B, D)
+        hidden = self.gru(torch.cat([latent, task_onehot], dim=-1), hidden)
+        return Step(hidden, view_means, view_vars, view_latents, weights, fused_mean, fused_var)
+
+    def forward(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
+        """Loss of Eq. (12) (plus reconstruction when configured) on a batch of sequences."""
+        c = self.config
+        action, mask = batch["action"], batch["mask"]
+        b, t_len = mask.shape
+        frames = {cam: images_to_float(batch["images"][cam]) for cam in self.cameras}
+        features = [  # per view (B, T, F)
+            enc.features(frames[cam].flatten(0, 1)).view(b, t_len, -1)
+            for cam, enc in self.encoders.items()
+        ]
+        task_onehot = F.one_hot(batch["task"], c.num_tasks).to(action.dtype)
+        hidden = action.new_zeros(b, c.gru_hidden)
+        hiddens, kls, latents = [], [], []
+        for t in range(t_len):
+            s = self.step([f[:, t] for f in features], hidden, task_onehot, self.training)
+            hidden = s.hidden
+            hiddens.append(hidden)
+            kls.append(alignment_kl(s.fused_mean, s.fused_var, s.view_means, s.view_vars,
+                                    c.kl_clip))
+            latents.append(s.view_latents)
+        hiddens = torch.stack(hiddens, dim=1)  # (B, T, H)
+        kl = torch.stack(kls, dim=1)  # (B, T)
+        loss, terms = policy_loss(
+            self.head_now(hiddens), self.head_future(hiddens), action, mask,
+            kl if c.use_kl else None,
+            lambda1=c.lambda1, lambda2=c.lambda2, lambda3=c.lambda3, future_offset=c.future_offset,
+        )
+        terms.setdefault("kl", masked_mean(kl.detach(), mask))
+        if self.decoders is not None:
+            latents = torch.stack(latents, dim=1)  # (B, T, V, D)
+            recon = sum(
+                reconstruction_loss(
+                    dec(latents[:, :, i].flatten(0, 1)).view(frames[cam].shape), frames[cam], mask
+                )
+                for i, (cam, dec) in enumerate(self.decoders.items())
+            )
+            terms["recon"] = recon
+            loss = loss + c.recon_weight * recon
+        metrics = {name: float(value.detach()) for name, value in terms.items()}
+        metrics["loss"] = float(loss.detach())
+        return loss, metrics
+
+    def reset(self) -> None:
+        """Forget h_t and the telemetry: the next ``act`` starts an episode."""
+        self._hidden = None
+        self._telemetry = {}
+
+    @torch.inference_mode()
+    def act(self, images: dict[str, np.ndarray | None], task: int) -> np.ndarray:
+        """One control step from the current frames; updates the hidden state.
+
+        Args:
+            images: ``{camera: uint8 (H, W, 3)}``; a missing camera or ``None`` is blanked
+                (all-zero frame), and with ``missing_view == "renormalise"`` its gate weight is
+                also zeroed.
+            task: task index in ``config.task_names`` order.
+
+        Returns:
+            float32 ``(A,)`` absolute joint targets (de-normalised).
+        """
+        c = self.config
+        if not 0 <= int(task) < c.num_tasks:
+            raise ValueError(f"task must be in [0, {c.num_tasks}), got {task}")
+        device = self.action_mean.device
+        features, present = [], []
+        for cam, enc in self.encoders.items():
+            h, w = c.image_shapes[cam]
+            frame = images.get(cam)
+            present.append(frame is not None)
+            if frame is None:
+                x = torch.zeros(1, 3, h, w, device=device)
+            else:
+                if frame.shape != (h, w, 3):
+                    raise ValueError(f"camera {cam!r} image must be ({h}, {w}, 3) uint8, "
+                                     f"got {frame.shape}")
+                x = images_to_float(torch.from_numpy(np.ascontiguousarray(frame)).to(device))
+                x = x.unsqueeze(0)  # (1, 3, H, W)
+            features.append(enc.features(x))
+        if self._hidden is None:
+            self._hidden = torch.zeros(1, c.gru_hidden, device=device)
+        onehot = F.one_hot(torch.tensor([int(task)], device=device), c.num_tasks).float()
+        mask = None
+        if c.missing_view == "renormalise" and not all(present):
+            mask = torch.tensor([present], device=device)
+        s = self.step(features, self._hidden, onehot, sample=False, present=mask)
+        self._hidden = s.hidden
+        action = self.head_now(s.hidden)[0] * self.action_std + self.action_mean
+        self._telemetry = {
+            "gate_weights": s.weights[0],
+            "view_latents": s.view_means[0],
+            "view_variances": s.view_vars[0],
+            "fused_latent": s.fused_mean[0],
+            "fused_variance": s.fused_var[0],
+        }
+        return action.float().cpu().numpy()
+
+    def telemetry(self) -> dict[str, np.ndarray]:
+        """The last ``act`` step: ``gate_weights`` (V, D), ``view_latents`` and
+        ``view_variances`` (V, D), ``fused_latent`` and ``fused_variance`` (D,); empty before
+        the first step."""
+        return {k: v.float().cpu().numpy() for k, v in self._telemetry.items()}

@@ -1,0 +1,313 @@
+"""One training loop for every Table I variant: checkpoints, metrics, selection and resume."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import random
+import tempfile
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from mgu_policy import checkpoint
+from mgu_policy.augment import AugmentParams, augment_batch
+from mgu_policy.config import config_to_dict, save_config
+from mgu_policy.data import EpisodeData, action_stats, batches, load_split, read_meta
+from mgu_policy.policy import Policy
+from mgu_policy.variants import build_policy, make_config
+
+EvalFn = Callable[[Policy], float]
+STATE_FILE = "training_state/state.pt"
+
+
+class TrainingDivergedError(RuntimeError):
+    """The loss became NaN or infinite; the run's ``last/`` still holds the last good epoch."""
+
+
+def resolve_device(device: str | torch.device) -> torch.device:
+    """``torch.device`` for ``device``; a clear error when CUDA is asked for but absent."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        if not torch.cuda.is_available():
+            raise RuntimeError("--device cuda was asked for, but torch sees no CUDA device "
+                               f"(torch {torch.__version__}); train with --device cpu")
+        if (device.index or 0) >= torch.cuda.device_count():
+            raise RuntimeError(f"--device {device} does not exist: torch sees "
+                               f"{torch.cuda.device_count()} CUDA device(s)")
+    elif device.type != "cpu":
+        raise ValueError(f"device must be 'cpu' or 'cuda[:N]', got {str(device)!r}")
+    return device
+
+
+def train(
+    data_dir: str | os.PathLike,
+    variant: str,
+    out_dir: str | os.PathLike,
+    *,
+    epochs: int | None = None,
+    seed: int = 0,
+    device: str = "cpu",
+    eval_fn: EvalFn | None = None,
+    eval_every: int = 25,
+    overrides: dict[str, Any] | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Train one variant on a dataset, resuming from ``out_dir/training_state`` if present.
+
+    Writes into ``out_dir``: ``config.json``; ``last/`` and ``best/`` checkpoints (selected by
+    ``eval_fn`` success with ties broken by val loss when given, else by val loss);
+    ``metrics.jsonl`` (one line per epoch); ``summary.json``; ``training_state/``.
+
+    Args:
+        data_dir: dataset folder (manifest.json + episode files).
+        variant: a Table I row, see :data:`mgu_policy.variants.VARIANT_NAMES`.
+        out_dir: the run folder.
+        epochs: total epochs (the config default when None); may be raised on resume.
+        seed: seeds initialisation, batch order, augmentation and latent sampling.
+        device: "cpu" or "cuda".
+        eval_fn: optional closed-loop evaluation, policy -> success rate in [0, 1]; it runs
+            every ``eval_every`` epochs and after the last, with the RNGs left untouched.
+        eval_every: epochs between evaluations.
+        overrides: config fields to change (e.g. ``{"lr": 1e-3}``).
+        progress: show a tqdm bar.
+
+    Returns:
+        The summary (also written to ``summary.json``).
+
+    Raises:
+        TrainingDivergedError: the loss stopped being finite.
+    """
+    dev = resolve_device(device)
+    out = Path(out_dir)
+    fields = dict(overrides or {})
+    if epochs is not None:
+        fields["epochs"] = epochs
+    config = make_config(variant, read_meta(data_dir), **fields)
+    train_data, val_data = load_split(data_dir, "train"), load_split(data_dir, "val")
+    if len(train_data) == 0:
+        raise ValueError(f"{data_dir} has no episodes with split 'train'")
+    mean, std = action_stats(train_data)
+    train_data, val_data = train_data.normalised(mean, std), val_data.normalised(mean, std)
+
+    _seed_everything(seed)
+    policy = build_policy(config)
+    policy.set_action_stats(mean, std)
+    policy.to(dev)
+    optimizer = torch.optim.AdamW(policy.parameters(), lr=config.lr,
+                                  weight_decay=config.weight_decay)
+    generators = {"data": torch.Generator().manual_seed(seed),
+                  "augment": torch.Generator().manual_seed(seed + 1)}
+    run = {"epoch": 0, "best_val": None, "best_success": None, "seconds": 0.0}
+    if (out / STATE_FILE).is_file():
+        run = _resume(out, config, policy, optimizer, generators)
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "metrics.jsonl").write_text("")
+    save_config(config, out / "config.json")
+    aug = AugmentParams.from_config(config)
+
+    steps_per_epoch = math.ceil(len(train_data) / config.batch_size)
+    bar = tqdm(total=(config.epochs - run["epoch"]) * steps_per_epoch, disable=not progress,
+               desc=f"train {variant}", unit="batch")
+    for epoch in range(run["epoch"], config.epochs):
+        started = time.perf_counter()
+        policy.train()
+        sums: dict[str, float] = defaultdict(float)
+        for step, batch in enumerate(batches(train_data, config.batch_size,
+                                             generator=generators["data"], device=dev)):
+            loss, terms = policy(augment_batch(batch, aug, generators["augment"]))
+            if not torch.isfinite(loss):
+                _diverged(out, run, epoch, step, terms)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            for name, value in {"loss": float(loss.detach()), **terms}.items():
+                sums[name] += value / steps_per_epoch
+            bar.update()
+            bar.set_postfix({k: f"{v:.3g}" for k, v in terms.items()}, refresh=False)
+        run["seconds"] += time.perf_counter() - started
+
+        record = {"epoch": epoch + 1, **{f"train_{k}": v for k, v in sums.items()}}
+        record.update({f"val_{k}": v for k, v in validate(policy, val_data, config.batch_size,
+                                                          dev).items()})
+        if eval_fn is not None and ((epoch + 1) % eval_every == 0 or epoch + 1 == config.epochs):
+            record["success_rate"] = _evaluate(eval_fn, policy)
+        _append_jsonl(out / "metrics.jsonl", record)
+        checkpoint.save(policy, out / "last")
+        _update_best(out, run, record, policy, selecting_by_success=eval_fn is not None)
+        run["epoch"] = epoch + 1
+        _save_state(out, policy, optimizer, generators, run)
+        bar.set_description(f"train {variant} epoch {epoch + 1}/{config.epochs}")
+    bar.close()
+
+    summary = _summary(run, config, variant, seed, dev, eval_fn is not None, len(train_data))
+    _write_json(out / "summary.json", summary)
+    return summary
+
+
+@torch.no_grad()
+def validate(policy: Policy, data: EpisodeData, batch_size: int,
+             device: torch.device) -> dict[str, float]:
+    """Mean loss terms over a split in eval mode (latent means, no augmentation)."""
+    if len(data) == 0:
+        return {}
+    policy.eval()
+    sums: dict[str, float] = defaultdict(float)
+    for batch in batches(data, batch_size, device=device):
+        loss, terms = policy(batch)
+        weight = len(batch["task"]) / len(data)
+        for name, value in {"loss": float(loss.detach()), **terms}.items():
+            sums[name] += value * weight
+    return dict(sums)
+
+
+def _evaluate(eval_fn: EvalFn, policy: Policy) -> float:
+    policy.eval()
+    with _preserved_rng():
+        rate = float(eval_fn(policy))
+    policy.reset()
+    return rate
+
+
+def _update_best(out: Path, run: dict, record: dict, policy: Policy,
+                 selecting_by_success: bool) -> None:
+    val = record.get("val_loss", record["train_loss"])
+    if run["best_val"] is None or val < run["best_val"]["loss"]:
+        run["best_val"] = {"epoch": record["epoch"], "loss": val}
+        if not selecting_by_success:
+            checkpoint.save(policy, out / "best")
+    if "success_rate" in record:
+        key = (record["success_rate"], -val)
+        best = run["best_success"]
+        if best is None or key > (best["success_rate"], -best["val_loss"]):
+            run["best_success"] = {"epoch": record["epoch"],
+                                   "success_rate": record["success_rate"], "val_loss": val}
+            checkpoint.save(policy, out / "best")
+
+
+def _summary(run: dict, config: Any, variant: str, seed: int, device: torch.device,
+             by_success: bool, num_train: int) -> dict[str, Any]:
+    epochs_done = run["epoch"]
+    best_val, best_success = run["best_val"] or {}, run["best_success"] or {}
+    return {
+        "status": "completed",
+        "variant": variant,
+        "model": config.model,
+        "epochs": epochs_done,
+        "seed": seed,
+        "device": str(device),
+        "selected_by": "success_rate" if by_success else "val_loss",
+        "best_val_epoch": best_val.get("epoch"),
+        "best_val_loss": best_val.get("loss"),
+        "best_success_epoch": best_success.get("epoch"),
+        "best_success_rate": best_success.get("success_rate"),
+        "train_seconds": run["seconds"],
+        "sequences_per_second": epochs_done * num_train / max(run["seconds"], 1e-9),
+        "config": config_to_dict(config),
+    }
+
+
+def _diverged(out: Path, run: dict, epoch: int, step: int, terms: dict[str, float]) -> None:
+    last = f"{out / 'last'} (epoch {run['epoch']})" if run["epoch"] else "none (first epoch)"
+    message = (f"loss is not finite at epoch {epoch + 1}, batch {step + 1} (terms {terms}); "
+               f"training stopped. Last good checkpoint: {last}. Try a lower lr "
+               "(--override lr=...) in a new run folder.")
+    _write_json(out / "summary.json", {"status": "diverged", "message": message,
+                                       "epochs": run["epoch"]})
+    raise TrainingDivergedError(message)
+
+
+# --- determinism and resume -------------------------------------------------------------
+
+
+def _seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def _rng_states() -> dict[str, Any]:
+    kind, keys, pos, has_gauss, cached = np.random.get_state()
+    states = {"python": random.getstate(), "torch": torch.get_rng_state(),
+              "numpy": (kind, torch.from_numpy(keys.astype(np.int64)), pos, has_gauss, cached)}
+    if torch.cuda.is_available():
+        states["cuda"] = torch.cuda.get_rng_state_all()
+    return states
+
+
+def _set_rng_states(states: dict[str, Any]) -> None:
+    random.setstate(states["python"])
+    torch.set_rng_state(states["torch"])
+    kind, keys, pos, has_gauss, cached = states["numpy"]
+    np.random.set_state((kind, keys.numpy().astype(np.uint32), pos, has_gauss, cached))
+    if "cuda" in states and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(states["cuda"])
+
+
+@contextmanager
+def _preserved_rng():
+    states = _rng_states()
+    try:
+        yield
+    finally:
+        _set_rng_states(states)
+
+
+def _save_state(out: Path, policy: Policy, optimizer: torch.optim.Optimizer,
+                generators: dict[str, torch.Generator], run: dict) -> None:
+    state = {"model": policy.state_dict(), "optimizer": optimizer.state_dict(),
+             "generators": {k: g.get_state() for k, g in generators.items()},
+             "rng": _rng_states(), "run": json.dumps(run)}
+    path = out / STATE_FILE
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    os.close(fd)
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
+def _resume(out: Path, config: Any, policy: Policy, optimizer: torch.optim.Optimizer,
+            generators: dict[str, torch.Generator]) -> dict:
+    saved = json.loads((out / "config.json").read_text())
+    now = config_to_dict(config)
+    changed = sorted(k for k in set(saved) | set(now)
+                     if k != "epochs" and saved.get(k) != now.get(k))
+    if changed:
+        raise ValueError(f"{out} holds a run with a different config (fields {changed}); "
+                         "resume with the same variant and overrides, or use a new --out")
+    try:
+        state = torch.load(out / STATE_FILE, map_location="cpu", weights_only=True)
+    except Exception as err:
+        raise ValueError(f"{out / STATE_FILE} is unreadable ({err}); delete the "
+                         "training_state folder to start over") from err
+    policy.load_state_dict(state["model"])
+    optimizer.load_state_dict(state["optimizer"])
+    for name, g in generators.items():
+        g.set_state(state["generators"][name])
+    _set_rng_states(state["rng"])
+    run = json.loads(state["run"])
+    lines = (out / "metrics.jsonl").read_text().splitlines()
+    kept = [ln for ln in lines if ln and json.loads(ln)["epoch"] <= run["epoch"]]
+    (out / "metrics.jsonl").write_text("".join(ln + "\n" for ln in kept))
+    return run
+
+
+def _append_jsonl(path: Path, record: dict) -> None:
+    with path.open("a") as f:
+        f.write(json.dumps(record) + "\n")
+
+
+def _write_json(path: Path, data: dict) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(data, f, indent=2)
+    os.replace(tmp, path)

@@ -1,0 +1,27 @@
+"""Fixtures shared by the mgu_policy tests."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+
+from mgu_policy.data import read_meta
+from tests.mgu_policy.synthetic import write_dataset
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory) -> Path:
+    """5 tasks x (3 train + 1 val) episodes of 12 steps, small images."""
+    return write_dataset(tmp_path_factory.mktemp("data") / "tiny")
+
+
+@pytest.fixture(scope="session")
+def tiny_meta(tiny_dataset):
+    return read_meta(tiny_dataset)
