@@ -74,7 +74,7 @@
       <geom name="ball_geom" type="sphere" size="0.02" mass="0.02" condim="6" friction="1 0.01 0.002" rgba="0.95 0.75 0.10 1"/>
     </body>
     <body name="occluder" mocap="true" pos="0.3 0 -2">
-      <geom name="occluder_panel" type="box" size="0.06 0.06 0.004" contype="0" conaffinity="0" rgba="0.3 0.3 0.3 1"/>
+      <geom name="occluder_panel" type="box" size="0.05 0.05 0.004" contype="0" conaffinity="0" rgba="0.3 0.3 0.3 1"/>
     </body>
   </worldbody>
 </mujoco>

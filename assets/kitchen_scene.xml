@@ -18,7 +18,7 @@
   <worldbody>
     <light name="ceiling" pos="0.3 0 1.5" dir="0 0 -1" directional="true" castshadow="false"
            diffuse="0.5 0.5 0.5" specular="0.05 0.05 0.05"/>
-    <camera name="top" pos="0.27 -0.08 0.95" xyaxes="0 -1 0 1 0 0" fovy="42.5"/>
+    <camera name="top" pos="0.26 -0.09 1.0" xyaxes="0 -1 0 1 0 0" fovy="42.5"/>
     <camera name="side" pos="0.30 0.78 0.42" xyaxes="-1 0 0 0 -0.42 0.91" fovy="42.5"/>
     <camera name="overview" pos="0.95 -0.75 0.75" xyaxes="0.62 0.78 0 -0.42 0.34 0.84" fovy="45"/>
   </worldbody>

@@ -125,7 +125,7 @@ def kitchen_xml() -> str:
              for line in objects()]
     body += [
         '    <body name="occluder" mocap="true" pos="0.3 0 -2">',
-        '      <geom name="occluder_panel" type="box" size="0.06 0.06 0.004" contype="0" conaffinity="0" rgba="0.3 0.3 0.3 1"/>',
+        '      <geom name="occluder_panel" type="box" size="0.05 0.05 0.004" contype="0" conaffinity="0" rgba="0.3 0.3 0.3 1"/>',
         "    </body>",
     ]
     return "\n".join(head + body + ["  </worldbody>", "</mujoco>", ""])

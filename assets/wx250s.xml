@@ -66,7 +66,7 @@
                   <geom name="gripper_body" class="arm_link" pos="0.0215 0 0.00765" size="0.0215 0.02 0.02765"/>
                   <geom name="gripper_rail" class="bracket" type="box" pos="0.057 0 0.0045" size="0.014 0.05175 0.0245"/>
                   <site name="tool" pos="0.093575 0 0" size="0.004" rgba="1 0.2 0.2 0" group="4"/>
-                  <camera name="hand" pos="0.03 0 0.06" xyaxes="0 -1 0 0.447 0 0.894" fovy="42.5"/>
+                  <camera name="hand" pos="0.075 0 0.05" xyaxes="0 -1 0 0.507 0 0.862" fovy="42.5"/>
                   <body name="left_finger_link" pos="0.066 0.037 0" childclass="finger" gravcomp="1">
                     <inertial pos="0.013816 0 0" mass="0.016246" diaginertia="4.79509e-6 3.7467e-6 1.48651e-6"/>
                     <joint name="left_finger" range="0.015 0.037" ref="0.037"/>

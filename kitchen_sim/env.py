@@ -55,6 +55,9 @@ class KitchenEnv(gym.Env):
     goal at the last step). They terminate when the physics becomes unstable, with
     `info["physics_unstable"] = True`.
 
+    ## Reset options
+    `{"occluder": "top" | "side"}` stands an opaque panel in the scene in front of that camera.
+
     ## Info
     `is_success` (strict: lifted, placed at the goal, at rest, released), `stages` (`reached`,
     `grasped`, `lifted` latch; `placed`, `released` are the current state), `step`, `task`.
@@ -93,6 +96,8 @@ class KitchenEnv(gym.Env):
         super().reset(seed=seed)
         self.layout = sample_layout(self.np_random)
         self.physics.reset(self.layout)
+        if options and options.get("occluder"):
+            self.physics.place_occluder(options["occluder"])
         self._tracker = StageTracker(self.task, self.physics, self.layout)
         self._steps = 0
         stages, success = self._tracker.update()

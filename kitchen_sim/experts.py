@@ -22,7 +22,8 @@ from kitchen_sim.physics import KitchenPhysics
 from kitchen_sim.tasks.base import Task
 
 TOOL_SPEED = 0.035  # m per control step (0.35 m/s) on long moves
-HOVER = 0.06  # m above the grasp point before descending
+HOVER = 0.06  # m above the grasp point, at least, before descending
+TRAVEL_Z = 0.16  # m: empty-handed moves cross the kitchen at this tool height (above every knob)
 RETREAT = 0.06  # m straight up after releasing
 MAX_REGRASPS = 2
 GRIP_SQUEEZE = C.GRIPPER_CLOSED  # command the closed limit; the pads stop on the object
@@ -63,12 +64,13 @@ class ScriptedExpert:
     # ------------------------------------------------------------------ storyboards
     def _plan_pick(self) -> None:
         grasp = self.task.grasp_point(self.physics)
-        above = grasp + [0, 0, HOVER]
-        up = np.array([*self.tool[:2], max(self.tool[2], above[2])])
+        travel_z = max(TRAVEL_Z, grasp[2] + HOVER)
+        up = np.array([*self.tool[:2], travel_z])
+        above = np.array([*grasp[:2], travel_z])
         self._push(
             Waypoint("rise", up, C.GRIPPER_OPEN, 3 if up[2] > self.tool[2] + 0.01 else 0),
             Waypoint("above_object", above, C.GRIPPER_OPEN, _steps_for(up, above, 5)),
-            Waypoint("descend", grasp, C.GRIPPER_OPEN, 5),
+            Waypoint("descend", grasp, C.GRIPPER_OPEN, _steps_for(above, grasp, 6)),
             Waypoint("close", grasp, GRIP_SQUEEZE, 3),
         )
 

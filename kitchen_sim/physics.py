@@ -14,6 +14,7 @@ from kitchen_sim.scene import SceneIndex
 OBJECTS = ("pot", "lid_a", "pan", "plate", "lid_b", "ball")
 REST_LINEAR_SPEED = 0.02  # m/s: below this (and REST_ANGULAR_SPEED) an object is at rest
 REST_ANGULAR_SPEED = 0.5  # rad/s
+OCCLUDER_DISTANCE = 0.25  # m in front of the lens: hides the middle of that view only
 
 
 def _yaw_quat(yaw: float) -> np.ndarray:
@@ -54,7 +55,8 @@ class KitchenPhysics:
             d.qpos[a:a + 3] = (x, y, m.qpos0[a + 2])
             d.qpos[a + 3:a + 7] = _yaw_quat(yaw)
         d.qvel[:] = 0
-        d.mocap_pos[ix.occluder_mocap] = (0.3, 0.0, -2.0)
+        d.mocap_pos[ix.occluder_mocap] = (0.3, 0.0, -2.0)  # hidden under the counter
+        d.mocap_quat[ix.occluder_mocap] = (1.0, 0.0, 0.0, 0.0)
         self._target = d.ctrl[ix.action_actuators].copy()
         mujoco.mj_forward(m, d)
 
@@ -71,6 +73,17 @@ class KitchenPhysics:
             d.ctrl[ix.action_actuators] = start + (action - start) * f
             mujoco.mj_step(m, d)
         self._target = np.array(action, dtype=np.float64)
+
+    def place_occluder(self, camera: str, distance: float = OCCLUDER_DISTANCE) -> None:
+        """Put the occluder panel `distance` in front of a fixed camera, facing it."""
+        m, d = self.model, self.data
+        cam = m.camera(camera)
+        if cam.bodyid[0] != 0:
+            raise ValueError(f"the occluder can only stand in front of a fixed camera, not {camera!r}")
+        mocap = self.index.occluder_mocap
+        d.mocap_pos[mocap] = d.cam_xpos[cam.id] - distance * d.cam_xmat[cam.id].reshape(3, 3)[:, 2]
+        mujoco.mju_mat2Quat(d.mocap_quat[mocap], d.cam_xmat[cam.id])
+        mujoco.mj_forward(m, d)
 
     def is_unstable(self) -> bool:
         """True when the state holds NaN/inf or MuJoCo flagged a divergence."""

@@ -37,69 +37,69 @@ def symmetric_crop(
     """Trim k_v rows from top and bottom and k_h columns from left and right, resize back.
 
     k_v, k_h are drawn uniformly in 0..max_px per sequence (the same for all its frames);
-    the resize is bilinear. Implemented as a centred zoom with ``grid_sample``, which equals
-    cropping then resizing with ``align_corners=False``.
+    the resize is bilinear (``align_corners=False``).
 
     Args:
-        images: uint8 ``(B, T, H, W, 3)``.
+        images: float ``(B, T, H, W, 3)``.
         max_px: largest trim per side.
         generator: source of the draws.
 
     Returns:
-        uint8 ``(B, T, H, W, 3)``.
+        float ``(B, T, H, W, 3)``, a new tensor.
     """
     b, t, h, w, _ = images.shape
-    trims = torch.randint(0, max_px + 1, (b, 2), generator=generator).float()  # (B, [k_v, k_h])
-    theta = torch.zeros(b, 2, 3)
-    theta[:, 0, 0] = (w - 2 * trims[:, 1]) / w
-    theta[:, 1, 1] = (h - 2 * trims[:, 0]) / h
-    theta = theta.repeat_interleave(t, dim=0).to(images.device)  # (B*T, 2, 3)
-    x = images.flatten(0, 1).movedim(-1, 1).float()  # (B*T, 3, H, W)
-    grid = F.affine_grid(theta, list(x.shape), align_corners=False)
-    x = F.grid_sample(x, grid, mode="bilinear", align_corners=False)
-    return x.round_().clamp_(0, 255).to(torch.uint8).movedim(1, -1).view(b, t, h, w, 3)
-
-
-def scale_brightness(
-    images: torch.Tensor, low: float, high: float, generator: torch.Generator
-) -> torch.Tensor:
-    """Multiply each sequence by a factor uniform in [low, high], clipped to 0..255."""
-    b = images.shape[0]
-    factor = (low + (high - low) * _rand((b,), generator)).to(images.device)
-    scaled = images.float() * factor.view(b, 1, 1, 1, 1)
-    return scaled.round_().clamp_(0, 255).to(torch.uint8)
-
-
-def occlude_one_view(
-    images: dict[str, torch.Tensor], prob: float, generator: torch.Generator
-) -> dict[str, torch.Tensor]:
-    """With probability ``prob`` per sequence, replace one random view by zeros throughout."""
-    cams = list(images)
-    b = images[cams[0]].shape[0]
-    hit = _rand((b,), generator) < prob
-    which = torch.randint(0, len(cams), (b,), generator=generator)
-    out = {}
-    for i, cam in enumerate(cams):
-        blank = (hit & (which == i)).to(images[cam].device)
-        out[cam] = images[cam] * (~blank).view(b, 1, 1, 1, 1).to(torch.uint8)
+    trims = torch.randint(0, max_px + 1, (b, 2), generator=generator).tolist()  # [k_v, k_h]
+    out = images.clone()
+    for i, (kv, kh) in enumerate(trims):
+        if kv or kh:
+            crop = images[i, :, kv:h - kv, kh:w - kh].contiguous().permute(0, 3, 1, 2)
+            resized = F.interpolate(crop, size=(h, w), mode="bilinear", align_corners=False)
+            out[i] = resized.permute(0, 2, 3, 1)  # (T, H, W, 3)
     return out
 
 
-def augment_batch(batch: Batch, params: AugmentParams, generator: torch.Generator) -> Batch:
-    """Crop, brightness and occlusion on the images, noise on the target actions.
+def brightness_factors(
+    batch_size: int, low: float, high: float, generator: torch.Generator
+) -> torch.Tensor:
+    """One brightness factor per sequence, uniform in [low, high]: float ``(B,)``."""
+    return low + (high - low) * _rand((batch_size,), generator)
 
-    Draws are made on the CPU from ``generator`` in a fixed order, so a run is reproducible
-    on any device. Padding steps (mask False) keep zero actions.
+
+def occluded_views(
+    batch_size: int, num_views: int, prob: float, generator: torch.Generator
+) -> torch.Tensor:
+    """Which view to blank in which sequence: bool ``(B, V)``, at most one True per row.
+
+    Each sequence is hit with probability ``prob``; a hit blanks one view drawn uniformly.
+    """
+    hit = _rand((batch_size,), generator) < prob
+    which = torch.randint(0, num_views, (batch_size,), generator=generator)
+    return F.one_hot(which, num_views).bool() & hit.unsqueeze(1)
+
+
+def augment_batch(batch: Batch, params: AugmentParams, generator: torch.Generator) -> Batch:
+    """Crop, brightness and one-view occlusion on the images, noise on the target actions.
+
+    Every draw is made on the CPU from ``generator`` in a fixed order, so a run is
+    reproducible on any device. The images stay uint8 (each view is rounded once, after crop
+    and brightness); padding steps (mask False) keep zero actions.
     """
     images = dict(batch["images"])
-    for cam in images:
-        if params.crop_max_px > 0:
-            images[cam] = symmetric_crop(images[cam], params.crop_max_px, generator)
-        low, high = params.brightness_range
-        if (low, high) != (1.0, 1.0):
-            images[cam] = scale_brightness(images[cam], low, high, generator)
-    if params.occlusion_prob > 0:
-        images = occlude_one_view(images, params.occlusion_prob, generator)
+    b = batch["mask"].shape[0]
+    low, high = params.brightness_range
+    blank = occluded_views(b, len(images), params.occlusion_prob, generator)
+    for i, cam in enumerate(images):
+        keep = (~blank[:, i]).float()
+        if params.crop_max_px > 0 or (low, high) != (1.0, 1.0):
+            x = images[cam].float()
+            if params.crop_max_px > 0:
+                x = symmetric_crop(x, params.crop_max_px, generator)
+            scale = brightness_factors(b, low, high, generator) * keep
+            x.mul_(scale.to(x.device).view(b, 1, 1, 1, 1))
+            images[cam] = x.round_().clamp_(0, 255).to(torch.uint8)
+        elif bool(blank[:, i].any()):
+            images[cam] = images[cam] * keep.to(torch.uint8).to(images[cam].device).view(
+                b, 1, 1, 1, 1)
     action = batch["action"]
     if params.action_noise_std > 0:
         noise = torch.randn(action.shape, generator=generator).to(action.device)

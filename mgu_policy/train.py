@@ -21,7 +21,14 @@ from tqdm.auto import tqdm
 from mgu_policy import checkpoint
 from mgu_policy.augment import AugmentParams, augment_batch
 from mgu_policy.config import config_to_dict, save_config
-from mgu_policy.data import EpisodeData, action_stats, batches, load_split, read_meta
+from mgu_policy.data import (
+    EpisodeData,
+    action_stats,
+    batches,
+    check_compatible,
+    load_split,
+    read_meta,
+)
 from mgu_policy.policy import Policy
 from mgu_policy.variants import build_policy, make_config
 
@@ -91,7 +98,9 @@ def train(
     fields = dict(overrides or {})
     if epochs is not None:
         fields["epochs"] = epochs
-    config = make_config(variant, read_meta(data_dir), **fields)
+    meta = read_meta(data_dir)
+    config = make_config(variant, meta, **fields)
+    check_compatible(meta, config)
     train_data, val_data = load_split(data_dir, "train"), load_split(data_dir, "val")
     if len(train_data) == 0:
         raise ValueError(f"{data_dir} has no episodes with split 'train'")

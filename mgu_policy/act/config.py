@@ -68,9 +68,14 @@ class ACTConfig:
       ``epochs`` 450: 3600 steps (~23 min of model time on 2 cores, under 30 min with data
       and validation), ~144 k samples, 15 visits per training frame, ACT's sim runs made
       ~80 k samples.
-    - Augmentation: the same fields and defaults as the multi-view gating unit (MGU) rows
-      (crop, brightness, one view blanked, action noise), so that the comparison isolates the
-      model; ACT itself used none.
+    - Augmentation: the same kinds and amounts as the multi-view gating unit (MGU) rows
+      (symmetric crop up to 3 px, brightness x U(0.8, 1.2), one view blanked with probability
+      0.2, action noise std 0.01), so that the comparison isolates the model; ACT itself used
+      none. The fields carry an ``aug_`` prefix on purpose: the shared loop augments every
+      frame of a batch for configs with ``crop_max_px`` & co., but ACT uses 2 of each
+      sequence's 60 frames, so it augments only its samples, inside ``forward`` with the
+      same :func:`mgu_policy.augment.augment_batch` (each sample is a one-frame sequence;
+      30x fewer frames to crop).
     """
 
     model: str = "act"
@@ -112,16 +117,16 @@ class ACTConfig:
     batch_size: int = 20
     epochs: int = 450
     weight_decay: float = 1e-4
-    crop_max_px: int = 3
-    brightness_range: tuple[float, float] = (0.8, 1.2)
-    occlusion_prob: float = 0.2
-    action_noise_std: float = 0.01
+    aug_crop_max_px: int = 3
+    aug_brightness_range: tuple[float, float] = (0.8, 1.2)
+    aug_occlusion_prob: float = 0.2
+    aug_action_noise_std: float = 0.01
 
     def __post_init__(self) -> None:
         self.camera_names = tuple(self.camera_names)
         self.task_names = tuple(self.task_names)
         self.backbone_channels = tuple(int(c) for c in self.backbone_channels)
-        self.brightness_range = tuple(float(b) for b in self.brightness_range)
+        self.aug_brightness_range = tuple(float(b) for b in self.aug_brightness_range)
         self.image_shapes = {k: tuple(int(x) for x in v) for k, v in self.image_shapes.items()}
         _check(self.model == "act", f"model must be 'act' for ACTConfig, got {self.model!r}")
         _check(len(self.camera_names) >= 1,
@@ -148,21 +153,22 @@ class ACTConfig:
         _check(self.dim_model % self.n_heads == 0,
                f"dim_model ({self.dim_model}) must be divisible by n_heads ({self.n_heads})")
         for name in ("backbone_blocks", "epochs", "kl_weight", "ensemble_decay",
-                     "weight_decay", "crop_max_px", "action_noise_std"):
+                     "weight_decay", "aug_crop_max_px", "aug_action_noise_std"):
             _check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
         _check(self.task_conditioning in get_args(TaskConditioning),
                f"task_conditioning must be one of {get_args(TaskConditioning)}, "
                f"got {self.task_conditioning!r}")
         _check(0.0 <= self.dropout < 1.0, f"dropout must be in [0, 1), got {self.dropout}")
         _check(self.lr > 0, f"lr must be > 0, got {self.lr}")
-        _check(0.0 <= self.occlusion_prob <= 1.0,
-               f"occlusion_prob must be in [0, 1], got {self.occlusion_prob}")
-        lo, hi = self.brightness_range
-        _check(0 < lo <= hi, f"brightness_range must be (lo, hi) with 0 < lo <= hi, got {(lo, hi)}")
+        _check(0.0 <= self.aug_occlusion_prob <= 1.0,
+               f"aug_occlusion_prob must be in [0, 1], got {self.aug_occlusion_prob}")
+        lo, hi = self.aug_brightness_range
+        _check(0 < lo <= hi,
+               f"aug_brightness_range must be (lo, hi) with 0 < lo <= hi, got {(lo, hi)}")
         smallest = min(min(s) for s in self.image_shapes.values())
-        _check(2 * self.crop_max_px < smallest // 2,
-               f"crop_max_px must trim less than a quarter of the smallest side ({smallest}), "
-               f"got {self.crop_max_px}")
+        _check(2 * self.aug_crop_max_px < smallest // 2,
+               f"aug_crop_max_px must trim less than a quarter of the smallest side "
+               f"({smallest}), got {self.aug_crop_max_px}")
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (tuples become lists)."""

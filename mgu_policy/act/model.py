@@ -14,12 +14,19 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from mgu_policy.act.chunks import gather_chunks, masked_l1, random_steps, strided_steps
+from mgu_policy.act.chunks import (
+    ChunkSamples,
+    gather_chunks,
+    masked_l1,
+    random_steps,
+    strided_steps,
+)
 from mgu_policy.act.config import ACTConfig
 from mgu_policy.act.cvae import StyleEncoder, kl_to_standard_normal
 from mgu_policy.act.ensemble import TemporalEnsembler
 from mgu_policy.act.tokens import ObservationTokens
 from mgu_policy.act.transformer import ChunkTransformer
+from mgu_policy.augment import AugmentParams, augment_batch
 from mgu_policy.policy import Batch, Policy
 
 
@@ -35,6 +42,10 @@ class ACTPolicy(Policy):
         self.register_buffer("action_mean", torch.zeros(config.action_dim))
         self.register_buffer("action_std", torch.ones(config.action_dim))
         self.ensembler = TemporalEnsembler(config.chunk_size, config.ensemble_decay)
+        self.augment = AugmentParams(
+            crop_max_px=config.aug_crop_max_px, brightness_range=config.aug_brightness_range,
+            occlusion_prob=config.aug_occlusion_prob,
+            action_noise_std=config.aug_action_noise_std)
         self.reset()
 
     def predict_chunk(self, images: dict[str, torch.Tensor], task: torch.Tensor,
@@ -56,17 +67,18 @@ class ACTPolicy(Policy):
     def forward(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
         """CVAE loss on chunks starting at real steps of every sequence.
 
-        Training mode: ``samples_per_sequence`` random steps per sequence and z drawn from the
-        style encoder's posterior. Eval mode: the fixed steps 0, ``eval_stride``, ... and
-        z = 0 as at test time, so a validation loss is deterministic and measures the
-        deployed policy (its ``kl`` term is still the posterior's).
+        Training mode: ``samples_per_sequence`` random steps per sequence, augmented, and z
+        drawn from the style encoder's posterior. Eval mode: the fixed steps 0,
+        ``eval_stride``, ... and z = 0 as at test time, so a validation loss is deterministic
+        and measures the deployed policy (its ``kl`` term is still the posterior's).
         """
         cfg = self.config
         if self.training:
             seq, start = random_steps(batch["mask"], cfg.samples_per_sequence)
+            s = self._augmented(gather_chunks(batch, seq, start, cfg.chunk_size))
         else:
             seq, start = strided_steps(batch["mask"], cfg.eval_stride)
-        s = gather_chunks(batch, seq, start, cfg.chunk_size)
+            s = gather_chunks(batch, seq, start, cfg.chunk_size)
         mu, logvar = self.style_encoder(s.action, s.valid)
         if self.training:
             z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()
@@ -77,6 +89,15 @@ class ACTPolicy(Policy):
         kl = kl_to_standard_normal(mu, logvar)
         loss = l1 + cfg.kl_weight * kl
         return loss, {"loss": loss.item(), "l1": l1.item(), "kl": kl.item()}
+
+    def _augmented(self, s: ChunkSamples) -> ChunkSamples:
+        """The shared augmentations, each sample treated as a one-frame sequence."""
+        generator = torch.Generator().manual_seed(int(torch.randint(0, 2**62, ())))
+        frames = {"images": {cam: x[:, None] for cam, x in s.images.items()},  # (N, 1, H, W, 3)
+                  "task": s.task, "action": s.action, "mask": s.valid}
+        out = augment_batch(frames, self.augment, generator)
+        images = {cam: x[:, 0] for cam, x in out["images"].items()}
+        return ChunkSamples(images=images, task=s.task, action=out["action"], valid=s.valid)
 
     def reset(self) -> None:
         self.ensembler.reset()

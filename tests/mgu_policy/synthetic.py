@@ -40,8 +40,12 @@ def synthetic_episode(task_index: int, seed: int, steps: int,
 
 
 def write_dataset(root: Path, *, steps: int = 12, train_per_task: int = 3, val_per_task: int = 1,
-                  shapes: dict[str, tuple[int, int]] | None = None, tasks=TASKS) -> Path:
-    """Write episode HDF5 files + manifest.json per docs/dataset_format.md."""
+                  shapes: dict[str, tuple[int, int]] | None = None, tasks=TASKS,
+                  lengths: dict[int, int] | None = None) -> Path:
+    """Write episode HDF5 files + manifest.json per docs/dataset_format.md.
+
+    ``lengths`` maps an episode seed to a length other than ``steps``.
+    """
     shapes = shapes or SMALL_SHAPES
     cameras = {cam: {"height": h, "width": w, "fovy": 42.5} for cam, (h, w) in shapes.items()}
     root.mkdir(parents=True, exist_ok=True)
@@ -49,7 +53,8 @@ def write_dataset(root: Path, *, steps: int = 12, train_per_task: int = 3, val_p
     for task_index, task in enumerate(tasks):
         for k in range(train_per_task + val_per_task):
             seed = 100 * task_index + k
-            images, action = synthetic_episode(task_index, seed, steps, shapes)
+            length = (lengths or {}).get(seed, steps)
+            images, action = synthetic_episode(task_index, seed, length, shapes)
             rel = f"{task}/episode_{seed:06d}.hdf5"
             path = root / rel
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -59,9 +64,9 @@ def write_dataset(root: Path, *, steps: int = 12, train_per_task: int = 3, val_p
                                      compression="gzip")
                 f["observations/qpos"] = action
                 f["action"] = action
-                f["sim/qpos"] = np.zeros((steps, 12))
-                f["sim/qvel"] = np.zeros((steps, 11))
-                f["sim/time"] = np.arange(steps) * 0.1
+                f["sim/qpos"] = np.zeros((length, 12))
+                f["sim/qvel"] = np.zeros((length, 11))
+                f["sim/time"] = np.arange(length) * 0.1
                 f.attrs.update({
                     "schema_version": 1, "task": task, "task_index": task_index,
                     "task_names": json.dumps(list(tasks)), "seed": seed, "success": True,
@@ -71,7 +76,7 @@ def write_dataset(root: Path, *, steps: int = 12, train_per_task: int = 3, val_p
                     "versions": json.dumps({"package": "test"}),
                 })
             episodes.append({"file": rel, "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
-                             "task": task, "seed": seed, "length": steps,
+                             "task": task, "seed": seed, "length": length,
                              "split": "train" if k < train_per_task else "val"})
     manifest = {"schema_version": 1, "task_names": list(tasks), "cameras": cameras,
                 "action_names": list(ACTION_NAMES), "episodes": episodes}

@@ -1,0 +1,131 @@
+"""What the rollout runner can drive: a trained checkpoint, an exported policy, the scripted
+expert (privileged), or uniformly random actions. Each is named by a spec string so that worker
+processes can rebuild it: `run:PATH`, `export:PATH`, `expert`, `random`."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from kitchen_sim import constants as C
+
+
+class Agent:
+    """Drives one episode: `begin(env)` after reset, then `act(obs)` each step."""
+
+    def begin(self, env) -> None:
+        pass
+
+    def act(self, obs: dict) -> np.ndarray:
+        raise NotImplementedError
+
+    def after_step(self) -> None:
+        pass
+
+    def telemetry(self) -> dict:
+        return {}
+
+
+class ExpertAgent(Agent):
+    """The scripted expert: reads the true state (not a policy; a yardstick for the runner)."""
+
+    def begin(self, env) -> None:
+        from kitchen_sim.experts import ScriptedExpert
+
+        self.expert = ScriptedExpert(env.task, env.physics, env.layout)
+
+    def act(self, obs):
+        return self.expert.act()
+
+    def after_step(self):
+        self.expert.observe()
+
+
+class RandomAgent(Agent):
+    def begin(self, env) -> None:
+        self.rng = np.random.default_rng(env.np_random.integers(1 << 31))
+
+    def act(self, obs):
+        return self.rng.uniform(C.ACTION_LOW, C.ACTION_HIGH).astype(np.float32)
+
+
+class PolicyAgent(Agent):
+    """A trained policy from `mgu_policy` (sees only the images and the task)."""
+
+    def __init__(self, run_dir: Path):
+        import torch
+
+        from mgu_policy.checkpoint import load
+
+        torch.set_num_threads(1)
+        self.policy = load(run_dir)
+        self.policy.eval()
+
+    def begin(self, env) -> None:
+        self.task_index = env.task_index
+        self.policy.reset()
+
+    def act(self, obs):
+        return self.policy.act(obs["pixels"], self.task_index)
+
+    def telemetry(self):
+        return self.policy.telemetry()
+
+
+class ExportedAgent(Agent):
+    """An exported policy run by the torch-free runtime, as the real robot would run it."""
+
+    def __init__(self, export_dir: Path):
+        from mgu_policy.runtime import PolicyRuntime
+
+        self.runtime = PolicyRuntime(export_dir)
+
+    def begin(self, env) -> None:
+        self.task = env.task.name
+        self.runtime.reset()
+
+    def act(self, obs):
+        return self.runtime.step(obs["pixels"], self.task)
+
+    def telemetry(self):
+        return self.runtime.telemetry()
+
+
+def make_agent(spec: str) -> Agent:
+    kind, _, path = spec.partition(":")
+    if kind == "expert":
+        return ExpertAgent()
+    if kind == "random":
+        return RandomAgent()
+    if kind == "run":
+        return PolicyAgent(checkpoint_dir(Path(path)))
+    if kind == "export":
+        return ExportedAgent(Path(path))
+    raise ValueError(f"unknown agent spec {spec!r}; use run:DIR, export:DIR, expert or random")
+
+
+def checkpoint_dir(run: Path) -> Path:
+    """A run folder's selected checkpoint (`RUN/best`), or the folder itself if it is one."""
+    for candidate in (run / "best", run):
+        if (candidate / "config.json").is_file() and (candidate / "model.safetensors").is_file():
+            return candidate
+    raise FileNotFoundError(f"{run} holds no checkpoint: expected {run}/best/ or {run}/ with config.json "
+                            "and model.safetensors (train one with `mgu train`)")
+
+
+def agent_fingerprint(spec: str) -> str:
+    """A short hash of what the agent is (its weights for checkpoints/exports), for caching."""
+    kind, _, path = spec.partition(":")
+    digest = hashlib.sha256(kind.encode())
+    if path:
+        root = checkpoint_dir(Path(path)) if kind == "run" else Path(path)
+        files = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in (".json", ".safetensors", ".onnx")
+                       and "training_state" not in p.parts)
+        if not files:
+            raise FileNotFoundError(f"{root} holds no checkpoint (config.json + model.safetensors)")
+        for p in files:
+            digest.update(p.relative_to(root).as_posix().encode())
+            digest.update(p.read_bytes())
+    return digest.hexdigest()[:16]

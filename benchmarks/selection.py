@@ -1,0 +1,47 @@
+"""Closed-loop checkpoint selection during training, on seeds that are neither demo nor
+evaluation seeds (2,000,000 and up), so no model is ever selected on its test episodes."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from kitchen_sim import constants as C
+
+SELECTION_SEED_START = 2_000_000
+
+
+def selection_seeds(task: str, n: int) -> list[int]:
+    return [SELECTION_SEED_START + C.TASK_NAMES.index(task) * 10_000 + i for i in range(n)]
+
+
+class _InMemoryAgent:
+    """Wraps a policy object being trained (no checkpoint round trip)."""
+
+    def __init__(self, policy):
+        self.policy = policy
+
+    def begin(self, env):
+        self.task_index = env.task_index
+        self.policy.reset()
+
+    def act(self, obs):
+        return self.policy.act(obs["pixels"], self.task_index)
+
+    def after_step(self):
+        pass
+
+    def telemetry(self):
+        return {}
+
+
+def make_eval_fn(rollouts_per_task: int, tasks=C.TASK_NAMES) -> Callable[[object], float]:
+    """An `eval_fn(policy) -> success rate` for `mgu_policy.train.train`."""
+    from benchmarks.rollout import run_rollout
+
+    def eval_fn(policy) -> float:
+        agent = _InMemoryAgent(policy)
+        outcomes = [run_rollout(agent, task, seed)["success"]
+                    for task in tasks for seed in selection_seeds(task, rollouts_per_task)]
+        return sum(outcomes) / len(outcomes)
+
+    return eval_fn

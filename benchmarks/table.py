@@ -1,0 +1,85 @@
+"""`mgu table`: train (or reuse) every Table I row on one dataset, evaluate, write the table."""
+
+from __future__ import annotations
+
+import csv
+import json
+import statistics
+from pathlib import Path
+
+from benchmarks.paper import PAPER_TABLE1, ROW_LABELS, TASK_ORDER
+from benchmarks.stats import summarise, wilson
+
+
+def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int, device: str,
+              selection_rollouts: int, eval_every: int) -> Path:
+    """Train one variant into `run` unless a finished run is there (resumes an unfinished one)."""
+    from benchmarks.selection import make_eval_fn
+    from mgu_policy.train import train
+
+    if (run / "summary.json").is_file() and (run / "best" / "model.safetensors").is_file():
+        done = json.loads((run / "summary.json").read_text())
+        if epochs is None or done.get("epochs") == epochs:
+            return run
+    eval_fn = make_eval_fn(selection_rollouts) if selection_rollouts > 0 else None
+    train(data, variant, run, epochs=epochs, seed=seed, device=device, eval_fn=eval_fn,
+          eval_every=eval_every)
+    return run
+
+
+def row_summary(per_seed: list[dict]) -> dict:
+    """Pool the rollouts of K training seeds of one row; mean and sd of the overall rate."""
+    pooled: dict[str, dict] = {}
+    for task in TASK_ORDER:
+        k = sum(s["tasks"][task]["k"] for s in per_seed if task in s["tasks"])
+        n = sum(s["tasks"][task]["n"] for s in per_seed if task in s["tasks"])
+        if n:
+            pooled[task] = {"k": k, "n": n, "rate": k / n, "wilson95": wilson(k, n)}
+    k = sum(v["k"] for v in pooled.values())
+    n = sum(v["n"] for v in pooled.values())
+    rates = [s["overall"]["rate"] for s in per_seed]
+    return {"tasks": pooled, "overall": {"k": k, "n": n, "rate": k / n if n else 0.0, "wilson95": wilson(k, n)},
+            "train_seeds": len(per_seed), "overall_rate_per_seed": rates,
+            "overall_mean": statistics.mean(rates) if rates else 0.0,
+            "overall_sd": statistics.stdev(rates) if len(rates) > 1 else 0.0}
+
+
+def write_table(rows: dict[str, dict], out: Path, command: str, meta: dict) -> list[Path]:
+    """Write `out`.md / .csv / .json from row summaries (variant -> row_summary)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    (out.with_suffix(".json")).write_text(json.dumps({"command": command, **meta, "rows": rows}, indent=1))
+    with open(out.with_suffix(".csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["variant", *[f"{t}_k" for t in TASK_ORDER], "n_per_task", "overall_rate",
+                    "overall_lo95", "overall_hi95", "train_seeds", "overall_sd"])
+        for v, r in rows.items():
+            n = max((r["tasks"][t]["n"] for t in r["tasks"]), default=0)
+            w.writerow([v, *[r["tasks"].get(t, {}).get("k", "") for t in TASK_ORDER], n,
+                        f"{r['overall']['rate']:.4f}", f"{r['overall']['wilson95'][0]:.4f}",
+                        f"{r['overall']['wilson95'][1]:.4f}", r.get("train_seeds", 1), f"{r.get('overall_sd', 0):.4f}"])
+    lines = [f"# Table I in simulation\n", f"Command: `{command}`\n"]
+    for key, value in meta.items():
+        lines.append(f"- {key}: {value}")
+    lines += ["", "Ours: successes k/n per task, overall % with its Wilson 95 % interval"
+              + (" and mean ± sd over training seeds." if any(r.get("train_seeds", 1) > 1 for r in rows.values()) else ".")
+              + " Paper: real-robot Table I (10 trials per task).", ""]
+    head = "| Model | " + " | ".join(t.replace("_", " ") for t in TASK_ORDER) + " | Overall (ours) | 95 % CI | Paper overall |"
+    lines += [head, "|" + "---|" * (len(TASK_ORDER) + 4)]
+    for v, r in rows.items():
+        cells = [f"{r['tasks'][t]['k']}/{r['tasks'][t]['n']}" if t in r["tasks"] else "–" for t in TASK_ORDER]
+        paper = PAPER_TABLE1.get(v)
+        paper_cells = [f" ({p}/10)" for p in paper] if paper else [""] * len(TASK_ORDER)
+        cells = [c + p for c, p in zip(cells, paper_cells)]
+        lo, hi = r["overall"]["wilson95"]
+        overall = f"{100 * r['overall']['rate']:.0f} %"
+        if r.get("train_seeds", 1) > 1:
+            overall += f" ({100 * r['overall_mean']:.0f} ± {100 * r['overall_sd']:.0f})"
+        paper_overall = f"{100 * sum(paper) / 50:.0f} %" if paper else "–"
+        lines.append(f"| {ROW_LABELS.get(v, v)} | " + " | ".join(cells)
+                     + f" | {overall} | [{100 * lo:.0f}, {100 * hi:.0f}] | {paper_overall} |")
+    lines.append("\nCells read `ours (paper)`.")
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    return [out.with_suffix(s) for s in (".md", ".csv", ".json")]
+
+
+__all__ = ["row_summary", "summarise", "train_row", "write_table"]

@@ -1,0 +1,195 @@
+"""Episode files: record one expert episode, write it atomically, keep a manifest, validate.
+
+The layout is documented in docs/dataset_format.md (ACT/ALOHA style, one HDF5 per episode).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from kitchen_sim import constants as C
+
+SCHEMA_VERSION = 1
+MANIFEST = "manifest.json"
+
+
+@dataclass
+class Episode:
+    """One recorded episode, in memory."""
+
+    task: str
+    seed: int
+    images: dict[str, np.ndarray]  # camera -> uint8 (T, H, W, 3)
+    qpos_obs: np.ndarray  # (T, 5) measured joint state
+    action: np.ndarray  # (T, 5)
+    sim_qpos: np.ndarray  # (T, nq)
+    sim_qvel: np.ndarray  # (T, nv)
+    sim_time: np.ndarray  # (T,)
+    success: bool
+    stages: dict[str, bool]
+    phases: list[str] = field(default_factory=list)
+
+
+def episode_path(task: str, seed: int) -> str:
+    return f"{task}/episode_{seed:06d}.hdf5"
+
+
+def versions() -> dict[str, str]:
+    import dm_control
+    import mujoco
+
+    from importlib.metadata import version
+
+    return {"package": version("mgu-kitchen"), "mujoco": mujoco.__version__,
+            "dm_control": getattr(dm_control, "__version__", version("dm-control")),
+            "numpy": np.__version__, "h5py": h5py.__version__}
+
+
+def sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def atomic_write_bytes(path: Path, write) -> None:
+    """Call `write(tmp_path)`, then rename the temporary file onto `path` (never half-written)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_episode(root: Path, ep: Episode) -> Path:
+    """Write `ep` under `root` atomically; returns its path."""
+    path = Path(root) / episode_path(ep.task, ep.seed)
+
+    def write(tmp: Path) -> None:
+        with h5py.File(tmp, "w") as f:
+            for cam in C.CAMERAS:
+                f.create_dataset(f"observations/images/{cam}", data=ep.images[cam],
+                                 compression="gzip", compression_opts=4, chunks=(1, *ep.images[cam].shape[1:]))
+            f["observations/qpos"] = ep.qpos_obs.astype(np.float32)
+            f["action"] = ep.action.astype(np.float32)
+            f["sim/qpos"] = ep.sim_qpos.astype(np.float64)
+            f["sim/qvel"] = ep.sim_qvel.astype(np.float64)
+            f["sim/time"] = ep.sim_time.astype(np.float64)
+            a = f.attrs
+            a["schema_version"] = SCHEMA_VERSION
+            a["task"] = ep.task
+            a["task_index"] = C.TASK_NAMES.index(ep.task)
+            a["task_names"] = json.dumps(list(C.TASK_NAMES))
+            a["seed"] = ep.seed
+            a["success"] = bool(ep.success)
+            a["stages"] = json.dumps({k: bool(v) for k, v in ep.stages.items()})
+            a["control_period"] = C.CONTROL_PERIOD
+            a["cameras"] = json.dumps(camera_specs())
+            a["action_names"] = json.dumps(list(C.ACTION_NAMES))
+            a["action_low"] = C.ACTION_LOW
+            a["action_high"] = C.ACTION_HIGH
+            a["expert_phases"] = json.dumps(ep.phases)
+            a["versions"] = json.dumps(versions())
+
+    atomic_write_bytes(path, write)
+    return path
+
+
+def camera_specs() -> dict[str, dict]:
+    return {cam: {"height": C.CAMERA_SHAPES[cam][0], "width": C.CAMERA_SHAPES[cam][1], "fovy": C.CAMERA_FOVY}
+            for cam in C.CAMERAS}
+
+
+def write_manifest(root: Path, entries: list[dict]) -> Path:
+    """Write `manifest.json` atomically; `entries` as in docs/dataset_format.md."""
+    entries = sorted(entries, key=lambda e: (C.TASK_NAMES.index(e["task"]), e["seed"]))
+    body = {"schema_version": SCHEMA_VERSION, "task_names": list(C.TASK_NAMES), "cameras": camera_specs(),
+            "action_names": list(C.ACTION_NAMES), "episodes": entries}
+    path = Path(root) / MANIFEST
+    atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(body, indent=1)))
+    return path
+
+
+def read_manifest(root: Path) -> dict:
+    path = Path(root) / MANIFEST
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is missing: {root} is not a dataset (make one with `mgu demos --out {root}`)")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path} is not valid JSON ({exc}); regenerate it with `mgu demos --out {root}`") from exc
+
+
+def check_episode(path: Path, expected: dict | None = None) -> list[str]:
+    """Problems with one episode file (empty when it is sound)."""
+    problems: list[str] = []
+    if not path.exists():
+        return ["missing"]
+    if expected and "sha256" in expected and sha256(path) != expected["sha256"]:
+        problems.append("checksum differs from the manifest (corrupted or modified)")
+    try:
+        with h5py.File(path, "r") as f:
+            length = None
+            for cam in C.CAMERAS:
+                key = f"observations/images/{cam}"
+                if key not in f:
+                    problems.append(f"no dataset {key}")
+                    continue
+                d = f[key]
+                h, w = C.CAMERA_SHAPES[cam]
+                if d.dtype != np.uint8 or d.shape[1:] != (h, w, 3):
+                    problems.append(f"{key} is {d.dtype} {d.shape}, expected uint8 (T, {h}, {w}, 3)")
+                length = d.shape[0] if length is None else length
+                d[-1]  # reads the last chunk: catches truncation
+            for key, width in (("action", 5), ("observations/qpos", 5)):
+                if key not in f:
+                    problems.append(f"no dataset {key}")
+                elif f[key].shape != (length, width) or f[key].dtype != np.float32:
+                    problems.append(f"{key} is {f[key].dtype} {f[key].shape}, expected float32 ({length}, {width})")
+            for key in ("sim/qpos", "sim/qvel", "sim/time"):
+                if key not in f or f[key].shape[0] != length:
+                    problems.append(f"{key} missing or not of length {length}")
+            if f.attrs.get("schema_version") != SCHEMA_VERSION:
+                problems.append(f"schema_version {f.attrs.get('schema_version')} != {SCHEMA_VERSION}")
+            if expected:
+                for key in ("task", "seed"):
+                    if key in expected and f.attrs.get(key) != expected[key]:
+                        problems.append(f"attribute {key}={f.attrs.get(key)!r}, manifest says {expected[key]!r}")
+                if "length" in expected and length != expected["length"]:
+                    problems.append(f"length {length}, manifest says {expected['length']}")
+            if "action" in f and not np.all(np.isfinite(f["action"][:])):
+                problems.append("action holds NaN/inf")
+    except (OSError, KeyError, ValueError) as exc:
+        problems.append(f"unreadable HDF5 ({type(exc).__name__}: {exc}); truncated or corrupted")
+    return problems
+
+
+def validate(root: Path) -> dict[str, list[str]]:
+    """Every bad file of the dataset at `root` with its problems; empty when all is sound."""
+    root = Path(root)
+    manifest = read_manifest(root)
+    bad: dict[str, list[str]] = {}
+    listed = set()
+    for entry in manifest["episodes"]:
+        listed.add(entry["file"])
+        problems = check_episode(root / entry["file"], entry)
+        if problems:
+            bad[entry["file"]] = problems
+    for path in root.rglob("*.hdf5"):
+        rel = path.relative_to(root).as_posix()
+        if rel not in listed:
+            bad[rel] = ["extra file not listed in the manifest"]
+    return bad

@@ -1,0 +1,125 @@
+"""Generate a demonstration dataset headless: a process pool of expert episodes, resumable.
+
+Seeds of task k are k * 100_000, k * 100_000 + 1, ... (all below 1,000,000, the demo range).
+An episode whose expert fails is never saved: it is recorded in `failures.json` and the next
+seed is tried. The first `per_task` successful seeds of a task form its dataset, the last
+`val_per_task` of them (by seed) the validation split. Files already present and valid are
+kept, so an interrupted run resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+from collections.abc import Iterable
+from pathlib import Path
+
+from tqdm import tqdm
+
+from kitchen_sim import constants as C
+from kitchen_sim.dataset import (
+    atomic_write_bytes, check_episode, episode_path, sha256, write_episode, write_manifest,
+)
+
+SEED_STRIDE = 100_000
+DEMO_SEED_LIMIT = 1_000_000
+FAILURES = "failures.json"
+
+
+def task_seeds(task: str, count: int, start: int = 0) -> list[int]:
+    base = C.TASK_NAMES.index(task) * SEED_STRIDE
+    return [base + start + i for i in range(count)]
+
+
+def _init_worker() -> None:
+    os.environ.setdefault("LP_NUM_THREADS", "1")
+
+
+def _run(job: tuple[str, str, int]) -> tuple[str, int, bool, dict, str | None]:
+    """Worker: record (task, seed); write the file if the expert succeeded."""
+    from kitchen_sim.recording import record_episode
+
+    root, task, seed = job
+    ep = record_episode(task, seed)
+    if not ep.success:
+        return task, seed, False, ep.stages, None
+    path = write_episode(Path(root), ep)
+    return task, seed, True, ep.stages, sha256(path)
+
+
+def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterable[str] = C.TASK_NAMES,
+             workers: int = 2, progress: bool = True) -> dict:
+    """Write (or complete) a dataset under `out`; returns a summary dict."""
+    out = Path(out)
+    tasks = list(tasks)
+    for t in tasks:
+        if t not in C.TASK_NAMES:
+            raise ValueError(f"unknown task {t!r}; valid tasks: {', '.join(C.TASK_NAMES)}")
+    if not 0 <= val_per_task < per_task:
+        raise ValueError(f"val_per_task must be in [0, per_task), got {val_per_task} with per_task={per_task}")
+    out.mkdir(parents=True, exist_ok=True)
+    failures = _load_failures(out)
+    good: dict[str, dict[int, str]] = {t: {} for t in tasks}
+    for t in tasks:  # resume: keep sound files
+        for path in sorted((out / t).glob("episode_*.hdf5")):
+            seed = int(path.stem.split("_")[1])
+            if not check_episode(path):
+                good[t][seed] = sha256(path)
+            else:
+                path.unlink()
+    ctx = mp.get_context("spawn")
+    pool = ctx.Pool(workers, initializer=_init_worker) if workers > 1 else None
+    bar = tqdm(total=per_task * len(tasks), desc="demos", unit="ep", disable=not progress)
+    bar.update(sum(min(per_task, len(g)) for g in good.values()))
+    try:
+        next_seed = {t: 0 for t in tasks}
+        while True:
+            jobs = []
+            for t in tasks:
+                missing = per_task - len(good[t])
+                while missing > 0:
+                    seed = task_seeds(t, 1, next_seed[t])[0]
+                    next_seed[t] += 1
+                    if seed >= (C.TASK_NAMES.index(t) + 1) * SEED_STRIDE:
+                        raise RuntimeError(f"{t}: the expert failed on too many seeds; see {out / FAILURES}")
+                    if seed in good[t] or str(seed) in failures.get(t, {}):
+                        continue
+                    jobs.append((str(out), t, seed))
+                    missing -= 1
+            if not jobs:
+                break
+            results = pool.imap_unordered(_run, jobs) if pool else map(_run, jobs)
+            for task, seed, ok, stages, digest in results:
+                if ok:
+                    good[task][seed] = digest
+                    bar.update(1)
+                else:
+                    failures.setdefault(task, {})[str(seed)] = stages
+                    _save_failures(out, failures)
+    finally:
+        bar.close()
+        if pool:
+            pool.close()
+            pool.join()
+    entries = []
+    for t in tasks:
+        seeds = sorted(good[t])[:per_task]
+        for extra in sorted(good[t])[per_task:]:
+            (out / episode_path(t, extra)).unlink(missing_ok=True)
+        for i, seed in enumerate(seeds):
+            split = "val" if i >= per_task - val_per_task else "train"
+            entries.append({"file": episode_path(t, seed), "sha256": good[t][seed], "task": t,
+                            "seed": seed, "split": split, "length": C.EPISODE_STEPS})
+    write_manifest(out, entries)
+    n_fail = {t: len(failures.get(t, {})) for t in tasks}
+    return {"episodes": len(entries), "failures": n_fail, "out": str(out)}
+
+
+def _load_failures(out: Path) -> dict:
+    path = out / FAILURES
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def _save_failures(out: Path, failures: dict) -> None:
+    atomic_write_bytes(out / FAILURES, lambda tmp: tmp.write_text(json.dumps(failures, indent=1)))

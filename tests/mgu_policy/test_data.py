@@ -1,0 +1,80 @@
+"""Episode files -> tensors: shapes, splits, padding, normaliser, and clear errors."""
+
+import json
+import shutil
+
+import pytest
+import torch
+
+from mgu_policy.config import MGUConfig
+from mgu_policy.data import (
+    action_stats,
+    batches,
+    check_compatible,
+    load_split,
+    read_manifest,
+    read_meta,
+)
+from tests.mgu_policy.synthetic import SMALL_SHAPES, TASKS, write_dataset
+
+
+def test_meta_comes_from_the_manifest(tiny_meta):
+    assert tiny_meta.camera_names == ("top", "side", "hand")
+    assert tiny_meta.image_shapes == SMALL_SHAPES
+    assert tiny_meta.task_names == TASKS
+    assert tiny_meta.action_dim == 5
+
+
+def test_load_split_uses_recorded_split_and_batch_format(tiny_dataset):
+    train, val = load_split(tiny_dataset, "train"), load_split(tiny_dataset, "val")
+    assert (len(train), len(val)) == (15, 5)
+    assert set(train.files).isdisjoint(val.files)
+    assert train.images["side"].shape == (15, 12, 16, 20, 3)
+    assert train.images["side"].dtype == torch.uint8
+    assert sorted(train.task.tolist()) == sorted([0, 1, 2, 3, 4] * 3)
+    batch = next(batches(train, 4, generator=torch.Generator().manual_seed(0)))
+    assert batch["images"]["top"].shape == (4, 12, 16, 16, 3)
+    assert batch["task"].dtype == torch.int64 and batch["task"].shape == (4,)
+    assert batch["action"].dtype == torch.float32 and batch["action"].shape == (4, 12, 5)
+    assert batch["mask"].dtype == torch.bool and bool(batch["mask"].all())
+
+
+def test_shorter_episodes_are_padded_and_masked(tmp_path):
+    root = write_dataset(tmp_path / "d", lengths={0: 7}, train_per_task=1, val_per_task=0)
+    data = load_split(root, "train")
+    i = data.files.index("lid_opening/episode_000000.hdf5")
+    assert data.mask[i].tolist() == [True] * 7 + [False] * 5
+    assert torch.equal(data.images["top"][i, 7:], torch.zeros(5, 16, 16, 3, dtype=torch.uint8))
+    mean, std = action_stats(data)
+    normalised = data.normalised(mean, std)
+    assert torch.equal(normalised.action[i, 7:], torch.zeros(5, 5))
+
+
+def test_normalised_train_actions_have_zero_mean_unit_std(tiny_dataset):
+    train = load_split(tiny_dataset, "train")
+    mean, std = action_stats(train)
+    actions = train.normalised(mean, std).action[train.mask]
+    torch.testing.assert_close(actions.mean(0), torch.zeros(5), atol=1e-5, rtol=0)
+    torch.testing.assert_close(actions.std(0, correction=0), torch.ones(5), atol=1e-4, rtol=0)
+
+
+def test_config_with_other_cameras_or_shapes_is_a_clear_error(tiny_meta):
+    check_compatible(tiny_meta, MGUConfig(image_shapes=SMALL_SHAPES))
+    with pytest.raises(ValueError, match="camera_names: data has .*'hand'.*config has"):
+        check_compatible(tiny_meta, MGUConfig(camera_names=("top", "side"),
+                                               image_shapes={"top": (16, 16), "side": (16, 20)}))
+    with pytest.raises(ValueError, match=r"image_shapes: data has .*\(16, 16\).*\(48, 48\)"):
+        check_compatible(tiny_meta, MGUConfig())
+
+
+def test_corrupt_file_or_manifest_is_a_clear_error(tiny_dataset, tmp_path):
+    root = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, root)
+    manifest = read_manifest(root)
+    manifest["episodes"][0]["sha256"] = "0" * 64
+    (root / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ValueError, match="sha256 differs from manifest.json"):
+        load_split(root, "train")
+    (root / "manifest.json").unlink()
+    with pytest.raises(FileNotFoundError, match="no manifest at"):
+        read_meta(root)
