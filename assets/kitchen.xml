@@ -59,17 +59,17 @@
       <geom name="pan_handle" type="box" pos="-0.1100 0 0.022" size="0.045 0.011 0.009" density="500" rgba="0.45 0.28 0.12 1" friction="1.2 0.02 0.0001"/>
       <site name="pan_handle_grip" pos="-0.1010 0 0.022" size="0.003" group="4"/>
     </body>
-    <body childclass="kitchen" name="plate" pos="0.32 -0.18 0.005">
+    <body childclass="kitchen" name="plate" pos="0.31 -0.21 0.005">
       <freejoint name="plate_free"/>
       <geom name="plate_disc" type="cylinder" size="0.065 0.005" mass="0.3" rgba="0.92 0.92 0.88 1"/>
     </body>
-    <body childclass="kitchen" name="lid_b" pos="0.32 -0.18 0.0140">
+    <body childclass="kitchen" name="lid_b" pos="0.31 -0.21 0.0140">
       <freejoint name="lid_b_free"/>
       <geom name="lid_b_disc" type="cylinder" size="0.067 0.004" mass="0.0480" rgba="0.25 0.45 0.80 1"/>
       <geom name="lid_b_knob" type="cylinder" pos="0 0 0.0165" size="0.0125 0.0125" mass="0.0120" rgba="0.15 0.15 0.15 1" friction="1.2 0.02 0.0001"/>
       <site name="lid_b_knob_top" pos="0 0 0.0290" size="0.003" group="4"/>
     </body>
-    <body childclass="kitchen" name="ball" pos="0.45 0.1 0.02">
+    <body childclass="kitchen" name="ball" pos="0.42 0.11 0.02">
       <freejoint name="ball_free"/>
       <geom name="ball_geom" type="sphere" size="0.02" mass="0.02" condim="6" friction="1 0.01 0.002" rgba="0.95 0.75 0.10 1"/>
     </body>

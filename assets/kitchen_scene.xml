@@ -25,7 +25,7 @@
 
   <keyframe>
     <!-- Arm above the counter, gripper pointing down, fingers open. Kitchen objects: as placed. -->
-    <key name="home" qpos="0 -0.6 0.9 0 1.2708 0 0.037 -0.037"
-         ctrl="0 -0.6 0.9 0 1.2708 0 0.037"/>
+    <key name="home" qpos="0 -0.179 0.3679 0 1.3819 0 0.037 -0.037"
+         ctrl="0 -0.179 0.3679 0 1.3819 0 0.037"/>
   </keyframe>
 </mujoco>

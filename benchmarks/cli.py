@@ -91,11 +91,14 @@ def cmd_eval(args) -> int:
     slim = [{k: v for k, v in r.items() if k not in ("actions", "latents")} for r in results]
     out.write_text(json.dumps({"command": _command(), "agent": spec, "summary": summary, "rollouts": slim}))
     _write_config(out.with_name(out.stem + "_config.json"), args)
-    for task, s in summary["tasks"].items():
+    lines = [f"# Evaluation of `{spec}`\n", f"Command: `{_command()}`\n",
+             f"Condition `{args.condition}`; evaluation seeds from 1,000,000 (never used for demos or tuning).\n",
+             "| task | success | rate | Wilson 95 % |", "|---|---|---|---|"]
+    for task, s in [*summary["tasks"].items(), ("overall", summary["overall"])]:
         lo, hi = s["wilson95"]
-        print(f"{task:<15} {s['k']:>3}/{s['n']:<3} [{lo:.2f}, {hi:.2f}]")
-    o = summary["overall"]
-    print(f"{'overall':<15} {o['k']:>3}/{o['n']:<3} {100 * o['rate']:.1f} %")
+        lines.append(f"| {task} | {s['k']}/{s['n']} | {100 * s['rate']:.1f} % | [{100 * lo:.1f}, {100 * hi:.1f}] |")
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines[3:]))
     return 0
 
 

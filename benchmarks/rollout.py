@@ -44,10 +44,11 @@ def run_rollout(agent, task: str, seed: int, condition: str = "none", record_fra
         action = agent.act(obs)
         actions.append(np.asarray(action, dtype=np.float64).tolist())
         tele = agent.telemetry()
-        if "gates" in tele:
-            gates.append(np.asarray(tele["gates"]).tolist())
-        if "latents" in tele:
-            latents.append({k: np.asarray(v).tolist() for k, v in tele["latents"].items()})
+        if "gate_weights" in tele:  # MGU family: (V, D) gate, per-view and fused latents
+            gates.append(np.asarray(tele["gate_weights"]).round(5).tolist())
+        if "view_latents" in tele:
+            latents.append({"views": np.asarray(tele["view_latents"]).round(5).tolist(),
+                            "fused": np.asarray(tele["fused_latent"]).round(5).tolist()})
         if record_frames:
             frames.append(obs["pixels"])
         obs, _, terminated, truncated, info = env.step(action)

@@ -33,7 +33,7 @@ CONTROL_PERIOD = 0.1  # s per control step (10 Hz)
 EPISODE_STEPS = 60
 TARGET_RAMP = 0.5  # fraction of a control period over which the joint target ramps to the action
 
-HOME_ACTION = np.array([0.0, -0.6, 0.9, 1.2708, GRIPPER_OPEN], dtype=np.float32)
+HOME_ACTION = np.array([0.0, -0.179, 0.3679, 1.3819, GRIPPER_OPEN], dtype=np.float32)
 
 TOOL_SITE = "tool"
 FINGER_PADS = ("left_finger_pad", "right_finger_pad")

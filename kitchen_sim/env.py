@@ -79,13 +79,14 @@ class KitchenEnv(gym.Env):
         self.physics = KitchenPhysics(load_model())
         self._renderer = render.CameraRenderer(self.physics.model, supersample)
         self.action_space = spaces.Box(C.ACTION_LOW, C.ACTION_HIGH, dtype=np.float32)
-        self.observation_space = spaces.Dict({
-            "pixels": spaces.Dict({cam: spaces.Box(0, 255, (*C.CAMERA_SHAPES[cam], 3), np.uint8)
-                                   for cam in C.CAMERAS}),
-            "agent_pos": spaces.Box(np.r_[C.ACTION_LOW[:4] - 0.2, 0.0].astype(np.float32),
-                                    np.r_[C.ACTION_HIGH[:4] + 0.2, 0.05].astype(np.float32),
-                                    dtype=np.float32),
-        })
+        # (key, space) pairs, not dicts: gymnasium sorts a dict's keys, the contract's order is top, side, hand
+        self.observation_space = spaces.Dict([
+            ("pixels", spaces.Dict([(cam, spaces.Box(0, 255, (*C.CAMERA_SHAPES[cam], 3), np.uint8))
+                                    for cam in C.CAMERAS])),
+            ("agent_pos", spaces.Box(np.r_[C.ACTION_LOW[:4] - 0.2, 0.0].astype(np.float32),
+                                     np.r_[C.ACTION_HIGH[:4] + 0.2, 0.05].astype(np.float32),
+                                     dtype=np.float32)),
+        ])
         self.layout: Layout | None = None
         self._tracker: StageTracker | None = None
         self._steps = 0

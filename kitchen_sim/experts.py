@@ -23,9 +23,11 @@ from kitchen_sim.tasks.base import Task
 
 TOOL_SPEED = 0.035  # m per control step (0.35 m/s) on long moves
 HOVER = 0.06  # m above the grasp point, at least, before descending
-TRAVEL_Z = 0.16  # m: empty-handed moves cross the kitchen at this tool height (above every knob)
+TRAVEL_Z = 0.14  # m: empty-handed moves cross the kitchen at this tool height (above every knob)
 RETREAT = 0.06  # m straight up after releasing
 MAX_REGRASPS = 2
+MAX_JOINT_STEP = 0.3  # rad per control step (3 rad/s), under the servos' pi rad/s limit
+MIN_JERK_PEAK = 1.875  # peak / mean speed of a min-jerk profile
 GRIP_SQUEEZE = C.GRIPPER_CLOSED  # command the closed limit; the pads stop on the object
 
 
@@ -156,6 +158,7 @@ class ScriptedExpert:
         """The action for this control step."""
         if self._segment is None and self.queue:
             wp, _ = self.queue.popleft()
+            wp.steps = max(wp.steps, self._steps_for_joint_speed(self.tool, wp.tool))
             self._segment = (self.tool.copy(), self.gripper, wp, 0)
         if self._segment is None:
             return self._action(self.tool, self.gripper)
@@ -180,6 +183,13 @@ class ScriptedExpert:
         finished, self._pending_check = self._pending_check, None
         if finished:
             self._check(finished)
+
+    @staticmethod
+    def _steps_for_joint_speed(a: np.ndarray, b: np.ndarray) -> int:
+        """Steps a min-jerk move from a to b needs so that no joint exceeds MAX_JOINT_STEP."""
+        path = np.array([kinematics.inverse_pointing_down(a + (b - a) * s) for s in np.linspace(0, 1, 21)])
+        rate = np.abs(np.diff(path, axis=0)).max() * 20  # rad per unit of path parameter
+        return math.ceil(MIN_JERK_PEAK * rate / MAX_JOINT_STEP)
 
     def _action(self, tool: np.ndarray, gripper: float) -> np.ndarray:
         q = kinematics.inverse_pointing_down(tool)

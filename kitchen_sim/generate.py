@@ -59,6 +59,8 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
     if not 0 <= val_per_task < per_task:
         raise ValueError(f"val_per_task must be in [0, per_task), got {val_per_task} with per_task={per_task}")
     out.mkdir(parents=True, exist_ok=True)
+    for stray in [*out.glob(".*.tmp"), *(p for t in tasks for p in (out / t).glob(".*.tmp"))]:
+        stray.unlink()  # left by an atomic write that was interrupted
     failures = _load_failures(out)
     good: dict[str, dict[int, str]] = {t: {} for t in tasks}
     for t in tasks:  # resume: keep sound files

@@ -21,7 +21,7 @@ PAN_YAW_RANGE = 0.15  # +- rad about the handle pointing at the robot
 LID_ON_RANGE = 0.004  # +- metres, lid offset on its pot or plate
 
 # Goal spot of lid_opening, relative to the pot: in front of it on the counter.
-LID_OPENING_GOAL_OFFSET = (0.14, -0.07)
+LID_OPENING_GOAL_OFFSET = (0.12, -0.07)
 
 
 @dataclass(frozen=True)

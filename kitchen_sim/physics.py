@@ -86,9 +86,13 @@ class KitchenPhysics:
         mujoco.mj_forward(m, d)
 
     def is_unstable(self) -> bool:
-        """True when the state holds NaN/inf or MuJoCo flagged a divergence."""
+        """True when the state holds NaN/inf or MuJoCo flagged a divergence.
+
+        MuJoCo resets the data to qpos0 when it finds a bad qpos/qvel/qacc (the state then looks
+        finite again), so its three warning counters are checked, not only the state."""
         d = self.data
-        bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+        W = mujoco.mjtWarning
+        bad = any(d.warning[w].number > 0 for w in (W.mjWARN_BADQPOS, W.mjWARN_BADQVEL, W.mjWARN_BADQACC))
         return bool(bad or not np.all(np.isfinite(d.qpos)) or not np.all(np.isfinite(d.qvel)))
 
     # ----------------------------------------------------------------- queries

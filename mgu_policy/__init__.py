@@ -19,11 +19,41 @@ One control step t, for N camera views (Section III of the paper)::
 Table I rows are named config deltas in ``variants``; ``train.train`` trains any of them;
 ``checkpoint.save`` / ``checkpoint.load`` move a policy through ``config.json`` +
 ``model.safetensors``.
+
+The package's top level imports nothing heavy: the names below are resolved on first use
+(PEP 562), so that ``mgu_policy.runtime`` and ``mgu_policy.robot`` (numpy + onnxruntime only)
+import on a robot computer that has no torch.
 """
 
-from mgu_policy.config import MGUConfig, load_config, save_config
-from mgu_policy.policy import Batch, Policy
-from mgu_policy.variants import VARIANT_NAMES, VARIANTS, build_policy, make_config
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_LAZY = {
+    "MGUConfig": "mgu_policy.config",
+    "load_config": "mgu_policy.config",
+    "save_config": "mgu_policy.config",
+    "Batch": "mgu_policy.policy",
+    "Policy": "mgu_policy.policy",
+    "VARIANTS": "mgu_policy.variants",
+    "VARIANT_NAMES": "mgu_policy.variants",
+    "build_policy": "mgu_policy.variants",
+    "make_config": "mgu_policy.variants",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'mgu_policy' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "VARIANTS",

@@ -15,6 +15,7 @@ DEFAULT_IMAGE_SHAPES = {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
 DEFAULT_TASKS = ("lid_opening", "pan_transport", "ball_transport", "lid_closing", "lid_transport")
 Fusion = Literal["mgu", "uniform", "concat"]
 MissingView = Literal["blank", "renormalise"]
+KLReduction = Literal["sum", "mean"]
 
 
 @dataclass
@@ -26,9 +27,11 @@ class MGUConfig:
     lr 0.002, batch 20, three conv + three fully connected layers per view encoder, a one-hidden-
     layer MLP gate. Choices where the paper is silent, made here and measured on 2 CPU cores:
 
-    - Encoder: conv 4x4 stride 2 padding 1 with ``encoder_channels`` (16, 32, 32), ReLU; FC
+    - Encoder: conv 4x4 stride 2 padding 1 with ``encoder_channels`` (8, 16, 32), ReLU; FC
       sizes ``encoder_fc`` (128, 64) then 2 x latent_dim. h_{t-1} joins at the first FC layer.
       Variance = softplus(raw) + ``min_variance`` (softplus is smooth and cannot overflow).
+      (16, 32, 32) channels cost 1.8x more time per step on CPU (the first layer's width
+      dominates); the narrower stack keeps a full training run within 30 min on 2 cores.
     - Gate: ``gate_hidden`` 64 ReLU units. ``uniform`` fusion uses the same MLP inputs but emits
       one logit per view, shared by all latent dimensions. ``concat`` feeds [z^1..z^N] to the GRU;
       its KL term compares each view with the equal-weight average distribution.
@@ -39,18 +42,25 @@ class MGUConfig:
       same thing the occlusion augmentation shows in training (default); ``renormalise`` also
       zeroes that view's gate weight and renormalises the others (MGU and uniform fusion only).
     - Loss: Eq. (12) is averaged (not summed) over valid steps and the batch; with AdamW this
-      is the same objective up to a constant. Reconstruction (``recon``): one decoder per view
-      mirroring its encoder (FC to the last conv grid, three 4x4 stride-2 transposed convs,
-      sigmoid) from the sampled z^n; loss ``recon_weight`` (1e3) x sum over views of the
-      per-pixel MSE on [0, 1] images, chosen so it starts at a size comparable to the action
-      terms, as the paper chose its lambdas.
-    - Training: ``epochs`` 300 (about 20 min for 160 sequences on 2 cores, see the README of
-      ``mgu_policy``), ``weight_decay`` 0.01 (AdamW default), constant lr, no grad clipping.
-    - Augmentation (training batches only): symmetric crop of 0..``crop_max_px`` px from each
-      side (drawn per sequence and view, same for every frame) then resized back; brightness
-      factor uniform in ``brightness_range`` per sequence and view; with probability
-      ``occlusion_prob`` one random view of a sequence is all zeros for the whole sequence;
-      Gaussian noise of std ``action_noise_std`` (normalised units) on the target actions.
+      is the same objective up to a constant. The KL of Eq. (11) is the true KL of the 16-D
+      diagonal Gaussians (summed over dimensions), clipped per step. Once the summed KL
+      passes alpha on a step its gradient there is zero; ``kl_reduction="mean"`` (KL divided
+      by D = 16 before clipping) is offered to test the reading that keeps the term active.
+    - Reconstruction (``recon``): one decoder per view mirroring its encoder (FC to the last
+      conv grid, three 4x4 stride-2 transposed convs, sigmoid) from the sampled z^n; loss
+      ``recon_weight`` (1e3) x sum over views of the per-pixel MSE on [0, 1] images, chosen
+      so it starts at a size comparable to the action terms, as the paper chose its lambdas.
+    - Training: ``epochs`` 300, i.e. 2400 AdamW steps on 160 sequences, chosen by the time
+      budget (a run within 30 min on a 2-core laptop): a step of 20 x 60 frames x 3 views
+      costs about 0.65 s of CPU time on one thread (augmentation included), so 300 epochs
+      take about 27 min on one free core, less on two. ``weight_decay`` 0.01 (AdamW default),
+      constant lr, no gradient clipping; the loss is checked for NaN/inf at every step.
+    - Augmentation (training batches only): symmetric crop of 0..``crop_max_px`` (3) px from
+      each side (drawn per sequence and view, same for every frame) then bilinearly resized
+      back; brightness factor uniform in ``brightness_range`` (0.8, 1.2) per sequence and view
+      (applied in 1/64 fixed-point steps); with probability ``occlusion_prob`` (0.2) one random
+      view of a sequence is all zeros for the whole sequence; Gaussian noise of std
+      ``action_noise_std`` (0.01, normalised units) on the target actions.
     """
 
     model: str = "mgu"
@@ -69,7 +79,7 @@ class MGUConfig:
     gru_hidden: int = 64
     fusion: Fusion = "mgu"
     gate_hidden: int = 64
-    encoder_channels: tuple[int, int, int] = (16, 32, 32)
+    encoder_channels: tuple[int, int, int] = (8, 16, 32)
     encoder_fc: tuple[int, int] = (128, 64)
     head_hidden: int = 64
     min_variance: float = 1e-4
@@ -82,6 +92,7 @@ class MGUConfig:
     lambda3: float = 10.0
     kl_clip: float = 1.0
     use_kl: bool = True
+    kl_reduction: KLReduction = "sum"
     recon_weight: float = 1e3
     future_offset: int = 4
 
@@ -129,6 +140,8 @@ class MGUConfig:
                f"fusion must be one of {get_args(Fusion)}, got {self.fusion!r}")
         _check(self.missing_view in get_args(MissingView),
                f"missing_view must be one of {get_args(MissingView)}, got {self.missing_view!r}")
+        _check(self.kl_reduction in get_args(KLReduction),
+               f"kl_reduction must be one of {get_args(KLReduction)}, got {self.kl_reduction!r}")
         _check(not (self.missing_view == "renormalise" and self.fusion == "concat"),
                "missing_view='renormalise' needs a gate (fusion 'mgu' or 'uniform'), got 'concat'")
         _check(len(self.encoder_channels) == 3 and min(self.encoder_channels) >= 1,
@@ -144,7 +157,8 @@ class MGUConfig:
         _check(0.0 <= self.occlusion_prob <= 1.0,
                f"occlusion_prob must be in [0, 1], got {self.occlusion_prob}")
         lo, hi = self.brightness_range
-        _check(0 < lo <= hi, f"brightness_range must be (lo, hi) with 0 < lo <= hi, got {(lo, hi)}")
+        _check(0 < lo <= hi <= 2,
+               f"brightness_range must be (lo, hi) with 0 < lo <= hi <= 2, got {(lo, hi)}")
         smallest = min(min(s) for s in self.image_shapes.values())
         _check(2 * self.crop_max_px < smallest // 2,
                f"crop_max_px must trim less than a quarter of the smallest side ({smallest}), "

@@ -68,7 +68,7 @@ class ViewEncoder(nn.Module):
         Returns:
             ``(N, fc[0])`` pre-activations still missing the h_{t-1} term.
         """
-        x = self.conv(images.contiguous(memory_format=torch.channels_last) - 0.5)
+        x = self.conv(images.contiguous(memory_format=torch.channels_last))
         return self.fc1_features(x.permute(0, 2, 3, 1).flatten(1))  # (N, h*w*C3), no copy
 
     def distribution(
@@ -97,13 +97,13 @@ class ViewDecoder(nn.Module):
             nn.ConvTranspose2d(c3, c2, KERNEL, STRIDE, PADDING),
             nn.ConvTranspose2d(c2, c1, KERNEL, STRIDE, PADDING),
             nn.ConvTranspose2d(c1, 3, KERNEL, STRIDE, PADDING),
-        ])
+        ]).to(memory_format=torch.channels_last)
         self.c3 = c3
 
     def forward(self, latent: torch.Tensor) -> torch.Tensor:
         """``(N, D)`` latents -> ``(N, 3, H, W)`` images in [0, 1]."""
         gh, gw = self.grid[-1]
-        x = F.relu(self.fc(latent)).view(-1, self.c3, gh, gw)  # (N, C3, h, w)
+        x = F.relu(self.fc(latent)).view(-1, gh, gw, self.c3).permute(0, 3, 1, 2)  # (N, C3, h, w)
         for i, (deconv, size) in enumerate(zip(self.deconvs, self.output_sizes, strict=True)):
             x = deconv(x, output_size=list(size))
             x = torch.sigmoid(x) if i == len(self.deconvs) - 1 else F.relu(x)

@@ -23,6 +23,7 @@ def alignment_kl(
     view_means: torch.Tensor,
     view_vars: torch.Tensor,
     alpha: float,
+    per_dim: bool = False,
 ) -> torch.Tensor:
     """J^KL_t of Eq. (11): min(sum_n KL(fused || view n), alpha).
 
@@ -33,11 +34,14 @@ def alignment_kl(
         fused_mean: ``(..., D)``; fused_var likewise.
         view_means: ``(..., V, D)``; view_vars likewise.
         alpha: the clipping bound.
+        per_dim: divide each KL by D before clipping (an option, not the paper's KL).
 
     Returns:
         ``(...)`` clipped KL per step.
     """
     kl = gaussian_kl(fused_mean.unsqueeze(-2), fused_var.unsqueeze(-2), view_means, view_vars)
+    if per_dim:
+        kl = kl / fused_mean.shape[-1]
     return kl.sum(dim=-1).clamp(max=alpha)
 
 

@@ -113,16 +113,15 @@ class MGUPolicy(Policy):
         ]
         task_onehot = F.one_hot(batch["task"], c.num_tasks).to(action.dtype)
         hidden = action.new_zeros(b, c.gru_hidden)
-        hiddens, kls, latents = [], [], []
+        steps = []
         for t in range(t_len):
-            s = self.step([f[:, t] for f in features], hidden, task_onehot, self.training)
-            hidden = s.hidden
-            hiddens.append(hidden)
-            kls.append(alignment_kl(s.fused_mean, s.fused_var, s.view_means, s.view_vars,
-                                    c.kl_clip))
-            latents.append(s.view_latents)
-        hiddens = torch.stack(hiddens, dim=1)  # (B, T, H)
-        kl = torch.stack(kls, dim=1)  # (B, T)
+            steps.append(self.step([f[:, t] for f in features], hidden, task_onehot,
+                                   self.training))
+            hidden = steps[-1].hidden
+        seq = Step(*(torch.stack(x, dim=1) for x in zip(*steps, strict=True)))  # (B, T, ...)
+        hiddens = seq.hidden  # (B, T, H)
+        kl = alignment_kl(seq.fused_mean, seq.fused_var, seq.view_means, seq.view_vars,
+                          c.kl_clip, per_dim=c.kl_reduction == "mean")  # (B, T)
         loss, terms = policy_loss(
             self.head_now(hiddens), self.head_future(hiddens), action, mask,
             kl if c.use_kl else None,
@@ -130,7 +129,7 @@ class MGUPolicy(Policy):
         )
         terms.setdefault("kl", masked_mean(kl.detach(), mask))
         if self.decoders is not None:
-            latents = torch.stack(latents, dim=1)  # (B, T, V, D)
+            latents = seq.view_latents  # (B, T, V, D)
             recon = sum(
                 reconstruction_loss(
                     dec(latents[:, :, i].flatten(0, 1)).view(frames[cam].shape), frames[cam], mask
@@ -173,9 +172,9 @@ class MGUPolicy(Policy):
             if frame is None:
                 x = torch.zeros(1, 3, h, w, device=device)
             else:
-                if frame.shape != (h, w, 3):
+                if frame.shape != (h, w, 3) or frame.dtype != np.uint8:
                     raise ValueError(f"camera {cam!r} image must be ({h}, {w}, 3) uint8, "
-                                     f"got {frame.shape}")
+                                     f"got {frame.dtype} {frame.shape}")
                 x = images_to_float(torch.from_numpy(np.ascontiguousarray(frame)).to(device))
                 x = x.unsqueeze(0)  # (1, 3, H, W)
             features.append(enc.features(x))

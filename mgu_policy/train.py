@@ -42,7 +42,10 @@ class TrainingDivergedError(RuntimeError):
 
 def resolve_device(device: str | torch.device) -> torch.device:
     """``torch.device`` for ``device``; a clear error when CUDA is asked for but absent."""
-    device = torch.device(device)
+    try:
+        device = torch.device(device)
+    except RuntimeError as err:
+        raise ValueError(f"device must be 'cpu' or 'cuda[:N]', got {str(device)!r}") from err
     if device.type == "cuda":
         if not torch.cuda.is_available():
             raise RuntimeError("--device cuda was asked for, but torch sees no CUDA device "
@@ -228,8 +231,8 @@ def _summary(run: dict, config: Any, variant: str, seed: int, device: torch.devi
 def _diverged(out: Path, run: dict, epoch: int, step: int, terms: dict[str, float]) -> None:
     last = f"{out / 'last'} (epoch {run['epoch']})" if run["epoch"] else "none (first epoch)"
     message = (f"loss is not finite at epoch {epoch + 1}, batch {step + 1} (terms {terms}); "
-               f"training stopped. Last good checkpoint: {last}. Try a lower lr "
-               "(--override lr=...) in a new run folder.")
+               f"training stopped. Last good checkpoint: {last}. Lower the learning rate "
+               "(config field lr) and train into a new run folder.")
     _write_json(out / "summary.json", {"status": "diverged", "message": message,
                                        "epochs": run["epoch"]})
     raise TrainingDivergedError(message)

@@ -58,7 +58,7 @@ class StageTracker:
         self.latched["grasped"] |= held
         if held and p.pos(t.target)[2] > self.start_height + LIFT_HEIGHT:
             self.latched["lifted"] = True
-        placed = t.placed(p, self.layout)
+        placed = bool(t.placed(p, self.layout))
         released = not (left or right)
         stages = dict(self.latched, placed=placed, released=released)
         success = self.latched["lifted"] and placed and released and p.at_rest(t.target)

@@ -59,15 +59,16 @@ class ACTConfig:
       per optimiser step, and builds each target a[t:t+k] with a validity mask: steps past
       the episode's end add nothing, the L1 is averaged over the valid entries. Two rather
       than more per sequence: at a fixed time budget more, smaller steps. Validation (eval
-      mode) uses the fixed steps 0, ``eval_stride``, 2 ``eval_stride``, ... of every sequence.
+      mode) uses the fixed steps 0, 10, ..., 50 (``eval_stride`` 10) of every sequence:
+      120 chunks for 20 validation episodes, the same ones every epoch, about 0.5 s.
     - Inference: temporal ensembling, a new chunk every step, w_i = exp(-m i) with
       m = ``ensemble_decay`` = 0.01 and i = 0 for the oldest prediction (ACT's choice);
       ``temporal_ensemble=False`` executes each chunk open loop, querying every k steps.
     - Optimiser: AdamW, ``weight_decay`` 1e-4 as ACT; ``lr`` 1e-4 rather than ACT's 1e-5
       since nothing is pretrained here; batch 20 sequences as the paper; constant lr.
-      ``epochs`` 450: 3600 steps (~23 min of model time on 2 cores, under 30 min with data
-      and validation), ~144 k samples, 15 visits per training frame, ACT's sim runs made
-      ~80 k samples.
+      ``epochs`` 400: 3200 steps of 40 samples (128 k samples, 13 visits per training
+      frame; ACT's sim runs drew ~80 k), ~0.4 s per step on 2 idle cores, so about 26 min
+      with validation and checkpoints.
     - Augmentation: the same kinds and amounts as the multi-view gating unit (MGU) rows
       (symmetric crop up to 3 px, brightness x U(0.8, 1.2), one view blanked with probability
       0.2, action noise std 0.01), so that the comparison isolates the model; ACT itself used
@@ -106,7 +107,7 @@ class ACTConfig:
     # loss and sampling
     kl_weight: float = 10.0
     samples_per_sequence: int = 2
-    eval_stride: int = 4
+    eval_stride: int = 10
 
     # inference
     temporal_ensemble: bool = True
@@ -115,7 +116,7 @@ class ACTConfig:
     # training
     lr: float = 1e-4
     batch_size: int = 20
-    epochs: int = 450
+    epochs: int = 400
     weight_decay: float = 1e-4
     aug_crop_max_px: int = 3
     aug_brightness_range: tuple[float, float] = (0.8, 1.2)

@@ -42,7 +42,6 @@ class ObservationTokens(nn.Module):
         self.cam_embed = nn.Parameter(torch.randn(len(config.camera_names), d) * 0.02)
         if self.task_token:
             self.task_embed = nn.Linear(config.num_tasks, d)
-            self.task_pos = nn.Parameter(torch.randn(d) * 0.02)
 
     @property
     def num_tokens(self) -> int:
@@ -61,7 +60,7 @@ class ObservationTokens(nn.Module):
         onehot = F.one_hot(task, self.config.num_tasks).float()  # (N, K)
         tokens = []
         if self.task_token:
-            tokens.append((self.task_embed(onehot) + self.task_pos).unsqueeze(1))  # (N, 1, D)
+            tokens.append(self.task_embed(onehot).unsqueeze(1))  # (N, 1, D)
         for i, cam in enumerate(self.config.camera_names):
             fmap = self.backbones[cam](images[cam])  # (N, C, h, w)
             n, _, h, w = fmap.shape

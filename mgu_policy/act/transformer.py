@@ -22,7 +22,6 @@ class ChunkTransformer(nn.Module):
         super().__init__()
         d = config.dim_model
         self.latent_proj = nn.Linear(config.latent_dim, d)
-        self.latent_pos = nn.Parameter(torch.randn(d) * 0.02)
         self.encoder = encoder_stack(config, config.n_encoder_layers)
         layer = nn.TransformerDecoderLayer(
             d, config.n_heads, config.dim_feedforward, config.dropout,
@@ -43,7 +42,7 @@ class ChunkTransformer(nn.Module):
             ``(N, chunk_size, action_dim)`` normalised actions.
         """
         n = tokens.shape[0]
-        latent = (self.latent_proj(z) + self.latent_pos).unsqueeze(1)  # (N, 1, D)
+        latent = self.latent_proj(z).unsqueeze(1)  # (N, 1, D)
         memory = self.encoder(torch.cat([latent, tokens], dim=1))  # (N, L+1, D)
         out = self.decoder(self.queries.expand(n, -1, -1), memory)  # (N, k, D)
         return self.head(out)

@@ -1,9 +1,16 @@
 """Augmentations: seeded, off when configured off, and each does what the paper says."""
 
+import pytest
 import torch
 import torch.nn.functional as F
 
-from mgu_policy.augment import AugmentParams, augment_batch, occluded_views, symmetric_crop
+from mgu_policy.augment import (
+    AugmentParams,
+    augment_batch,
+    occluded_views,
+    scale_brightness,
+    symmetric_crop,
+)
 
 ON = AugmentParams(crop_max_px=2, brightness_range=(0.8, 1.2), occlusion_prob=0.5,
                    action_noise_std=0.05)
@@ -38,15 +45,28 @@ def test_all_off_is_identity():
 
 
 def test_crop_trims_both_sides_symmetrically_then_resizes():
-    x = torch.rand(5, 3, 16, 20, 3)
-    g = torch.Generator().manual_seed(1)
+    x = torch.randint(0, 256, (5, 3, 16, 20, 3), dtype=torch.uint8)
     trims = torch.randint(0, 3, (5, 2), generator=torch.Generator().manual_seed(1)).tolist()
-    out = symmetric_crop(x, 2, g)
+    out = symmetric_crop(x, 2, torch.Generator().manual_seed(1))
+    assert out.dtype == torch.uint8 and out.shape == x.shape
     for i, (kv, kh) in enumerate(trims):
-        crop = x[i, :, kv:16 - kv, kh:20 - kh].permute(0, 3, 1, 2)
+        crop = x[i, :, kv:16 - kv, kh:20 - kh].permute(0, 3, 1, 2).float()
         expected = F.interpolate(crop, size=(16, 20), mode="bilinear", align_corners=False)
-        torch.testing.assert_close(out[i], expected.permute(0, 2, 3, 1))
+        diff = out[i].float() - expected.permute(0, 2, 3, 1)
+        assert float(diff.abs().max()) < 1.01  # uint8 kernel: within one grey level
+        if not (kv or kh):
+            assert torch.equal(out[i], x[i])
     assert any(kv or kh for kv, kh in trims)
+
+
+def test_scale_brightness_rounds_and_clips():
+    x = torch.tensor([0, 10, 100, 250], dtype=torch.uint8).view(1, 1, 1, 4, 1).expand(2, 1, 1,
+                                                                                      4, 3)
+    out = scale_brightness(x, torch.tensor([0.5, 1.2]))
+    assert out[0, 0, 0, :, 0].tolist() == [0, 5, 50, 125]
+    assert out[1, 0, 0, :, 0].tolist() == [0, 12, 120, 255]
+    with pytest.raises(ValueError, match=r"brightness factors must be in \[0, 2\]"):
+        scale_brightness(x, torch.tensor([1.0, 2.5]))
 
 
 def test_brightness_scales_each_sequence_by_one_factor_in_range():

@@ -25,6 +25,7 @@ def test_defaults_are_the_papers_values():
     ("num_tasks", 4, "task_names must list num_tasks=4"),
     ("model", "act", "model must be 'mgu'"),
     ("brightness_range", (1.2, 0.8), "brightness_range must be"),
+    ("kl_reduction", "max", "kl_reduction must be one of .* got 'max'"),
 ])
 def test_invalid_values_raise_with_rule_and_value(field, value, match):
     with pytest.raises(ValueError, match=match):

@@ -27,7 +27,7 @@ def test_first_fc_layer_is_one_linear_map_of_features_and_hidden():
     enc = ViewEncoder((16, 20), (4, 8, 8), (32, 16), hidden_dim=10, latent_dim=16,
                       min_variance=1e-4)
     images, hidden = torch.rand(3, 3, 16, 20), torch.randn(3, 10)
-    conv = enc.conv(images - 0.5).permute(0, 2, 3, 1).flatten(1)
+    conv = enc.conv(images).permute(0, 2, 3, 1).flatten(1)
     weight = torch.cat([enc.fc1_features.weight, enc.fc1_hidden.weight], dim=1)
     joint = torch.cat([conv, hidden], dim=1) @ weight.T + enc.fc1_features.bias
     split = enc.features(images) + enc.fc1_hidden(hidden)

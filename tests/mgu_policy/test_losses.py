@@ -68,3 +68,12 @@ def test_padded_steps_do_not_count():
     torch.testing.assert_close(terms["kl"], kl[0, :5].mean())
     torch.testing.assert_close(
         loss, 3e3 * terms["action"] + 3e3 * terms["future"] + 10.0 * terms["kl"])
+
+
+def test_per_dim_option_divides_the_kl_by_the_latent_size():
+    g = torch.Generator().manual_seed(4)
+    fm, vm = torch.randn(3, 16, generator=g) * 0.1, torch.randn(3, 2, 16, generator=g) * 0.1
+    fv, vv = torch.ones(3, 16), torch.ones(3, 2, 16)
+    summed = alignment_kl(fm, fv, vm, vv, alpha=100.0)
+    torch.testing.assert_close(alignment_kl(fm, fv, vm, vv, alpha=100.0, per_dim=True),
+                               summed / 16)

@@ -1,0 +1,28 @@
+"""`mgu video --checkpoint RUN --task T --seed S`: a policy rollout with its gate weights."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.agents import make_agent
+from benchmarks.rollout import run_rollout
+from benchmarks.videos import compose_frame, write_video
+
+
+def rollout_video(run: Path, task: str, seed: int, out: Path, condition: str = "none") -> Path:
+    """Roll out the checkpoint once and write the video (gate strips for MGU-family models)."""
+    agent = make_agent(f"run:{run}")
+    result = run_rollout(agent, task, seed, condition, record_frames=True)
+    frames = []
+    n = len(result["frames"])
+    name = Path(run).name
+    for t, views in enumerate(result["frames"]):
+        gates = np.asarray(result["gates"][t]) if "gates" in result else None
+        last = t == n - 1
+        verdict = (" SUCCESS" if result["success"] else " FAILURE") if last else ""
+        caption = f"{name}  {task}  seed {seed}  step {t + 1}/{n}{verdict}"
+        frames.append(compose_frame(views, caption, gates, outcome=result["success"] if last else None))
+    frames += [frames[-1]] * 5  # hold the verdict a moment
+    return write_video(frames, out)

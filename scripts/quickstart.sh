@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The main job on a small default: set up, check rendering, generate the demonstrations,
+# train the proposed model briefly, score it on the evaluation seeds, write a results table
+# and a rollout video. About 20 minutes on a 2-core laptop. Everything lands in out/quickstart/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+OUT=${OUT:-out/quickstart}
+EPOCHS=${EPOCHS:-60}
+mgu=.venv/bin/mgu
+$mgu doctor
+$mgu demos --out "$OUT/data" --per-task 36 --workers 2
+$mgu validate "$OUT/data"
+$mgu table --data "$OUT/data" --variants proposed --epochs "$EPOCHS" --rollouts 10 \
+     --runs "$OUT/runs" --cache "$OUT/rollout_cache" --out "$OUT/table1"
+$mgu video --checkpoint "$OUT/runs/proposed_seed0" --task lid_opening --seed 1000000 --out "$OUT/lid_opening.mp4"
+echo
+echo "Results table: $OUT/table1.md   Video: $OUT/lid_opening.mp4"
+echo "The full Table I (all seven rows): .venv/bin/mgu table --data $OUT/data"

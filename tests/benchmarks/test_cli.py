@@ -1,0 +1,59 @@
+"""The single `mgu` command: every subcommand of DESIGN.md exists and answers --help."""
+
+from __future__ import annotations
+
+import kitchen_sim  # noqa: F401, I001
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from benchmarks.cli import build_parser, main
+
+SUBCOMMANDS = ("doctor", "demos", "validate", "train", "eval", "table", "occlusion", "video", "plots",
+               "export", "perf")
+
+
+def _subcommands() -> dict:
+    parser = build_parser()
+    action = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    return action.choices
+
+
+def test_every_design_subcommand_exists():
+    assert set(_subcommands()) == set(SUBCOMMANDS)
+
+
+def test_top_level_help_exits_zero(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: mgu")
+    for name in SUBCOMMANDS:
+        assert name in out
+
+
+@pytest.mark.parametrize("name", SUBCOMMANDS)
+def test_subcommand_help_exits_zero(name, capsys):
+    with pytest.raises(SystemExit) as exc:
+        build_parser().parse_args([name, "--help"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.startswith(f"usage: mgu {name}")
+
+
+def test_no_subcommand_is_an_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([])
+    assert exc.value.code == 2
+
+
+def test_console_script_help():
+    script = Path(sys.executable).with_name("mgu")
+    if not script.exists():
+        pytest.skip("the mgu console script is not installed in this environment")
+    done = subprocess.run([str(script), "--help"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "usage: mgu" in done.stdout

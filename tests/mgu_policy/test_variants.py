@@ -1,0 +1,55 @@
+"""The Table I registry: names, deltas, config building and clear errors."""
+
+import pytest
+
+from mgu_policy.config import MGUConfig
+from mgu_policy.variants import VARIANT_NAMES, VARIANTS, build_policy, get_variant, make_config
+
+DESIGN_NAMES = ("proposed", "act", "concat_kl", "uniform_kl", "mgu_recon", "mgu_kl_recon",
+                "mgu_only")
+
+
+def test_registry_holds_the_seven_table_rows():
+    assert VARIANT_NAMES == DESIGN_NAMES
+
+
+@pytest.mark.parametrize("name, fusion, use_kl, recon", [
+    ("proposed", "mgu", True, False),
+    ("concat_kl", "concat", True, False),
+    ("uniform_kl", "uniform", True, False),
+    ("mgu_recon", "mgu", False, True),
+    ("mgu_kl_recon", "mgu", True, True),
+    ("mgu_only", "mgu", False, False),
+])
+def test_mgu_rows_are_the_papers_ablations(name, fusion, use_kl, recon):
+    config = make_config(name)
+    assert isinstance(config, MGUConfig)
+    assert (config.fusion, config.use_kl, config.recon) == (fusion, use_kl, recon)
+    assert VARIANTS[name].model == "mgu"
+
+
+def test_make_config_takes_inputs_from_dataset_and_overrides_last(tiny_meta):
+    config = make_config("uniform_kl", tiny_meta, epochs=3, fusion="mgu")
+    assert config.image_shapes == tiny_meta.image_shapes
+    assert config.task_names == tiny_meta.task_names
+    assert (config.epochs, config.fusion) == (3, "mgu")
+
+
+def test_unknown_variant_lists_valid_names():
+    with pytest.raises(ValueError, match="unknown variant 'mgu_plus'.*proposed, act, concat_kl"):
+        get_variant("mgu_plus")
+    with pytest.raises(ValueError, match="valid variants"):
+        make_config("MGU")
+
+
+def test_unknown_override_lists_valid_fields():
+    with pytest.raises(ValueError, match=r"MGUConfig has no fields \['learning_rate'\]"):
+        make_config("proposed", learning_rate=0.1)
+
+
+def test_build_policy_rejects_unknown_model():
+    class Other:
+        model = "diffusion"
+
+    with pytest.raises(ValueError, match="config.model must be 'mgu' or 'act'"):
+        build_policy(Other())
