@@ -79,7 +79,8 @@ class KitchenEnv(gym.Env):
         self.physics = KitchenPhysics(load_model())
         self._renderer = render.CameraRenderer(self.physics.model, supersample)
         self.action_space = spaces.Box(C.ACTION_LOW, C.ACTION_HIGH, dtype=np.float32)
-        # (key, space) pairs, not dicts: gymnasium sorts a dict's keys, the contract's order is top, side, hand
+        # (key, space) pairs, not dicts: gymnasium sorts a dict's keys; the contract's order is
+        # pixels (top, side, hand), agent_pos
         self.observation_space = spaces.Dict([
             ("pixels", spaces.Dict([(cam, spaces.Box(0, 255, (*C.CAMERA_SHAPES[cam], 3), np.uint8))
                                     for cam in C.CAMERAS])),

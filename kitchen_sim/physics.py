@@ -92,7 +92,8 @@ class KitchenPhysics:
         finite again), so its three warning counters are checked, not only the state."""
         d = self.data
         W = mujoco.mjtWarning
-        bad = any(d.warning[w].number > 0 for w in (W.mjWARN_BADQPOS, W.mjWARN_BADQVEL, W.mjWARN_BADQACC))
+        bad = any(d.warning[w].number > 0
+                  for w in (W.mjWARN_BADQPOS, W.mjWARN_BADQVEL, W.mjWARN_BADQACC))
         return bool(bad or not np.all(np.isfinite(d.qpos)) or not np.all(np.isfinite(d.qvel)))
 
     # ----------------------------------------------------------------- queries

@@ -50,6 +50,9 @@ class MGUConfig:
       conv grid, three 4x4 stride-2 transposed convs, sigmoid) from the sampled z^n; loss
       ``recon_weight`` (1e3) x sum over views of the per-pixel MSE on [0, 1] images, chosen
       so it starts at a size comparable to the action terms, as the paper chose its lambdas.
+      Only every ``recon_every``-th (4th) step is decoded: full-resolution decoding of all 60
+      frames tripled the step time on CPU; one frame in four keeps the recon rows at about
+      1.1-1.2x the time of ``proposed``.
     - Training: ``epochs`` 300, i.e. 2400 AdamW steps on 160 sequences, chosen by the time
       budget (a run within 30 min on a 2-core laptop): a step of 20 x 60 frames x 3 views
       costs about 0.65 s of CPU time on one thread (augmentation included), so 300 epochs
@@ -94,6 +97,7 @@ class MGUConfig:
     use_kl: bool = True
     kl_reduction: KLReduction = "sum"
     recon_weight: float = 1e3
+    recon_every: int = 4
     future_offset: int = 4
 
     # training
@@ -133,7 +137,7 @@ class MGUConfig:
         _check(self.task_names and len(self.task_names) == self.num_tasks,
                f"task_names must list num_tasks={self.num_tasks} names, got {self.task_names}")
         for name in ("action_dim", "latent_dim", "gru_hidden", "gate_hidden", "head_hidden",
-                     "batch_size", "future_offset"):
+                     "batch_size", "future_offset", "recon_every"):
             _check(getattr(self, name) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
         _check(self.epochs >= 0, f"epochs must be >= 0, got {self.epochs}")
         _check(self.fusion in get_args(Fusion),

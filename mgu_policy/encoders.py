@@ -103,7 +103,8 @@ class ViewDecoder(nn.Module):
     def forward(self, latent: torch.Tensor) -> torch.Tensor:
         """``(N, D)`` latents -> ``(N, 3, H, W)`` images in [0, 1]."""
         gh, gw = self.grid[-1]
-        x = F.relu(self.fc(latent)).view(-1, gh, gw, self.c3).permute(0, 3, 1, 2)  # (N, C3, h, w)
+        x = F.relu(self.fc(latent)).view(-1, gh, gw, self.c3)  # (N, h, w, C3)
+        x = x.permute(0, 3, 1, 2)  # (N, C3, h, w), channels-last memory
         for i, (deconv, size) in enumerate(zip(self.deconvs, self.output_sizes, strict=True)):
             x = deconv(x, output_size=list(size))
             x = torch.sigmoid(x) if i == len(self.deconvs) - 1 else F.relu(x)

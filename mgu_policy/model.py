@@ -129,10 +129,12 @@ class MGUPolicy(Policy):
         )
         terms.setdefault("kl", masked_mean(kl.detach(), mask))
         if self.decoders is not None:
-            latents = seq.view_latents  # (B, T, V, D)
+            every = c.recon_every
+            latents = seq.view_latents[:, ::every]  # (B, T', V, D), T' = ceil(T / every)
             recon = sum(
                 reconstruction_loss(
-                    dec(latents[:, :, i].flatten(0, 1)).view(frames[cam].shape), frames[cam], mask
+                    dec(latents[:, :, i].flatten(0, 1)).view(frames[cam][:, ::every].shape),
+                    frames[cam][:, ::every], mask[:, ::every],
                 )
                 for i, (cam, dec) in enumerate(self.decoders.items())
             )

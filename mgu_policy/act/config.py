@@ -35,8 +35,8 @@ class ACTConfig:
       camera gets its *own* residual CNN trained from scratch: four stride-2 stages with
       ``backbone_channels`` (32, 64, 128, 128), one residual block each, GroupNorm (batch
       independent, so one-frame inference matches training). Stride 16 gives 3x4 cells (3x3
-      for ``top``), 33 image tokens: stride 8 (132 tokens) made the transformer 8x slower
-      (5.6 s against 0.7 s per batch of 160 samples on 2 cores) for a map that is still 6x8.
+      for ``top``), 33 image tokens. Stride 8 (6x8 cells, 132 tokens) made the transformer
+      8x and a training step 4x slower (5.6 s against 1.4 s for 160 samples on 2 cores).
     - Task label (§V-A): the one-hot is concatenated to the features of every image cell
       before the per-camera projection to ``dim_model`` (the paper's wording), and a learned
       task token joins the encoder input as well (``task_conditioning="both"``), so attention
@@ -60,15 +60,15 @@ class ACTConfig:
       the episode's end add nothing, the L1 is averaged over the valid entries. Two rather
       than more per sequence: at a fixed time budget more, smaller steps. Validation (eval
       mode) uses the fixed steps 0, 10, ..., 50 (``eval_stride`` 10) of every sequence:
-      120 chunks for 20 validation episodes, the same ones every epoch, about 0.5 s.
+      120 chunks for 20 validation episodes, the same ones every epoch (~0.1 s).
     - Inference: temporal ensembling, a new chunk every step, w_i = exp(-m i) with
       m = ``ensemble_decay`` = 0.01 and i = 0 for the oldest prediction (ACT's choice);
       ``temporal_ensemble=False`` executes each chunk open loop, querying every k steps.
     - Optimiser: AdamW, ``weight_decay`` 1e-4 as ACT; ``lr`` 1e-4 rather than ACT's 1e-5
       since nothing is pretrained here; batch 20 sequences as the paper; constant lr.
       ``epochs`` 400: 3200 steps of 40 samples (128 k samples, 13 visits per training
-      frame; ACT's sim runs drew ~80 k), ~0.4 s per step on 2 idle cores, so about 26 min
-      with validation and checkpoints.
+      frame; ACT's sim runs drew ~80 k). On 2 idle cores a step takes ~0.40 s, validation
+      ~0.1 s and the three checkpoint writes ~0.16 s per epoch: about 24 min in all.
     - Augmentation: the same kinds and amounts as the multi-view gating unit (MGU) rows
       (symmetric crop up to 3 px, brightness x U(0.8, 1.2), one view blanked with probability
       0.2, action noise std 0.01), so that the comparison isolates the model; ACT itself used

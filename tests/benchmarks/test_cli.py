@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001
-
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from benchmarks.cli import build_parser, main
 
-SUBCOMMANDS = ("doctor", "demos", "validate", "train", "eval", "table", "occlusion", "video", "plots",
-               "export", "perf")
+SUBCOMMANDS = ("doctor", "demos", "validate", "train", "eval", "table", "occlusion", "video",
+               "plots", "export", "perf")
 
 
 def _subcommands() -> dict:

@@ -3,11 +3,10 @@ only the camera it stands in front of."""
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001
-
 import numpy as np
 import pytest
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from benchmarks.conditions import apply_condition, check_condition, condition_names
 from kitchen_sim import KitchenEnv
 from kitchen_sim import constants as C

@@ -3,12 +3,11 @@ must, and an interrupted evaluation resumes from its cache."""
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001
-
 import json
 
 import pytest
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from benchmarks import rollout
 from benchmarks.rollout import eval_seeds, evaluate
 from kitchen_sim import TASK_NAMES
@@ -22,10 +21,11 @@ def test_eval_seeds_are_disjoint_from_demo_seeds_and_shared():
 
 
 def test_outcomes_do_not_depend_on_the_worker_count(tmp_path):
-    one = evaluate("expert", ["ball_transport"], 2, workers=1, cache=tmp_path / "one", progress=False)
-    two = evaluate("expert", ["ball_transport"], 2, workers=2, cache=tmp_path / "two", progress=False)
+    task = "ball_transport"
+    one = evaluate("expert", [task], 2, workers=1, cache=tmp_path / "one", progress=False)
+    two = evaluate("expert", [task], 2, workers=2, cache=tmp_path / "two", progress=False)
     assert [r["seed"] for r in one] == [r["seed"] for r in two] == eval_seeds("ball_transport", 2)
-    for a, b in zip(one, two):
+    for a, b in zip(one, two, strict=True):
         assert a["success"] == b["success"]
         assert a["stages"] == b["stages"]
         assert a["actions"] == b["actions"]
@@ -82,7 +82,8 @@ def test_unknown_task_or_condition_is_rejected(tmp_path):
     with pytest.raises(ValueError, match="valid tasks"):
         evaluate("expert", ["make_soup"], 1, cache=tmp_path, progress=False)
     with pytest.raises(ValueError, match="valid conditions"):
-        evaluate("expert", ["ball_transport"], 1, conditions=["fog"], cache=tmp_path, progress=False)
+        evaluate("expert", ["ball_transport"], 1, conditions=["fog"], cache=tmp_path,
+                 progress=False)
     with pytest.raises(ValueError, match="agent spec"):
         from benchmarks.agents import make_agent
         make_agent("oracle")

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001
-
 import pytest
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from benchmarks.stats import summarise, wilson
 
 
@@ -26,8 +25,10 @@ def test_wilson_without_trials_is_uninformative():
 
 
 def test_summarise_counts_per_task_and_overall():
-    results = [{"task": "a", "success": True}, {"task": "a", "success": False}, {"task": "b", "success": True}]
+    results = [{"task": "a", "success": True}, {"task": "a", "success": False},
+               {"task": "b", "success": True}]
     s = summarise(results)
-    assert s["tasks"]["a"]["k"] == 1 and s["tasks"]["a"]["n"] == 2 and s["tasks"]["a"]["rate"] == 0.5
+    a = s["tasks"]["a"]
+    assert a["k"] == 1 and a["n"] == 2 and a["rate"] == 0.5
     assert s["tasks"]["a"]["wilson95"] == wilson(1, 2)
     assert s["overall"]["k"] == 2 and s["overall"]["n"] == 3

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001  (selects MUJOCO_GL before anything imports mujoco)
-
 import pytest
 
+import kitchen_sim  # noqa: F401  (selects MUJOCO_GL before any test module imports mujoco)
 from kitchen_sim.recording import get_env
 
 

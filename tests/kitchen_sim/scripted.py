@@ -2,22 +2,20 @@
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001
-
 import copy
 from collections.abc import Callable
 
 import numpy as np
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import constants as C
 from kitchen_sim import kinematics
 from kitchen_sim.env import KitchenEnv
-from kitchen_sim.experts import GRIP_SQUEEZE, ScriptedExpert
-
+from kitchen_sim.experts import ScriptedExpert
 
 
 def tool_action(tool: np.ndarray, gripper: float) -> np.ndarray:
-    """The 5-D action that puts the tool point at `tool` (fingers down) with the gripper at `gripper`."""
+    """The 5-D action: tool point at `tool` (fingers down), gripper at `gripper`."""
     return np.array([*kinematics.inverse_pointing_down(tool), gripper], dtype=np.float32)
 
 
@@ -41,12 +39,12 @@ class Episode:
 
 
 def expert_for(env: KitchenEnv, task=None) -> ScriptedExpert:
-    """A fresh expert on `env`'s current episode; `task` (a modified copy) replaces what it plans for."""
+    """A fresh expert on `env`'s current episode; `task` (a modified copy) is what it plans for."""
     return ScriptedExpert(task if task is not None else env.task, env.physics, env.layout)
 
 
 def task_copy(env: KitchenEnv, **attrs):
-    """A shallow copy of the env's task with some attributes replaced (the env's own is untouched)."""
+    """A shallow copy of the env's task with attributes replaced (the env's own is untouched)."""
     t = copy.copy(env.task)
     for k, v in attrs.items():
         setattr(t, k, v)
@@ -71,7 +69,7 @@ def run_expert(env: KitchenEnv, expert: ScriptedExpert, ep: Episode | None = Non
 
 
 def pick(env: KitchenEnv, seed: int, max_steps: int = 40) -> tuple[ScriptedExpert, Episode]:
-    """Reset and run the expert's pick phases until it has checked its grasp and planned the lift."""
+    """Reset; run the expert's pick phases until it has checked its grasp and planned the lift."""
     env.reset(seed=seed)
     expert = expert_for(env)
     ep = Episode()
@@ -80,7 +78,8 @@ def pick(env: KitchenEnv, seed: int, max_steps: int = 40) -> tuple[ScriptedExper
             return expert, ep
         ep.step(env, expert.act())
         expert.observe()
-    raise AssertionError(f"the expert did not grasp {env.task.target} in {max_steps} steps (phase {expert.phase})")
+    raise AssertionError(f"the expert did not grasp {env.task.target} in {max_steps} steps "
+                         f"(phase {expert.phase})")
 
 
 def move_tool(env: KitchenEnv, ep: Episode, start: np.ndarray, end: np.ndarray, gripper: float,

@@ -3,8 +3,6 @@ interrupted generation resumes into a sound dataset; `mgu validate` fails on a b
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001
-
 import json
 import shutil
 from pathlib import Path
@@ -13,6 +11,7 @@ import h5py
 import numpy as np
 import pytest
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import TASK_NAMES
 from kitchen_sim import constants as C
 from kitchen_sim.dataset import MANIFEST, read_manifest, validate

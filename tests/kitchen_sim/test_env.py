@@ -1,8 +1,7 @@
-"""KitchenEnv against its manual and the Gymnasium API: spaces, determinism, bad input, instability."""
+"""KitchenEnv against its manual and the Gymnasium API: spaces, determinism, bad input,
+physics instability."""
 
 from __future__ import annotations
-
-import kitchen_sim  # noqa: F401, I001
 
 import time
 import warnings
@@ -12,12 +11,13 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import TASK_NAMES, KitchenEnv, gym_id, tile_views
 from kitchen_sim import constants as C
 from kitchen_sim.tasks import STAGES, UnknownTaskError, make_task
 
 EXPECTED_SHAPES = {"top": (48, 48, 3), "side": (48, 64, 3), "hand": (48, 64, 3)}
-# check_env's advice to normalise Box actions: the contract is absolute joint targets in radians/metres.
+# check_env's advice to normalise Box actions: the contract is absolute joint targets (rad, m).
 ACCEPTED_WARNINGS = ("symmetric and normalized",)
 
 
@@ -46,7 +46,8 @@ def test_check_env_passes(task):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             check_env(env.unwrapped)
-        other = [str(w.message) for w in caught if not any(a in str(w.message) for a in ACCEPTED_WARNINGS)]
+        other = [str(w.message) for w in caught
+                 if not any(a in str(w.message) for a in ACCEPTED_WARNINGS)]
         assert other == []
     finally:
         env.close()
@@ -58,7 +59,7 @@ def test_spaces_match_the_contract(env):
     assert np.array_equal(env.action_space.high, C.ACTION_HIGH)
     pixels = env.observation_space["pixels"]
     assert list(env.observation_space.spaces) == ["pixels", "agent_pos"]
-    assert list(pixels.spaces) == ["top", "side", "hand"]  # gymnasium sorts dict keys unless told not to
+    assert list(pixels.spaces) == ["top", "side", "hand"]  # gymnasium sorts a dict's keys
     assert list(env.observation_space.sample()["pixels"]) == ["top", "side", "hand"]
     for cam, shape in EXPECTED_SHAPES.items():
         assert pixels[cam].shape == shape and pixels[cam].dtype == np.uint8
@@ -186,7 +187,7 @@ PERTURBATIONS = {
     "qvel_huge": lambda d: d.qvel.__setitem__(slice(None), 1e30),
     "qvel_nan": lambda d: d.qvel.__setitem__(0, np.nan),
     "qpos_nan": lambda d: d.qpos.__setitem__(slice(None), np.nan),
-    "qacc_warmstart_huge": lambda d: d.qfrc_applied.__setitem__(slice(None), 1e30),
+    "applied_force_huge": lambda d: d.qfrc_applied.__setitem__(slice(None), 1e30),
 }
 
 

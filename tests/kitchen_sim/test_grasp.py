@@ -3,12 +3,12 @@ without slipping, through the env's own actuation (no welds exist; see test_scen
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001
-
 import pytest
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import constants as C
-from tests.kitchen_sim.scripted import GRIP_SQUEEZE, move_tool, pick
+from kitchen_sim.experts import GRIP_SQUEEZE
+from tests.kitchen_sim.scripted import move_tool, pick
 
 # object -> a task whose target it is (the expert's pick phases grasp it there), its body, and
 # the grasped part whose height is measured (the pan hangs from its handle, so its centre sags)

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001
-
 import math
 
 import mujoco
 import numpy as np
 import pytest
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import constants as C
 from kitchen_sim import kinematics
 
@@ -27,7 +26,7 @@ def mujoco_tool(sim, q4: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World position of the `tool` site and its x axis (the finger direction) at arm angles q4."""
     model, data = sim
     mujoco.mj_resetData(model, data)
-    for name, value in zip(ARM, q4):
+    for name, value in zip(ARM, q4, strict=True):
         data.qpos[model.joint(name).qposadr[0]] = value
     mujoco.mj_kinematics(model, data)
     site = model.site(C.TOOL_SITE).id
@@ -60,7 +59,11 @@ def test_closed_form_zero_pose_matches():
     assert pitch == pytest.approx(0.0, abs=1e-9)
 
 
-@pytest.mark.parametrize("q", random_configs(8, seed=1), ids=lambda q: np.array2string(q, precision=2))
+def _qid(q: np.ndarray) -> str:
+    return np.array2string(q, precision=2)
+
+
+@pytest.mark.parametrize("q", random_configs(8, seed=1), ids=_qid)
 def test_forward_matches_mujoco_site(sim, q):
     truth, axis = mujoco_tool(sim, q)
     pos, pitch = kinematics.forward(q)
@@ -69,7 +72,7 @@ def test_forward_matches_mujoco_site(sim, q):
     assert -axis[2] == pytest.approx(math.sin(pitch), abs=1e-6)
 
 
-@pytest.mark.parametrize("q", random_configs(8, seed=2), ids=lambda q: np.array2string(q, precision=2))
+@pytest.mark.parametrize("q", random_configs(8, seed=2), ids=_qid)
 def test_inverse_of_forward_round_trips(q):
     pos, pitch = kinematics.forward(q)
     back = kinematics.inverse(pos, pitch)
@@ -77,7 +80,7 @@ def test_inverse_of_forward_round_trips(q):
 
 
 def test_inverse_puts_mujoco_tool_on_target(sim):
-    """IK solved in closed form, checked by MuJoCo: the tool site lands on the target, pointing down."""
+    """Closed-form IK checked by MuJoCo: the tool site lands on the target, pointing down."""
     rng = np.random.default_rng(3)
     for _ in range(10):
         r, angle, z = rng.uniform(0.2, 0.42), rng.uniform(-1.2, 1.2), rng.uniform(0.0, 0.2)

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001
-
 import os
 
 import mujoco
 import numpy as np
 import pytest
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import constants as C
 from kitchen_sim import render
 from kitchen_sim.scene import load_model

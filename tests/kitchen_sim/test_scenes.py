@@ -3,12 +3,11 @@ everything; the model grasps by friction only (no welds, no adhesion)."""
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001
-
 import mujoco
 import numpy as np
 import pytest
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import constants as C
 
 SCENES = {"kitchen_scene": C.SCENE_XML, "wx250s_alone": C.ROBOT_ALONE_XML}
@@ -50,7 +49,8 @@ def test_scene_steps_one_second_of_random_control_without_warnings(model):
 def test_every_element_has_a_name(model, kind):
     obj, count = NAMED[kind]
     first = 1 if kind == "body" else 0  # the world body
-    unnamed = [i for i in range(first, getattr(model, count)) if not mujoco.mj_id2name(model, obj, i)]
+    unnamed = [i for i in range(first, getattr(model, count))
+               if not mujoco.mj_id2name(model, obj, i)]
     assert unnamed == [], f"unnamed {kind} ids {unnamed}"
 
 
@@ -67,9 +67,10 @@ def test_home_keyframe_agrees_with_home_action(model):
     ctrl holds that pose."""
     key = model.key("home")
     q = {model.joint(i).name: key.qpos[model.joint(i).qposadr[0]] for i in range(8)}
-    for name, value in zip(C.ACTION_NAMES[:4], C.HOME_ACTION[:4]):
+    for name, value in zip(C.ACTION_NAMES[:4], C.HOME_ACTION[:4], strict=True):
         assert q[name] == pytest.approx(value, abs=1e-4), name
-    assert q["left_finger"] == pytest.approx(C.GRIPPER_OPEN) and q["right_finger"] == pytest.approx(-C.GRIPPER_OPEN)
+    assert q["left_finger"] == pytest.approx(C.GRIPPER_OPEN)
+    assert q["right_finger"] == pytest.approx(-C.GRIPPER_OPEN)
     assert q["forearm_roll"] == 0 and q["wrist_rotate"] == 0
     for i in range(model.nu):  # each servo's keyframe target is its joint's keyframe angle
         joint = model.joint(int(model.actuator_trnid[i, 0])).name

@@ -3,23 +3,28 @@ fooled by a lift-and-put-back, a stop before release, a release beside the goal,
 
 from __future__ import annotations
 
-import kitchen_sim  # noqa: F401, I001
-
 import functools
 
 import mujoco
 import numpy as np
 import pytest
 
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import TASK_NAMES
 from kitchen_sim import constants as C
 from kitchen_sim.dimensions import PAN
+from kitchen_sim.experts import GRIP_SQUEEZE
 from kitchen_sim.generate import task_seeds
 from kitchen_sim.recording import record_episode
 from kitchen_sim.tasks import STAGES, lid_closing, lid_opening
 from kitchen_sim.tasks.geometry import LID_REST_Z, SINK_CENTER, SINK_HALF
 from tests.kitchen_sim.scripted import (
-    GRIP_SQUEEZE, Episode, expert_for, move_tool, pick, run_expert, task_copy,
+    Episode,
+    expert_for,
+    move_tool,
+    pick,
+    run_expert,
+    task_copy,
 )
 
 SEEDS = {t: task_seeds(t, 3) for t in TASK_NAMES}
@@ -102,7 +107,7 @@ def _beside(task: str):
     """A goal just outside the real one, as the expert sees it (the env's task is untouched)."""
     def shifted(physics, layout, _orig=None):
         goal = _orig(physics, layout)
-        if task == "lid_opening":  # 1 cm beyond the goal radius, toward the plate (+x is near the reach)
+        if task == "lid_opening":  # 1 cm beyond the goal radius, toward the plate (+x: reach limit)
             return goal + [0, -(lid_opening.GOAL_RADIUS + 0.01), 0]
         if task == "lid_closing":  # off-centre on the pan's rim, twice the tolerance
             return goal + [2 * lid_closing.CENTRE_TOLERANCE, 0, 0]
@@ -111,7 +116,8 @@ def _beside(task: str):
         if task == "lid_transport":  # on the counter, just in front of the sink
             return np.array([SINK_CENTER[0] + SINK_HALF[0] + 0.08, SINK_CENTER[1], LID_REST_Z])
         if task == "pan_transport":  # on the counter, its rim 2 cm in front of the sink
-            return np.array([SINK_CENTER[0] + SINK_HALF[0] + PAN["radius"] + 0.02, SINK_CENTER[1], 0.0])
+            x = SINK_CENTER[0] + SINK_HALF[0] + PAN["radius"] + 0.02
+            return np.array([x, SINK_CENTER[1], 0.0])
         raise AssertionError(task)
     return shifted
 
@@ -127,7 +133,7 @@ def test_release_just_outside_the_goal_is_not_success(task_env, task):
     intended = fake.goal_position(p, env.layout)
     assert np.linalg.norm(p.pos(target)[:2] - intended[:2]) < 0.03, "the expert put it where told"
     xy = p.pos(target)[:2]
-    if task in ("lid_transport", "pan_transport"):  # the goal is the sink: its distance to the basin
+    if task in ("lid_transport", "pan_transport"):  # the goal is the sink: distance to the basin
         miss = np.linalg.norm(np.maximum(np.abs(xy - SINK_CENTER) - SINK_HALF, 0))
     else:
         miss = np.linalg.norm(xy - env.task.goal_position(p, env.layout)[:2])
@@ -188,7 +194,8 @@ def test_placed_predicate_has_a_sharp_boundary(task_env, task):
     goal = t.goal_position(env.physics, env.layout).copy()
     inside, outside = BOUNDARY[task]
     cases = {"at goal": (goal, 0.0, True), "inside": (goal + [inside, 0, 0], 0.0, True),
-             "outside": (goal + [outside, 0, 0], 0.0, False), "hovering": (goal + [0, 0, 0.05], 0.0, False)}
+             "outside": (goal + [outside, 0, 0], 0.0, False),
+             "hovering": (goal + [0, 0, 0.05], 0.0, False)}
     if target.startswith("lid") and task != "lid_transport":
         cases["tilted"] = (goal, 0.3, False)
     got = {}
