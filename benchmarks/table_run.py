@@ -24,7 +24,8 @@ def run_table(args, command: str) -> int:
         for seed in range(args.train_seeds):
             run = run_dir(args.runs, variant, seed)
             t = time.perf_counter()
-            train_row(args.data, variant, run, args.epochs, seed, args.device, args.selection_rollouts,
+            epochs = args.act_epochs or args.epochs if variant == "act" else args.epochs
+            train_row(args.data, variant, run, epochs, seed, args.device, args.selection_rollouts,
                       args.eval_every)
             t_train = time.perf_counter() - t
             t = time.perf_counter()
@@ -33,7 +34,8 @@ def run_table(args, command: str) -> int:
             per_seed.append(summarise(results))
         rows[variant] = row_summary(per_seed)
         meta = {"rollouts_per_task": args.rollouts, "train_seeds": args.train_seeds,
-                "epochs": args.epochs or "variant default", "machine": machine().get("cpu_model", "?"),
+                "epochs": args.epochs or "variant default",
+                "act_epochs": args.act_epochs or args.epochs or "variant default", "machine": machine().get("cpu_model", "?"),
                 "wall_clock_s": round(time.perf_counter() - started), "timings_s": timings}
         write_table(rows, Path(args.out), command, meta)  # after every row: partial results survive
     print(Path(args.out).with_suffix(".md").read_text())

@@ -58,7 +58,7 @@ class ScriptedExpert:
         self.gripper = float(physics.arm_state()[4])
         self.regrasps = 0
         self.phase = "start"
-        self.queue: deque[tuple[Waypoint, int]] = deque()
+        self.queue: deque[Waypoint] = deque()
         self._segment: tuple[np.ndarray, float, Waypoint, int] | None = None
         self._pending_check: str | None = None
         self._plan_pick()
@@ -121,7 +121,7 @@ class ScriptedExpert:
     def _push(self, *waypoints: Waypoint) -> None:
         for wp in waypoints:
             if wp.steps > 0:
-                self.queue.append((wp, wp.steps))
+                self.queue.append(wp)
 
     # ------------------------------------------------------------------ closed-loop checks
     def _held(self) -> bool:
@@ -157,7 +157,7 @@ class ScriptedExpert:
     def act(self) -> np.ndarray:
         """The action for this control step."""
         if self._segment is None and self.queue:
-            wp, _ = self.queue.popleft()
+            wp = self.queue.popleft()
             wp.steps = max(wp.steps, self._steps_for_joint_speed(self.tool, wp.tool))
             self._segment = (self.tool.copy(), self.gripper, wp, 0)
         if self._segment is None:

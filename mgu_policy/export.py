@@ -48,7 +48,6 @@ that the two copies agree.
 from __future__ import annotations
 
 import copy
-import hashlib
 import json
 import os
 import shutil
@@ -63,6 +62,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from mgu_policy import checkpoint
+from mgu_policy.runtime import file_sha256
 
 FORMAT = "mgu-kitchen-export"
 FORMAT_VERSION = 1
@@ -106,14 +106,6 @@ GRIPPER_PRESSURE = 0.5  # Interbotix set_pressure fraction (BridgeData's value)
 # Real-arm motion profile per command (Interbotix set_joint_positions, blocking=False).
 MOVING_TIME = 2 * CONTROL_PERIOD  # s: a smooth profile that a new command interrupts
 ACCEL_TIME = CONTROL_PERIOD  # s: moving_time / 2, a triangular velocity profile
-
-
-def _file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 # ---------------------------------------------------------------- export graphs
@@ -502,7 +494,7 @@ def export(checkpoint_dir: str | os.PathLike, out_dir: str | os.PathLike,
         manifest = deploy_manifest(policy, ops)
         manifest["onnx"]["parity_max_abs"] = worst
         (tmp / DEPLOY_FILE).write_text(json.dumps(manifest, indent=2) + "\n")
-        lines = [f"{_file_sha256(tmp / name)}  {name}\n" for name in sorted(EXPORT_FILES)]
+        lines = [f"{file_sha256(tmp / name)}  {name}\n" for name in sorted(EXPORT_FILES)]
         (tmp / CHECKSUM_FILE).write_text("".join(lines))
         os.chmod(tmp, 0o755)
         if out_dir.exists():

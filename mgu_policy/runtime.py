@@ -45,7 +45,8 @@ class NonFiniteOutputError(RuntimeError):
     """The graph produced NaN or infinity; nothing was returned and the state was kept."""
 
 
-def _sha256(path: Path) -> str:
+def file_sha256(path: Path) -> str:
+    """Hex sha256 of a file, read in 1 MiB blocks."""
     digest = hashlib.sha256()
     with open(path, "rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
@@ -83,7 +84,7 @@ def verify_export(export_dir: str | os.PathLike) -> dict[str, Any]:
         path = root / name
         if not path.is_file():
             raise ExportError(f"{name} is missing from {root}; {fix}")
-        actual = _sha256(path)
+        actual = file_sha256(path)
         if actual != digest:
             raise ExportError(f"{name} in {root} fails its checksum (expected {digest[:12]}..., "
                               f"got {actual[:12]}...): the file was modified or damaged; {fix}")

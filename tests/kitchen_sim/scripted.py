@@ -74,7 +74,7 @@ def pick(env: KitchenEnv, seed: int, max_steps: int = 40) -> tuple[ScriptedExper
     expert = expert_for(env)
     ep = Episode()
     while len(ep.infos) < max_steps:
-        if expert.queue and expert.queue[0][0].name == "lift" and expert._segment is None:
+        if expert.queue and expert.queue[0].name == "lift" and expert._segment is None:
             return expert, ep
         ep.step(env, expert.act())
         expert.observe()

@@ -153,7 +153,7 @@ def test_holding_it_at_the_goal_is_not_success(task_env, task):
 
     def plan_without_release():
         plan()
-        kept = [(wp, n) for wp, n in expert.queue if wp.name not in ("release", "retreat")]
+        kept = [wp for wp in expert.queue if wp.name not in ("release", "retreat")]
         expert.queue.clear()
         expert.queue.extend(kept)
 
