@@ -90,7 +90,8 @@ def objects() -> list[str]:
                                    PAN_DENSITY)]
     out += [f'  <geom name="pan_handle" type="box" pos="{-(PAN["radius"] + hx):.4f} 0 {PAN["handle_z"]}" '
             f'size="{hx} {hy} {hz}" density="{PAN_DENSITY}" rgba="0.45 0.28 0.12 1" friction="1.2 0.02 0.0001"/>',
-            f'  <site name="pan_handle_grip" pos="{-(PAN["radius"] + hx * 0.8):.4f} 0 {PAN["handle_z"]}" size="0.003" group="4"/>',
+            f'  <site name="pan_handle_grip" pos="{-(PAN["radius"] + hx * 0.8):.4f} 0 {PAN["handle_z"]}" '
+            'size="0.003" group="4"/>',
             "</body>"]
     # Plate with lid B on it.
     qx, qy = PLATE["pos"]

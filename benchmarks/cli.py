@@ -9,7 +9,9 @@ import sys
 import time
 from pathlib import Path
 
-from kitchen_sim import render  # noqa: F401, I001  (chooses MUJOCO_GL before anything imports mujoco)
+from kitchen_sim import render  # noqa: F401  (chooses MUJOCO_GL before anything imports mujoco)
+
+# isort: split
 
 from kitchen_sim import constants as C
 
@@ -256,6 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("perf", help="speed figures (simulator, rendering, policies) to JSON")
     s.add_argument("--out", type=Path, default=Path("benchmarks/results/perf.json"))
     s.add_argument("--what", nargs="+", default=["env", "policy"], choices=["env", "policy", "demos"])
+    s.add_argument("--export", nargs="+", type=Path, default=[], help="export folders: time the torch-free runtime")
     s.set_defaults(func=cmd_perf)
     return p
 

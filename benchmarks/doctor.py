@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import time
 
-from kitchen_sim import render  # noqa: I001  (chooses MUJOCO_GL first)
+from kitchen_sim import render  # chooses MUJOCO_GL first
+
+# isort: split
 
 import mujoco
 

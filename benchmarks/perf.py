@@ -54,6 +54,33 @@ def policy_figures() -> dict:
     return out
 
 
+def runtime_figures(export_dirs: list[Path]) -> dict:
+    """Per-step latency of the torch-free runtime (one onnxruntime thread) for each export."""
+    import numpy as np
+
+    from mgu_policy.runtime import PolicyRuntime
+
+    out = {}
+    for export_dir in export_dirs:
+        runtime = PolicyRuntime(export_dir, threads=1)
+        deploy = runtime.deploy
+        images = {c["name"]: np.zeros((c["height"], c["width"], 3), np.uint8) for c in deploy["cameras"]}
+        task = deploy["tasks"][0]
+        runtime.reset()
+        for _ in range(5):
+            runtime.step(images, task)
+        lat = []
+        for _ in range(200):
+            if len(lat) % 60 == 0:
+                runtime.reset()
+            t = time.perf_counter()
+            runtime.step(images, task)
+            lat.append((time.perf_counter() - t) * 1e3)
+        out[Path(export_dir).name] = {"step_ms_median_1_thread": round(float(np.median(lat)), 3),
+                                      "step_ms_p95": round(float(np.percentile(lat, 95)), 3)}
+    return out
+
+
 def demo_figures(per_task: int = 36, workers: int = 2) -> dict:
     """Wall-clock time to generate the full demonstration set from scratch."""
     import tempfile
@@ -90,6 +117,8 @@ def run_perf(args) -> int:
         result["demos"] = demo_figures()
     if "policy" in args.what:
         result["policy"] = policy_figures()
+    if args.export:
+        result["runtime"] = runtime_figures(args.export)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.exists():  # keep figures measured by other `--what` runs

@@ -6,7 +6,9 @@ import os
 import platform
 import time
 
-from kitchen_sim import render  # noqa: F401, I001
+from kitchen_sim import render  # noqa: F401  (chooses MUJOCO_GL first)
+
+# isort: split
 
 import mujoco
 import numpy as np

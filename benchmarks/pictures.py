@@ -8,7 +8,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from kitchen_sim import render  # noqa: I001
+from kitchen_sim import render  # chooses MUJOCO_GL first
+
+# isort: split
 
 import imageio.v2 as imageio
 import numpy as np

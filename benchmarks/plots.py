@@ -57,7 +57,7 @@ def fig5(results: dict[str, dict], path: Path, task: str) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(results), figsize=(4 * len(results), 4), squeeze=False)
-    for ax, (variant, result) in zip(axes[0], results.items()):
+    for ax, (variant, result) in zip(axes[0], results.items(), strict=True):
         views = np.asarray([s["views"] for s in result["latents"]])[5:-10]  # (T, V, D), as the paper
         fused = np.asarray([s["fused"] for s in result["latents"]])[5:-10]  # (T, D)
         stacked = np.concatenate([views.reshape(-1, views.shape[-1]), fused])

@@ -57,19 +57,21 @@ def write_table(rows: dict[str, dict], out: Path, command: str, meta: dict) -> l
             w.writerow([v, *[r["tasks"].get(t, {}).get("k", "") for t in TASK_ORDER], n,
                         f"{r['overall']['rate']:.4f}", f"{r['overall']['wilson95'][0]:.4f}",
                         f"{r['overall']['wilson95'][1]:.4f}", r.get("train_seeds", 1), f"{r.get('overall_sd', 0):.4f}"])
-    lines = [f"# Table I in simulation\n", f"Command: `{command}`\n"]
+    lines = ["# Table I in simulation\n", f"Command: `{command}`\n"]
     for key, value in meta.items():
         lines.append(f"- {key}: {value}")
+    several_seeds = any(r.get("train_seeds", 1) > 1 for r in rows.values())
     lines += ["", "Ours: successes k/n per task, overall % with its Wilson 95 % interval"
-              + (" and mean ± sd over training seeds." if any(r.get("train_seeds", 1) > 1 for r in rows.values()) else ".")
+              + (" and mean ± sd over training seeds." if several_seeds else ".")
               + " Paper: real-robot Table I (10 trials per task).", ""]
-    head = "| Model | " + " | ".join(t.replace("_", " ") for t in TASK_ORDER) + " | Overall (ours) | 95 % CI | Paper overall |"
+    head = ("| Model | " + " | ".join(t.replace("_", " ") for t in TASK_ORDER)
+            + " | Overall (ours) | 95 % CI | Paper overall |")
     lines += [head, "|" + "---|" * (len(TASK_ORDER) + 4)]
     for v, r in rows.items():
         cells = [f"{r['tasks'][t]['k']}/{r['tasks'][t]['n']}" if t in r["tasks"] else "–" for t in TASK_ORDER]
         paper = PAPER_TABLE1.get(v)
         paper_cells = [f" ({p}/10)" for p in paper] if paper else [""] * len(TASK_ORDER)
-        cells = [c + p for c, p in zip(cells, paper_cells)]
+        cells = [c + p for c, p in zip(cells, paper_cells, strict=True)]
         lo, hi = r["overall"]["wilson95"]
         overall = f"{100 * r['overall']['rate']:.0f} %"
         if r.get("train_seeds", 1) > 1:

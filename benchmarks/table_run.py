@@ -35,7 +35,8 @@ def run_table(args, command: str) -> int:
         rows[variant] = row_summary(per_seed)
         meta = {"rollouts_per_task": args.rollouts, "train_seeds": args.train_seeds,
                 "epochs": args.epochs or "variant default",
-                "act_epochs": args.act_epochs or args.epochs or "variant default", "machine": machine().get("cpu_model", "?"),
+                "act_epochs": args.act_epochs or args.epochs or "variant default",
+                "machine": machine().get("cpu_model", "?"),
                 "wall_clock_s": round(time.perf_counter() - started), "timings_s": timings}
         write_table(rows, Path(args.out), command, meta)  # after every row: partial results survive
     print(Path(args.out).with_suffix(".md").read_text())

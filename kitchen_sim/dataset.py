@@ -43,10 +43,10 @@ def episode_path(task: str, seed: int) -> str:
 
 
 def versions() -> dict[str, str]:
+    from importlib.metadata import version
+
     import dm_control
     import mujoco
-
-    from importlib.metadata import version
 
     return {"package": version("mgu-kitchen"), "mujoco": mujoco.__version__,
             "dm_control": getattr(dm_control, "__version__", version("dm-control")),

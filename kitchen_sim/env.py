@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from kitchen_sim import render  # noqa: I001  (chooses MUJOCO_GL before mujoco is imported)
+from kitchen_sim import render  # chooses MUJOCO_GL before mujoco is imported
+
+# isort: split
 
 import gymnasium as gym
 import numpy as np

@@ -19,7 +19,12 @@ from tqdm import tqdm
 
 from kitchen_sim import constants as C
 from kitchen_sim.dataset import (
-    atomic_write_bytes, check_episode, episode_path, sha256, write_episode, write_manifest,
+    atomic_write_bytes,
+    check_episode,
+    episode_path,
+    sha256,
+    write_episode,
+    write_manifest,
 )
 
 SEED_STRIDE = 100_000
