@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The commands that produced results/ (after `mgu demos --out data/kitchen` and the `mgu table`
+# command written at the top of results/table1.md). Each step reuses cached rollouts.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+mgu=.venv/bin/mgu
+RUNS=${RUNS:-runs/table1}
+time_it() { local t=$SECONDS; "$@"; echo "[$(( SECONDS - t )) s] $*" | tee -a results/timings.log; }
+
+time_it $mgu eval --expert --rollouts 100 --workers 2 --out results/expert_quality.json
+time_it $mgu occlusion --runs "$RUNS" --rollouts 2 --workers 2 --out results/occlusion
+time_it $mgu plots --runs "$RUNS" --task lid_opening --seed 1000000 --out results/figures
+for task in lid_opening pan_transport ball_transport lid_closing lid_transport; do
+  seed=$(.venv/bin/python -c "from benchmarks.rollout import eval_seeds; print(eval_seeds('$task', 1)[0])")
+  time_it $mgu video --checkpoint "$RUNS/proposed_seed0" --task "$task" --seed "$seed" \
+      --out "results/videos/proposed_$task.mp4"
+done
+for variant in proposed act; do
+  rm -rf "runs/export/$variant"
+  time_it $mgu export --checkpoint "$RUNS/${variant}_seed0" --out "runs/export/$variant"
+done
+time_it $mgu eval --exported runs/export/proposed --rollouts 20 --workers 2 --out results/exported_proposed.json
+time_it $mgu perf --what env policy demos --export runs/export/proposed runs/export/act \
+    --out benchmarks/results/perf.json

@@ -1,0 +1,44 @@
+"""`mgu table`: an interrupted or repeated run reuses finished trainings and cached rollouts."""
+
+import argparse
+import json
+
+import pytest
+
+from benchmarks import rollout
+from benchmarks.table_run import run_table
+from kitchen_sim.generate import generate
+
+
+@pytest.fixture(scope="module")
+def small_dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("table_data") / "data"
+    generate(root, per_task=2, val_per_task=1, workers=1, progress=False)
+    return root
+
+
+def _args(tmp_path, data):
+    return argparse.Namespace(
+        data=data, out=tmp_path / "results" / "table1", runs=tmp_path / "runs", variants=["mgu_only"],
+        rollouts=1, train_seeds=1, epochs=1, act_epochs=None, selection_rollouts=0, eval_every=1,
+        workers=1, device="cpu", cache=tmp_path / "cache")
+
+
+def test_table_rerun_redoes_no_training_and_no_rollout(tmp_path, small_dataset, monkeypatch):
+    args = _args(tmp_path, small_dataset)
+    assert run_table(args, "mgu table (test)") == 0
+    first = json.loads(args.out.with_suffix(".json").read_text())["rows"]
+    assert first["mgu_only"]["overall"]["n"] == 5
+
+    def must_not_run(*a, **k):
+        raise AssertionError("redone work")
+
+    import mgu_policy.train
+
+    monkeypatch.setattr(mgu_policy.train, "train", must_not_run)
+    monkeypatch.setattr(rollout, "_job", must_not_run)
+    assert run_table(args, "mgu table (test)") == 0
+    again = json.loads(args.out.with_suffix(".json").read_text())["rows"]
+    assert again == first
+    md = args.out.with_suffix(".md").read_text()
+    assert "MGU only" in md and "(5/10)" in md  # the paper's cell beside ours
