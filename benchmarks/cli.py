@@ -90,7 +90,7 @@ def cmd_eval(args) -> int:
     summary = summarise(results)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    slim = [{k: v for k, v in r.items() if k not in ("actions", "latents")} for r in results]
+    slim = [{k: v for k, v in r.items() if k not in ("actions", "latents", "gates")} for r in results]
     out.write_text(json.dumps({"command": _command(), "agent": spec, "summary": summary, "rollouts": slim}))
     _write_config(out.with_name(out.stem + "_config.json"), args)
     lines = [f"# Evaluation of `{spec}`\n", f"Command: `{_command()}`\n",
