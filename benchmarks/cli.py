@@ -115,15 +115,23 @@ def _agent_spec(args) -> str:
     return "expert" if args.expert else "random"
 
 
+def _beside(out: Path, label: str) -> Path:
+    """`results/table1` -> `results/table1_<label>.json`: where a command's arguments go."""
+    out = Path(out)
+    return out.with_name(f"{out.stem if out.suffix else out.name}_{label}.json")
+
+
 def cmd_table(args) -> int:
     from benchmarks.table_run import run_table
 
+    _write_config(_beside(args.out, "config"), args)
     return run_table(args, _command())
 
 
 def cmd_occlusion(args) -> int:
     from benchmarks.occlusion import run_occlusion
 
+    _write_config(_beside(args.out, "config"), args)
     return run_occlusion(args, _command())
 
 
@@ -138,6 +146,7 @@ def cmd_video(args) -> int:
         from benchmarks.rollout_video import rollout_video
 
         path = rollout_video(args.checkpoint, args.task, args.seed, args.out, condition=args.condition)
+    _write_config(_beside(args.out, "config"), args)
     print(f"wrote {path}")
     return 0
 
@@ -145,6 +154,7 @@ def cmd_video(args) -> int:
 def cmd_plots(args) -> int:
     from benchmarks.plots import run_plots
 
+    _write_config(Path(args.out) / "plots_config.json", args)
     return run_plots(args)
 
 
@@ -153,6 +163,7 @@ def cmd_export(args) -> int:
     from mgu_policy.export import export
 
     out = export(checkpoint_dir(Path(args.checkpoint)), args.out)
+    _write_config(_beside(args.out, "export_config"), args)  # beside: the export folder is checksummed
     print(f"wrote {out}")
     return 0
 
@@ -160,6 +171,7 @@ def cmd_export(args) -> int:
 def cmd_perf(args) -> int:
     from benchmarks.perf import run_perf
 
+    _write_config(_beside(args.out, "config"), args)
     return run_perf(args)
 
 
