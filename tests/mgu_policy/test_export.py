@@ -12,7 +12,8 @@ import torch
 
 from mgu_policy import checkpoint
 from mgu_policy import export as export_module
-from mgu_policy.export import FORBIDDEN_OPS, MatmulGRUCell, export
+from mgu_policy.export import FORBIDDEN_OPS, export
+from mgu_policy.onnx_graphs import MatmulGRUCell
 from tests.mgu_policy.export_helpers import SMALL_MGU, make_export
 
 
