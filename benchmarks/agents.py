@@ -115,10 +115,24 @@ def checkpoint_dir(run: Path) -> Path:
                             "and model.safetensors (train one with `mgu train`)")
 
 
+def simulator_fingerprint() -> str:
+    """A hash of the simulator's code and assets: a rollout's outcome depends on them too."""
+    import kitchen_sim
+
+    root = Path(kitchen_sim.__file__).resolve().parent
+    digest = hashlib.sha256()
+    for p in sorted([*root.rglob("*.py"), *(root.parent / "assets").glob("*.xml")]):
+        digest.update(p.name.encode())
+        digest.update(p.read_bytes())
+    return digest.hexdigest()
+
+
 def agent_fingerprint(spec: str) -> str:
-    """A short hash of what the agent is (its weights for checkpoints/exports), for caching."""
+    """A short hash of what the agent is (its weights for checkpoints/exports) and of the
+    simulator it runs in, for caching rollouts."""
     kind, _, path = spec.partition(":")
     digest = hashlib.sha256(kind.encode())
+    digest.update(simulator_fingerprint().encode())
     if path:
         root = checkpoint_dir(Path(path)) if kind == "run" else Path(path)
         files = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in (".json", ".safetensors", ".onnx")
