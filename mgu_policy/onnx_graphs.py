@@ -7,6 +7,7 @@ whose ``linear_before_reset`` attribute exporters have got wrong (see :mod:`mgu_
 from __future__ import annotations
 
 import copy
+from typing import Any
 
 import torch
 import torch.nn.functional as F
@@ -90,3 +91,25 @@ class ACTChunkGraph(nn.Module):
         task = inputs[v].unsqueeze(0).argmax(dim=-1)  # the runtime always feeds a one-hot
         chunk = p.predict_chunk(images, task)[0]  # (k, A) normalised
         return chunk * p.action_std + p.action_mean
+
+
+def io_spec(config: Any) -> tuple[list[dict], list[dict]]:
+    """Names, dtypes and shapes of the graph's inputs and outputs."""
+    inputs = [{"name": cam, "dtype": "uint8", "shape": [*config.image_shapes[cam], 3]}
+              for cam in config.camera_names]
+    inputs.append({"name": "task", "dtype": "float32", "shape": [config.num_tasks]})
+    if config.model == "mgu":
+        inputs.append({"name": "h", "dtype": "float32", "shape": [config.gru_hidden]})
+        if config.missing_view == "renormalise":
+            inputs.append({"name": "present", "dtype": "bool",
+                           "shape": [len(config.camera_names)]})
+        outputs = [
+            {"name": "command", "dtype": "float32", "shape": [config.action_dim]},
+            {"name": "h_next", "dtype": "float32", "shape": [config.gru_hidden]},
+            {"name": "gate_weights", "dtype": "float32",
+             "shape": [len(config.camera_names), config.latent_dim]},
+        ]
+    else:
+        outputs = [{"name": "chunk", "dtype": "float32",
+                    "shape": [config.chunk_size, config.action_dim]}]
+    return inputs, outputs

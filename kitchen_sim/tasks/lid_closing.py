@@ -7,20 +7,16 @@ import numpy as np
 from kitchen_sim.dimensions import LID
 from kitchen_sim.layout import Layout
 from kitchen_sim.physics import KitchenPhysics
-from kitchen_sim.tasks._lid import knob_grasp_point, lid_flat
-from kitchen_sim.tasks.base import Task
+from kitchen_sim.tasks._lid import LidTask, lid_flat
 from kitchen_sim.tasks.geometry import PAN_RIM_Z, planar_distance
 
 CENTRE_TOLERANCE = 0.015  # m between the lid's and the pan's centres
 HEIGHT_TOLERANCE = 0.006  # m around resting on the rim
 
 
-class LidClosing(Task):
+class LidClosing(LidTask):
     name = "lid_closing"
     target = "lid_b"
-
-    def grasp_point(self, physics: KitchenPhysics) -> np.ndarray:
-        return knob_grasp_point(physics, self.target)
 
     def goal_position(self, physics: KitchenPhysics, layout: Layout) -> np.ndarray:
         pan = physics.pos("pan")

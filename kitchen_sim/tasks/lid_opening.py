@@ -6,20 +6,16 @@ import numpy as np
 
 from kitchen_sim.layout import Layout
 from kitchen_sim.physics import KitchenPhysics
-from kitchen_sim.tasks._lid import knob_grasp_point, lid_flat
-from kitchen_sim.tasks.base import Task
+from kitchen_sim.tasks._lid import LidTask, lid_flat
 from kitchen_sim.tasks.geometry import LID_REST_Z, planar_distance
 
 GOAL_RADIUS = 0.06  # m: the lid's centre within this of the goal spot
 ON_COUNTER_TOLERANCE = 0.004  # m above its flat-on-counter height
 
 
-class LidOpening(Task):
+class LidOpening(LidTask):
     name = "lid_opening"
     target = "lid_a"
-
-    def grasp_point(self, physics: KitchenPhysics) -> np.ndarray:
-        return knob_grasp_point(physics, self.target)
 
     def goal_position(self, physics: KitchenPhysics, layout: Layout) -> np.ndarray:
         return np.array([*layout.lid_opening_goal, LID_REST_Z])

@@ -7,19 +7,15 @@ import numpy as np
 from kitchen_sim.dimensions import LID
 from kitchen_sim.layout import Layout
 from kitchen_sim.physics import KitchenPhysics
-from kitchen_sim.tasks._lid import knob_grasp_point
-from kitchen_sim.tasks.base import Task
+from kitchen_sim.tasks._lid import LidTask
 from kitchen_sim.tasks.geometry import SINK_CENTER, SINK_FLOOR_Z, inside_sink
 
 BELOW_COUNTER = -0.05  # m: the lid's centre must be this far below the counter top
 
 
-class LidTransport(Task):
+class LidTransport(LidTask):
     name = "lid_transport"
     target = "lid_b"
-
-    def grasp_point(self, physics: KitchenPhysics) -> np.ndarray:
-        return knob_grasp_point(physics, self.target)
 
     def goal_position(self, physics: KitchenPhysics, layout: Layout) -> np.ndarray:
         return np.array([*SINK_CENTER, SINK_FLOOR_Z + LID["half_thick"]])

@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from mgu_policy import checkpoint
+from mgu_policy import deploy as deploy_module
 from mgu_policy import export as export_module
 from mgu_policy.export import FORBIDDEN_OPS, export
 from mgu_policy.onnx_graphs import MatmulGRUCell
@@ -80,9 +81,9 @@ def test_deploy_json_act(exported):
 
 
 def test_robot_table_matches_the_simulator():
-    """export.py copies the sim's constants (mgu_policy never imports kitchen_sim)."""
+    """deploy.py copies the sim's constants (mgu_policy never imports kitchen_sim)."""
     C = pytest.importorskip("kitchen_sim.constants")
-    E = export_module
+    E = deploy_module
     assert E.ARM_JOINTS == C.ARM_JOINTS
     assert E.ACTION_NAMES == C.ACTION_NAMES
     assert E.FIXED_JOINTS == C.FIXED_JOINTS
