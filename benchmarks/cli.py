@@ -15,6 +15,8 @@ from kitchen_sim import render  # noqa: F401  (chooses MUJOCO_GL before anything
 
 from kitchen_sim import constants as C
 
+SEED_NOTES = {"evaluation": "evaluation seeds from 1,000,000 (never used for demos or tuning).",
+              "tuning": "tuning seeds from 2,001,000 (for choosing hyperparameters; not results)."}
 VARIANTS = ("proposed", "act", "concat_kl", "uniform_kl", "mgu_recon", "mgu_kl_recon", "mgu_only")
 
 
@@ -36,6 +38,20 @@ def _tasks(value: list[str] | None) -> list[str]:
         if t not in C.TASK_NAMES:
             raise SystemExit(f"mgu: unknown task {t!r}; valid tasks: {', '.join(C.TASK_NAMES)}")
     return tasks
+
+
+def _overrides(pairs: list[str] | None) -> dict:
+    """`["chunk_size=20", "lr=3e-4"]` -> {"chunk_size": 20, "lr": 0.0003} (JSON values, else text)."""
+    fields = {}
+    for pair in pairs or []:
+        name, sep, text = pair.partition("=")
+        if not sep or not name:
+            raise SystemExit(f"mgu: --set takes FIELD=VALUE (e.g. chunk_size=20), got {pair!r}")
+        try:
+            fields[name] = json.loads(text)
+        except json.JSONDecodeError:
+            fields[name] = text
+    return fields
 
 
 # ---------------------------------------------------------------------------- subcommands
@@ -75,7 +91,7 @@ def cmd_train(args) -> int:
 
     _write_config(Path(args.out) / "train_command.json", args)
     run = train_row(args.data, args.variant, Path(args.out), args.epochs, args.seed, args.device,
-                    args.selection_rollouts, args.eval_every)
+                    args.selection_rollouts, args.eval_every, overrides=_overrides(args.set))
     print((run / "summary.json").read_text())
     return 0
 
@@ -86,7 +102,7 @@ def cmd_eval(args) -> int:
 
     spec = _agent_spec(args)
     results = evaluate(spec, _tasks(args.tasks), args.rollouts, [args.condition], workers=args.workers,
-                       cache=args.cache)
+                       cache=args.cache, seeds=args.seeds)
     summary = summarise(results)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -94,7 +110,7 @@ def cmd_eval(args) -> int:
     out.write_text(json.dumps({"command": _command(), "agent": spec, "summary": summary, "rollouts": slim}))
     _write_config(out.with_name(out.stem + "_config.json"), args)
     lines = [f"# Evaluation of `{spec}`\n", f"Command: `{_command()}`\n",
-             f"Condition `{args.condition}`; evaluation seeds from 1,000,000 (never used for demos or tuning).\n",
+             f"Condition `{args.condition}`; " + SEED_NOTES[args.seeds] + "\n",
              "| task | success | rate | Wilson 95 % |", "|---|---|---|---|"]
     for task, s in [*summary["tasks"].items(), ("overall", summary["overall"])]:
         lo, hi = s["wilson95"]
@@ -205,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--selection-rollouts", type=int, default=2,
                    help="closed-loop rollouts per task (selection seeds) to pick the best checkpoint; 0 = by val loss")
     s.add_argument("--eval-every", type=int, default=25, help="epochs between closed-loop checks")
+    s.add_argument("--set", action="append", metavar="FIELD=VALUE",
+                   help="change a config field, e.g. --set chunk_size=20 (repeatable; JSON values)")
     s.set_defaults(func=cmd_train)
 
     s = sub.add_parser("eval", help="roll out a policy on the evaluation seeds")
@@ -217,6 +235,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--condition", default="none", help="observation condition (see `mgu occlusion --help`)")
     s.add_argument("--workers", type=int, default=2)
     s.add_argument("--cache", type=Path, default=Path("runs/rollout_cache"))
+    s.add_argument("--seeds", choices=("evaluation", "tuning"), default="evaluation",
+                   help="evaluation seeds (reported results, default) or tuning seeds (choosing hyperparameters)")
     s.add_argument("--out", type=Path, required=True, help="results JSON")
     s.set_defaults(func=cmd_eval)
 

@@ -90,12 +90,23 @@ def _job(args: tuple[str, str, int, str, str]) -> dict:
     return result
 
 
+SEED_RANGES = ("evaluation", "tuning")
+
+
 def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterable[str] = ("none",),
              workers: int = 1, cache: Path = DEFAULT_CACHE, progress: bool = True,
-             on_result: Callable[[dict], None] | None = None) -> list[dict]:
-    """Rollouts of agent `spec` on every (task, seed, condition); cached results are reused."""
+             on_result: Callable[[dict], None] | None = None, seeds: str = "evaluation") -> list[dict]:
+    """Rollouts of agent `spec` on every (task, seed, condition); cached results are reused.
+
+    `seeds` picks the range: "evaluation" (reported results) or "tuning" (hyperparameter choice).
+    """
     from benchmarks.agents import agent_fingerprint
     from benchmarks.conditions import check_condition
+    from benchmarks.selection import tuning_seeds
+
+    if seeds not in SEED_RANGES:
+        raise ValueError(f"unknown seed range {seeds!r}; valid: {', '.join(SEED_RANGES)}")
+    seed_list = eval_seeds if seeds == "evaluation" else tuning_seeds
 
     tasks, conditions = list(tasks), list(conditions)
     for t in tasks:
@@ -107,7 +118,7 @@ def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterabl
     jobs, results = [], {}
     for cond in conditions:
         for task in tasks:
-            for seed in eval_seeds(task, rollouts):
+            for seed in seed_list(task, rollouts):
                 path = root / cond / task / f"{seed}.json"
                 key = (cond, task, seed)
                 if path.is_file():
@@ -130,7 +141,7 @@ def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterabl
             results[(res["condition"], res["task"], res["seed"])] = res
             bar.update()
     bar.close()
-    ordered = [results[(c, t, s)] for c in conditions for t in tasks for s in eval_seeds(t, rollouts)]
+    ordered = [results[(c, t, s)] for c in conditions for t in tasks for s in seed_list(t, rollouts)]
     if on_result:
         for r in ordered:
             on_result(r)

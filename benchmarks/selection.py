@@ -1,5 +1,6 @@
 """Closed-loop checkpoint selection during training, on seeds that are neither demo nor
-evaluation seeds (2,000,000 and up), so no model is ever selected on its test episodes."""
+evaluation seeds (2,000,000 and up), so no model is ever selected on its test episodes.
+Hyperparameter tuning scores configs on a third range (2,001,000 and up, `tuning_seeds`)."""
 
 from __future__ import annotations
 
@@ -8,10 +9,16 @@ from collections.abc import Callable
 from kitchen_sim import constants as C
 
 SELECTION_SEED_START = 2_000_000
+TUNING_SEED_OFFSET = 1_000  # tuning seeds follow the selection seeds of each task
 
 
 def selection_seeds(task: str, n: int) -> list[int]:
     return [SELECTION_SEED_START + C.TASK_NAMES.index(task) * 10_000 + i for i in range(n)]
+
+
+def tuning_seeds(task: str, n: int) -> list[int]:
+    """Seeds on which hyperparameter choices are compared: never evaluation, demo or selection."""
+    return [s + TUNING_SEED_OFFSET for s in selection_seeds(task, n)]
 
 
 class _InMemoryAgent:

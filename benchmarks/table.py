@@ -12,7 +12,7 @@ from benchmarks.stats import summarise, wilson
 
 
 def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int, device: str,
-              selection_rollouts: int, eval_every: int) -> Path:
+              selection_rollouts: int, eval_every: int, overrides: dict | None = None) -> Path:
     """Train one variant into `run` unless a finished run is there (resumes an unfinished one)."""
     from benchmarks.selection import make_eval_fn
     from mgu_policy.train import train
@@ -23,7 +23,7 @@ def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int
             return run
     eval_fn = make_eval_fn(selection_rollouts) if selection_rollouts > 0 else None
     train(data, variant, run, epochs=epochs, seed=seed, device=device, eval_fn=eval_fn,
-          eval_every=eval_every)
+          eval_every=eval_every, overrides=overrides)
     return run
 
 

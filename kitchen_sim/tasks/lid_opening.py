@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from kitchen_sim.dimensions import BALL, LID, POT
 from kitchen_sim.layout import Layout
 from kitchen_sim.physics import KitchenPhysics
 from kitchen_sim.tasks._lid import LidTask, lid_flat
@@ -11,6 +12,9 @@ from kitchen_sim.tasks.geometry import LID_REST_Z, planar_distance
 
 GOAL_RADIUS = 0.06  # m: the lid's centre within this of the goal spot
 ON_COUNTER_TOLERANCE = 0.004  # m above its flat-on-counter height
+CLEARANCE = 0.012  # m of counter left between the set-down lid and its neighbours
+REACH_LIMIT = 0.43  # m from the waist axis: beyond it the arm nears full stretch and slows down
+MAX_SHIFT = 0.04  # m: the set-down spot stays this well inside the goal circle
 
 
 class LidOpening(LidTask):
@@ -18,7 +22,22 @@ class LidOpening(LidTask):
     target = "lid_a"
 
     def goal_position(self, physics: KitchenPhysics, layout: Layout) -> np.ndarray:
-        return np.array([*layout.lid_opening_goal, LID_REST_Z])
+        """A free spot inside the goal circle: the goal spot, moved (at most MAX_SHIFT) clear of
+        the pot, lid B and the ball and within comfortable reach, as a careful operator would."""
+        goal = np.asarray(layout.lid_opening_goal)
+        neighbours = [(physics.pos("pot")[:2], POT["radius"]), (physics.pos("lid_b")[:2], LID["radius"]),
+                      (physics.pos("ball")[:2], BALL["radius"])]
+        spot = goal.copy()
+        for _ in range(20):  # reach first: a slow reach costs time, an overlap costs the task
+            spot = spot * min(1.0, REACH_LIMIT / np.linalg.norm(spot))
+            for centre, radius in neighbours:
+                away = spot - centre
+                gap = LID["radius"] + radius + CLEARANCE - np.linalg.norm(away)
+                if gap > 0:
+                    spot = spot + away / np.linalg.norm(away) * gap
+            shift = spot - goal
+            spot = goal + shift * min(1.0, MAX_SHIFT / max(np.linalg.norm(shift), 1e-9))
+        return np.array([*spot, LID_REST_Z])
 
     def placed(self, physics: KitchenPhysics, layout: Layout) -> bool:
         p = physics.pos(self.target)

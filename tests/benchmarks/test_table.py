@@ -3,18 +3,8 @@
 import argparse
 import json
 
-import pytest
-
 from benchmarks import rollout
 from benchmarks.table_run import run_table
-from kitchen_sim.generate import generate
-
-
-@pytest.fixture(scope="module")
-def small_dataset(tmp_path_factory):
-    root = tmp_path_factory.mktemp("table_data") / "data"
-    generate(root, per_task=2, val_per_task=1, workers=1, progress=False)
-    return root
 
 
 def _args(tmp_path, data):

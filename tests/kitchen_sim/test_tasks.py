@@ -203,3 +203,25 @@ def test_placed_predicate_has_a_sharp_boundary(task_env, task):
         _teleport(env, target, pos, tilt)
         got[case] = bool(t.placed(env.physics, env.layout))
     assert got == {case: want for case, (_, _, want) in cases.items()}
+
+
+# ---------------------------------------------------------------------------- lid_opening set-down
+def test_lid_opening_sets_the_lid_down_on_free_counter_inside_the_goal(task_env):
+    """Where the goal circle's centre would overlap lid B, the pot or the ball, or lies at the arm's
+    full stretch, the set-down spot moves (at most MAX_SHIFT) to free counter nearer the robot."""
+    from kitchen_sim.dimensions import BALL, LID, POT
+
+    env = task_env("lid_opening")
+    p, moved = env.physics, 0
+    for seed in task_seeds("lid_opening", 220, start=100):  # demo seeds 142, 274, 306 were tight
+        env.reset(seed=seed)
+        goal = np.asarray(env.layout.lid_opening_goal)
+        spot = env.task.goal_position(p, env.layout)[:2]
+        assert np.linalg.norm(spot - goal) <= lid_opening.MAX_SHIFT + 1e-9
+        for body, radius in (("lid_b", LID["radius"]), ("pot", POT["radius"]), ("ball", BALL["radius"])):
+            assert np.linalg.norm(spot - p.pos(body)[:2]) > LID["radius"] + radius, (seed, body)
+        # reach gives way to clearance, but the spot stays about as near as REACH_LIMIT or the goal
+        near = max(lid_opening.REACH_LIMIT, np.linalg.norm(goal)) + lid_opening.CLEARANCE
+        assert np.linalg.norm(spot) <= near, seed
+        moved += np.linalg.norm(spot - goal) > 0.005
+    assert 0 < moved < 110, "some layouts need a shift of over 5 mm, most do not"

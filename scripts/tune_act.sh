@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# ACT's tuning sweep (issue #5): chunk size and model size, each trained EPOCHS epochs with
+# closed-loop checkpoint selection, then scored on the tuning seeds (2,001,000+), never the
+# evaluation seeds. Writes runs/tune_act/<config>/ and results/act_tuning.{md,json}.
+# Needs data/kitchen (`mgu demos --out data/kitchen`). About 7 min per config on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+mgu=.venv/bin/mgu
+EPOCHS=${EPOCHS:-100}
+ROLLOUTS=${ROLLOUTS:-6}  # tuning rollouts per task
+ROOT=${ROOT:-runs/tune_act}
+declare -A CONFIGS=(
+  [k15_d128]=""
+  [k5_d128]="--set chunk_size=5"
+  [k30_d128]="--set chunk_size=30"
+  [k15_d256]="--set dim_model=256 --set dim_feedforward=1024"
+)
+for name in k15_d128 k5_d128 k30_d128 k15_d256; do
+  # shellcheck disable=SC2086  # the overrides are separate words on purpose
+  $mgu train --data data/kitchen --variant act --out "$ROOT/$name" --epochs "$EPOCHS" ${CONFIGS[$name]}
+  $mgu eval --checkpoint "$ROOT/$name" --seeds tuning --rollouts "$ROLLOUTS" --workers 2 \
+      --out "$ROOT/$name/tuning.json"
+done
+.venv/bin/python -m benchmarks.tuning "$ROOT" --out results/act_tuning \
+    --title "ACT tuning sweep ($EPOCHS epochs each, $ROLLOUTS tuning rollouts per task)"
