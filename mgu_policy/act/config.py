@@ -53,7 +53,17 @@ class ACTConfig:
     - Style encoder: ``n_vae_encoder_layers`` 4 over [CLS, a_t .. a_t+k-1] (padded steps
       masked from attention), 32-D latent, ``kl_weight`` (beta) 10, all as ACT.
     - Chunk size: ACT uses k = 100 for 400-step episodes (a quarter of the episode); ours have
-      60 steps, so k = 15. Tuning on validation rollouts may change it.
+      60 steps, so k = 15 by the same ratio, and the tuning sweep kept it (below).
+    - Tuning (``scripts/tune_act.sh``, ``results/act_tuning.md``): chunk size 5 / 15 / 30 at
+      dim 128, and dim 256 (ff 1024) at k = 15, each trained 100 epochs with closed-loop
+      checkpoint selection and scored on 30 tuning rollouts (seeds 2,001,000+, never the
+      evaluation seeds): k = 15 / dim 128 scored 7/30 ([12, 41] %), dim 256 and k = 30
+      1/30 each, k = 5 0/30, while their best validation losses lay within 0.18-0.20 (val
+      loss did not predict closed-loop success; across k it is not even comparable). 30
+      rollouts separate only large gaps, which this was. Training length: k = 15's selection success was still rising at epoch
+      100, so Table I trains ACT 200 epochs, more than the 150 of the MGU rows, which ran the
+      paper's hyperparameters untuned. A larger sweep (lr, layers, kl_weight) did not fit
+      this CPU budget.
     - Samples: a batch is 20 whole sequences; ``forward`` draws ``samples_per_sequence`` = 2
       distinct real steps per sequence (ACT draws one per episode per epoch), i.e. 40 samples
       per optimiser step, and builds each target a[t:t+k] with a validity mask: steps past
@@ -66,9 +76,9 @@ class ACTConfig:
       ``temporal_ensemble=False`` executes each chunk open loop, querying every k steps.
     - Optimiser: AdamW, ``weight_decay`` 1e-4 as ACT; ``lr`` 1e-4 rather than ACT's 1e-5
       since nothing is pretrained here; batch 20 sequences as the paper; constant lr.
-      ``epochs`` 400: 3200 steps of 40 samples (128 k samples, 13 visits per training
-      frame; ACT's sim runs drew ~80 k). On 2 idle cores a step takes ~0.40 s, validation
-      ~0.1 s and the three checkpoint writes ~0.16 s per epoch: about 24 min in all.
+      ``epochs`` 400 by default: 3200 steps of 40 samples (128 k samples, 13 visits per
+      training frame; ACT's sim runs drew ~80 k), about 24 min on 2 idle cores (3.6 s per
+      epoch with validation and checkpoints). Table I ran 200 (``--act-epochs 200``).
     - Augmentation: the same kinds and amounts as the multi-view gating unit (MGU) rows
       (symmetric crop up to 3 px, brightness x U(0.8, 1.2), one view blanked with probability
       0.2, action noise std 0.01), so that the comparison isolates the model; ACT itself used
