@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
+import sys
 from pathlib import Path
 
 from benchmarks.stats import wilson
@@ -24,13 +26,14 @@ def sweep_rows(root: Path) -> list[dict]:
     return rows
 
 
-def write_report(rows: list[dict], out: Path, title: str) -> None:
-    """`out`.md and `out`.json."""
+def write_report(rows: list[dict], out: Path, title: str, command: str = "") -> None:
+    """`out`.md and `out`.json; `command` is the one that made the report."""
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(rows, indent=1))
     lines = [f"# {title}\n", "Each run trained with `mgu train` (command below), its best checkpoint "
              "(closed-loop selection on seeds 2,000,000+) scored by `mgu eval --seeds tuning` on "
              "seeds 2,001,000+: never the evaluation seeds of the tables.\n",
+             *([f"Report written by `{command}`.\n"] if command else []),
              "| run | epochs | train min | best val loss (epoch) | selected epoch | tuning success | Wilson 95 % |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -50,7 +53,8 @@ def main() -> None:
     p.add_argument("--out", type=Path, required=True, help="output prefix (writes .md and .json)")
     p.add_argument("--title", default="Hyperparameter sweep")
     args = p.parse_args()
-    write_report(sweep_rows(args.root), args.out, args.title)
+    command = "python -m benchmarks.tuning " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    write_report(sweep_rows(args.root), args.out, args.title, command)
     print(args.out.with_suffix(".md").read_text())
 
 
