@@ -16,12 +16,16 @@ from kitchen_sim import render  # noqa: F401  (chooses MUJOCO_GL before anything
 from kitchen_sim import constants as C
 
 SEED_NOTES = {"evaluation": "evaluation seeds from 1,000,000 (never used for demos or tuning).",
-              "tuning": "tuning seeds from 2,001,000 (for choosing hyperparameters; not results)."}
+              "tuning": "tuning seeds 2,000,000 + 10,000 k + 1,000 + i for task k (for choosing "
+                        "hyperparameters; not results)."}
 VARIANTS = ("proposed", "act", "concat_kl", "uniform_kl", "mgu_recon", "mgu_kl_recon", "mgu_only")
 
 
+_ARGV: list[str] = sys.argv[1:]  # set by main(): the arguments of this invocation
+
+
 def _command() -> str:
-    return "mgu " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    return "mgu " + " ".join(shlex.quote(a) for a in _ARGV)
 
 
 def _write_config(path: Path, args: argparse.Namespace) -> None:
@@ -45,8 +49,10 @@ def _overrides(pairs: list[str] | None) -> dict:
     fields = {}
     for pair in pairs or []:
         name, sep, text = pair.partition("=")
-        if not sep or not name:
-            raise SystemExit(f"mgu: --set takes FIELD=VALUE (e.g. chunk_size=20), got {pair!r}")
+        if not sep or not name or not text:
+            raise ValueError(f"--set takes FIELD=VALUE (e.g. chunk_size=20), got {pair!r}")
+        if name in fields:
+            raise ValueError(f"--set {name} given twice; give each field once")
         try:
             fields[name] = json.loads(text)
         except json.JSONDecodeError:
@@ -89,9 +95,11 @@ def cmd_validate(args) -> int:
 def cmd_train(args) -> int:
     from benchmarks.table import train_row
 
-    _write_config(Path(args.out) / "train_command.json", args)
+    overrides = _overrides(args.set)
+    if not (Path(args.out) / "summary.json").is_file():  # a finished run keeps its own record
+        _write_config(Path(args.out) / "train_command.json", args)
     run = train_row(args.data, args.variant, Path(args.out), args.epochs, args.seed, args.device,
-                    args.selection_rollouts, args.eval_every, overrides=_overrides(args.set))
+                    args.selection_rollouts, args.eval_every, overrides=overrides)
     print((run / "summary.json").read_text())
     return 0
 
@@ -102,7 +110,7 @@ def cmd_eval(args) -> int:
 
     spec = _agent_spec(args)
     results = evaluate(spec, _tasks(args.tasks), args.rollouts, [args.condition], workers=args.workers,
-                       cache=args.cache, seeds=args.seeds)
+                       cache=args.cache, seed_range=args.seed_range)
     summary = summarise(results)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -110,7 +118,7 @@ def cmd_eval(args) -> int:
     out.write_text(json.dumps({"command": _command(), "agent": spec, "summary": summary, "rollouts": slim}))
     _write_config(out.with_name(out.stem + "_config.json"), args)
     lines = [f"# Evaluation of `{spec}`\n", f"Command: `{_command()}`\n",
-             f"Condition `{args.condition}`; " + SEED_NOTES[args.seeds] + "\n",
+             f"Condition `{args.condition}`; " + SEED_NOTES[args.seed_range] + "\n",
              "| task | success | rate | Wilson 95 % |", "|---|---|---|---|"]
     for task, s in [*summary["tasks"].items(), ("overall", summary["overall"])]:
         lo, hi = s["wilson95"]
@@ -225,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="change a config field, e.g. --set chunk_size=20 (repeatable; JSON values)")
     s.set_defaults(func=cmd_train)
 
-    s = sub.add_parser("eval", help="roll out a policy on the evaluation seeds")
+    s = sub.add_parser("eval", help="roll out a policy on the evaluation (or tuning) seeds")
     s.add_argument("--checkpoint", type=Path, help="run folder (uses RUN/best)")
     s.add_argument("--exported", type=Path, help="folder written by `mgu export` (torch-free runtime)")
     s.add_argument("--expert", action="store_true", help="the scripted expert (privileged yardstick)")
@@ -235,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--condition", default="none", help="observation condition (see `mgu occlusion --help`)")
     s.add_argument("--workers", type=int, default=2)
     s.add_argument("--cache", type=Path, default=Path("runs/rollout_cache"))
-    s.add_argument("--seeds", choices=("evaluation", "tuning"), default="evaluation",
+    s.add_argument("--seed-range", choices=tuple(SEED_NOTES), default="evaluation",
                    help="evaluation seeds (reported results, default) or tuning seeds (choosing hyperparameters)")
     s.add_argument("--out", type=Path, required=True, help="results JSON")
     s.set_defaults(func=cmd_eval)
@@ -296,7 +304,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    global _ARGV
+    _ARGV = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(_ARGV)
     try:
         return int(args.func(args) or 0)
     except (FileNotFoundError, ValueError) as exc:

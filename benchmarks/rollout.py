@@ -95,18 +95,18 @@ SEED_RANGES = ("evaluation", "tuning")
 
 def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterable[str] = ("none",),
              workers: int = 1, cache: Path = DEFAULT_CACHE, progress: bool = True,
-             on_result: Callable[[dict], None] | None = None, seeds: str = "evaluation") -> list[dict]:
+             on_result: Callable[[dict], None] | None = None, seed_range: str = "evaluation") -> list[dict]:
     """Rollouts of agent `spec` on every (task, seed, condition); cached results are reused.
 
-    `seeds` picks the range: "evaluation" (reported results) or "tuning" (hyperparameter choice).
+    `seed_range` is "evaluation" (reported results) or "tuning" (choosing hyperparameters).
     """
     from benchmarks.agents import agent_fingerprint
     from benchmarks.conditions import check_condition
     from benchmarks.selection import tuning_seeds
 
-    if seeds not in SEED_RANGES:
-        raise ValueError(f"unknown seed range {seeds!r}; valid: {', '.join(SEED_RANGES)}")
-    seed_list = eval_seeds if seeds == "evaluation" else tuning_seeds
+    if seed_range not in SEED_RANGES:
+        raise ValueError(f"unknown seed range {seed_range!r}; valid: {', '.join(SEED_RANGES)}")
+    seed_list = eval_seeds if seed_range == "evaluation" else tuning_seeds
 
     tasks, conditions = list(tasks), list(conditions)
     for t in tasks:

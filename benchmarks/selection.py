@@ -1,6 +1,7 @@
 """Closed-loop checkpoint selection during training, on seeds that are neither demo nor
 evaluation seeds (2,000,000 and up), so no model is ever selected on its test episodes.
-Hyperparameter tuning scores configs on a third range (2,001,000 and up, `tuning_seeds`)."""
+Task k's block starts at 2,000,000 + 10,000 k: its selection seeds are the first 1,000, its
+tuning seeds (`tuning_seeds`, for comparing hyperparameters) the 9,000 after them."""
 
 from __future__ import annotations
 
@@ -12,13 +13,21 @@ SELECTION_SEED_START = 2_000_000
 TUNING_SEED_OFFSET = 1_000  # tuning seeds follow the selection seeds of each task
 
 
+TASK_STRIDE = 10_000  # each task's block: selection seeds first, then its tuning seeds
+
+
 def selection_seeds(task: str, n: int) -> list[int]:
-    return [SELECTION_SEED_START + C.TASK_NAMES.index(task) * 10_000 + i for i in range(n)]
+    if n > TUNING_SEED_OFFSET:
+        raise ValueError(f"at most {TUNING_SEED_OFFSET} selection rollouts per task, got {n}")
+    return [SELECTION_SEED_START + C.TASK_NAMES.index(task) * TASK_STRIDE + i for i in range(n)]
 
 
 def tuning_seeds(task: str, n: int) -> list[int]:
     """Seeds on which hyperparameter choices are compared: never evaluation, demo or selection."""
-    return [s + TUNING_SEED_OFFSET for s in selection_seeds(task, n)]
+    if n > TASK_STRIDE - TUNING_SEED_OFFSET:
+        raise ValueError(f"at most {TASK_STRIDE - TUNING_SEED_OFFSET} tuning rollouts per task, got {n}")
+    start = SELECTION_SEED_START + C.TASK_NAMES.index(task) * TASK_STRIDE + TUNING_SEED_OFFSET
+    return list(range(start, start + n))
 
 
 class _InMemoryAgent:

@@ -19,12 +19,24 @@ def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int
 
     if (run / "summary.json").is_file() and (run / "best" / "model.safetensors").is_file():
         done = json.loads((run / "summary.json").read_text())
+        _check_same_run(run, done, variant, overrides or {})
         if epochs is None or done.get("epochs") == epochs:
             return run
     eval_fn = make_eval_fn(selection_rollouts) if selection_rollouts > 0 else None
     train(data, variant, run, epochs=epochs, seed=seed, device=device, eval_fn=eval_fn,
           eval_every=eval_every, overrides=overrides)
     return run
+
+
+def _check_same_run(run: Path, done: dict, variant: str, overrides: dict) -> None:
+    """A finished run in `run` is only reused if it is the variant and config fields asked for."""
+    saved = done.get("config", {})
+    differ = [f"{k}={saved.get(k)!r} (asked {v!r})" for k, v in overrides.items()
+              if saved.get(k) != (list(v) if isinstance(v, tuple) else v)]
+    if done.get("variant") != variant:
+        differ.insert(0, f"variant={done.get('variant')!r} (asked {variant!r})")
+    if differ:
+        raise ValueError(f"{run} holds a finished run with {', '.join(differ)}; use a new --out")
 
 
 def row_summary(per_seed: list[dict]) -> dict:

@@ -12,37 +12,54 @@ from benchmarks.stats import wilson
 
 
 def sweep_rows(root: Path) -> list[dict]:
-    """Every `root/<name>/` holding summary.json (training) and tuning.json (`mgu eval --seeds tuning`)."""
+    """Every finished run `root/<name>/` (summary.json), with its score from tuning.json
+    (`mgu eval --seed-range tuning`) when it has one."""
     rows = []
     for run in sorted(p for p in Path(root).iterdir() if (p / "summary.json").is_file()):
         summary = json.loads((run / "summary.json").read_text())
-        command = json.loads((run / "train_command.json").read_text())["command"]
-        scored = run / "tuning.json"
-        tuning = json.loads(scored.read_text())["summary"]["overall"] if scored.is_file() else None
+        record = run / "train_command.json"
+        command = json.loads(record.read_text())["command"] if record.is_file() else "(not recorded)"
+        tuning = _tuning_score(run / "tuning.json")
         rows.append({"name": run.name, "command": command, "epochs": summary["epochs"],
                      "train_minutes": summary["train_seconds"] / 60,
                      "best_val_loss": summary["best_val_loss"], "best_val_epoch": summary["best_val_epoch"],
+                     "selected_by": summary.get("selected_by"),
                      "selected_epoch": summary.get("best_success_epoch"), "tuning": tuning})
     return rows
+
+
+def _tuning_score(path: Path) -> dict | None:
+    """The overall score in `mgu eval`'s JSON, if it was made on the tuning seeds."""
+    if not path.is_file():
+        return None
+    config = path.with_name(path.stem + "_config.json")
+    args = json.loads(config.read_text())["args"] if config.is_file() else {}
+    if config.is_file() and args.get("seed_range", args.get("seeds")) != "tuning":  # `seeds`: its first name
+        raise ValueError(f"{path} was not made on the tuning seeds (see {config.name}); "
+                         "rerun it with `mgu eval --seed-range tuning`")
+    return json.loads(path.read_text())["summary"]["overall"]
 
 
 def write_report(rows: list[dict], out: Path, title: str, command: str = "") -> None:
     """`out`.md and `out`.json; `command` is the one that made the report."""
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(rows, indent=1))
-    lines = [f"# {title}\n", "Each run trained with `mgu train` (command below), its best checkpoint "
-             "(closed-loop selection on seeds 2,000,000+) scored by `mgu eval --seeds tuning` on "
-             "seeds 2,001,000+: never the evaluation seeds of the tables.\n",
+    lines = [f"# {title}\n", "Each run trained with `mgu train` (command below); its best checkpoint "
+             "(`selected by`) scored by `mgu eval --seed-range tuning` on the tuning seeds "
+             "(2,000,000 + 10,000 k + 1,000 + i for task k): never the evaluation seeds of the tables.\n",
              *([f"Report written by `{command}`.\n"] if command else []),
-             "| run | epochs | train min | best val loss (epoch) | selected epoch | tuning success | Wilson 95 % |",
+             "| run | epochs | train min | best val loss (epoch) | selected by (epoch) | tuning success | Wilson 95 % |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:
         t = r["tuning"]
         score = f"{t['k']}/{t['n']} ({100 * t['rate']:.0f} %)" if t else "not scored"
-        lo, hi = wilson(t["k"], t["n"]) if t else (0.0, 0.0)
+        interval = "[{:.0f}, {:.0f}]".format(*(100 * x for x in wilson(t["k"], t["n"]))) if t else "–"
+        if r["selected_by"] == "success_rate":
+            selected = f"closed loop ({r['selected_epoch']})"
+        else:
+            selected = f"val loss ({r['best_val_epoch']})"
         lines.append(f"| {r['name']} | {r['epochs']} | {r['train_minutes']:.1f} | {r['best_val_loss']:.4f} "
-                     f"({r['best_val_epoch']}) | {r['selected_epoch']} | {score} | "
-                     f"[{100 * lo:.0f}, {100 * hi:.0f}] |")
+                     f"({r['best_val_epoch']}) | {selected} | {score} | {interval} |")
     lines += ["", "Commands:", ""] + [f"- {r['name']}: `{r['command']}`" for r in rows]
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
 

@@ -67,12 +67,38 @@ def make_config(variant: str, dataset_meta: DatasetMeta | None = None, **overrid
     unknown = sorted(set(overrides) - known)
     if unknown:
         raise ValueError(f"{cls.__name__} has no fields {unknown}; valid fields: {sorted(known)}")
+    _check_override_types(cls, overrides)
     fields = {}
     if dataset_meta is not None:
         fields.update({k: v for k, v in dataset_meta.config_fields().items() if k in known})
     fields.update(spec.delta)
     fields.update(overrides)
     return cls(**fields)
+
+
+_KINDS = {bool: "a boolean", int: "an integer", float: "a number", str: "a string", tuple: "a list",
+          list: "a list", dict: "a mapping"}
+
+
+def _check_override_types(cls: type, overrides: dict[str, Any]) -> None:
+    """Each override must have the kind of value its field's default has (bool, int, ...)."""
+    defaults = cls()
+    for name, value in overrides.items():
+        default = getattr(defaults, name)
+        if isinstance(default, bool):
+            ok = isinstance(value, bool)
+        elif isinstance(default, int):
+            ok = isinstance(value, int) and not isinstance(value, bool)
+        elif isinstance(default, float):
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        elif isinstance(default, (str, tuple, list, dict)):
+            ok = isinstance(value, (tuple, list) if isinstance(default, (tuple, list)) else type(default))
+        else:
+            ok = True
+        if not ok:
+            kind = _KINDS.get(type(default), type(default).__name__)
+            raise ValueError(f"{cls.__name__}.{name} must be {kind} (default {default!r}), got {value!r}; "
+                             f'on the command line values are JSON: 20, 0.5, true, "text", [1, 2]')
 
 
 def build_policy(config: Any) -> Policy:

@@ -9,9 +9,9 @@ time_it() { local t=$SECONDS; "$@"; echo "[$(( SECONDS - t )) s] $*" | tee -a re
 
 time_it $mgu eval --expert --rollouts 100 --workers 2 --out results/expert_quality.json
 for task in lid_opening pan_transport ball_transport lid_closing lid_transport; do
-  first=$(.venv/bin/python -c "from kitchen_sim.generate import task_seeds; print(task_seeds('$task', 1)[0])")
-  time_it $mgu video --episode "data/kitchen/$task/episode_$(printf %06d "$first").hdf5" \
-      --out "results/videos/demo_$task.mp4"
+  first=$(.venv/bin/python -c "import json; eps = json.load(open('data/kitchen/manifest.json'))['episodes']; \
+print(min((e for e in eps if e['task'] == '$task'), key=lambda e: e['seed'])['file'])")
+  time_it $mgu video --episode "data/kitchen/$first" --out "results/videos/demo_$task.mp4"
 done
 time_it $mgu occlusion --runs "$RUNS" --rollouts 2 --workers 2 --out results/occlusion
 time_it $mgu plots --runs "$RUNS" --task lid_opening --seed 1000000 --out results/figures

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # ACT's tuning sweep (issue #5): chunk size and model size, each trained EPOCHS epochs with
-# closed-loop checkpoint selection, then scored on the tuning seeds (2,001,000+), never the
+# closed-loop checkpoint selection, then scored on the tuning seeds (`mgu eval --seed-range tuning`), never the
 # evaluation seeds. Writes runs/tune_act/<config>/ and results/act_tuning.{md,json}.
 # Needs data/kitchen (`mgu demos --out data/kitchen`). About 7 min per config on 2 cores.
 set -euo pipefail
@@ -18,7 +18,7 @@ declare -A CONFIGS=(
 for name in k15_d128 k5_d128 k30_d128 k15_d256; do
   # shellcheck disable=SC2086  # the overrides are separate words on purpose
   $mgu train --data data/kitchen --variant act --out "$ROOT/$name" --epochs "$EPOCHS" ${CONFIGS[$name]}
-  $mgu eval --checkpoint "$ROOT/$name" --seeds tuning --rollouts "$ROLLOUTS" --workers 2 \
+  $mgu eval --checkpoint "$ROOT/$name" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 \
       --out "$ROOT/$name/tuning.json"
 done
 .venv/bin/python -m benchmarks.tuning "$ROOT" --out results/act_tuning \

@@ -56,14 +56,16 @@ class ACTConfig:
       60 steps, so k = 15 by the same ratio, and the tuning sweep kept it (below).
     - Tuning (``scripts/tune_act.sh``, ``results/act_tuning.md``): chunk size 5 / 15 / 30 at
       dim 128, and dim 256 (ff 1024) at k = 15, each trained 100 epochs with closed-loop
-      checkpoint selection and scored on 30 tuning rollouts (seeds 2,001,000+, never the
-      evaluation seeds): k = 15 / dim 128 scored 7/30 ([12, 41] %), dim 256 and k = 30
-      1/30 each, k = 5 0/30, while their best validation losses lay within 0.18-0.20 (val
-      loss did not predict closed-loop success; across k it is not even comparable). 30
-      rollouts separate only large gaps, which this was. Training length: k = 15's selection success was still rising at epoch
-      100, so Table I trains ACT 200 epochs, more than the 150 of the MGU rows, which ran the
-      paper's hyperparameters untuned. A larger sweep (lr, layers, kl_weight) did not fit
-      this CPU budget.
+      checkpoint selection and scored on 30 rollouts on the tuning seeds (never the
+      evaluation seeds): k = 15 / dim 128 scored 7/30 (Wilson [12, 41] %), dim 256 and
+      k = 30 1/30 each, k = 5 0/30, while their best validation losses lay within 0.18-0.20
+      (val loss did not predict closed-loop success; across k it is not even comparable).
+      30 rollouts per config separate only large gaps: 7/30 against 1/30 is borderline
+      (Fisher's exact p ~ 0.05), so k = 15 / dim 128 is kept as the best guess, not a proven
+      optimum. Training length: at epoch 100 the k = 15 run had reached its first non-zero
+      selection score (2/10), so Table I trains ACT 200 epochs, more than the 150 of the MGU
+      rows, which ran the paper's hyperparameters untuned. A larger sweep (lr, layers,
+      kl_weight) did not fit this CPU budget.
     - Samples: a batch is 20 whole sequences; ``forward`` draws ``samples_per_sequence`` = 2
       distinct real steps per sequence (ACT draws one per episode per epoch), i.e. 40 samples
       per optimiser step, and builds each target a[t:t+k] with a validity mask: steps past

@@ -103,10 +103,17 @@ def test_stopping_before_release_is_not_success(task_env, task):
     _assert_failed(ep, lifted=True, released=False)
 
 
-def _beside(task: str):
+def _goal_centre(env) -> np.ndarray:
+    """The centre of the region `placed` tests (lid_opening's expert aims at a free spot in it)."""
+    if env.task.name == "lid_opening":
+        return np.array([*env.layout.lid_opening_goal, LID_REST_Z])
+    return env.task.goal_position(env.physics, env.layout)
+
+
+def _beside(task: str, env):
     """A goal just outside the real one, as the expert sees it (the env's task is untouched)."""
     def shifted(physics, layout, _orig=None):
-        goal = _orig(physics, layout)
+        goal = _goal_centre(env) if task == "lid_opening" else _orig(physics, layout)
         if task == "lid_opening":  # 1 cm beyond the goal radius, toward the plate (+x: reach limit)
             return goal + [0, -(lid_opening.GOAL_RADIUS + 0.01), 0]
         if task == "lid_closing":  # off-centre on the pan's rim, twice the tolerance
@@ -127,7 +134,7 @@ def test_release_just_outside_the_goal_is_not_success(task_env, task):
     env = task_env(task)
     env.reset(seed=SEEDS[task][0])
     fake = task_copy(env)
-    fake.goal_position = functools.partial(_beside(task), _orig=env.task.goal_position)
+    fake.goal_position = functools.partial(_beside(task, env), _orig=env.task.goal_position)
     ep = run_expert(env, expert_for(env, fake))
     p, target = env.physics, env.task.target
     intended = fake.goal_position(p, env.layout)
@@ -136,7 +143,7 @@ def test_release_just_outside_the_goal_is_not_success(task_env, task):
     if task in ("lid_transport", "pan_transport"):  # the goal is the sink: distance to the basin
         miss = np.linalg.norm(np.maximum(np.abs(xy - SINK_CENTER) - SINK_HALF, 0))
     else:
-        miss = np.linalg.norm(xy - env.task.goal_position(p, env.layout)[:2])
+        miss = np.linalg.norm(xy - _goal_centre(env)[:2])
     assert miss < 0.1, "just outside the goal, not far away"
     assert p.at_rest(target)
     _assert_failed(ep, lifted=True, released=True, placed=False)
@@ -191,7 +198,7 @@ def test_placed_predicate_has_a_sharp_boundary(task_env, task):
     env = task_env(task)
     env.reset(seed=SEEDS[task][1])
     t, target = env.task, env.task.target
-    goal = t.goal_position(env.physics, env.layout).copy()
+    goal = _goal_centre(env).copy()
     inside, outside = BOUNDARY[task]
     cases = {"at goal": (goal, 0.0, True), "inside": (goal + [inside, 0, 0], 0.0, True),
              "outside": (goal + [outside, 0, 0], 0.0, False),

@@ -47,6 +47,19 @@ def test_unknown_override_lists_valid_fields():
         make_config("proposed", learning_rate=0.1)
 
 
+@pytest.mark.parametrize("variant, field, value, kind", [
+    ("act", "temporal_ensemble", "False", "a boolean"),  # a non-JSON "False" would read as true
+    ("act", "chunk_size", "abc", "an integer"),
+    ("act", "chunk_size", 2.5, "an integer"),
+    ("proposed", "lr", True, "a number"),
+    ("act", "backbone_channels", 32, "a list"),
+])
+def test_override_of_the_wrong_kind_is_refused_with_the_fix(variant, field, value, kind):
+    with pytest.raises(ValueError, match=f"{field} must be {kind} .*got {value!r}; on the command line"):
+        make_config(variant, **{field: value})
+    assert make_config("proposed", lr=1).lr == 1  # an integer is a number
+
+
 def test_build_policy_rejects_unknown_model():
     class Other:
         model = "diffusion"
