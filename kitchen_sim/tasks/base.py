@@ -33,7 +33,8 @@ class Task(ABC):
 
     @abstractmethod
     def goal_position(self, physics: KitchenPhysics, layout: Layout) -> np.ndarray:
-        """Where the target's body origin comes to rest when the task is done."""
+        """Where the expert aims the target's body origin; `placed` decides success, and may
+        accept a region around it (lid_opening aims at a free spot inside its goal circle)."""
 
     @abstractmethod
     def placed(self, physics: KitchenPhysics, layout: Layout) -> bool:

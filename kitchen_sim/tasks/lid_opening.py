@@ -14,7 +14,7 @@ GOAL_RADIUS = 0.06  # m: the lid's centre within this of the goal spot
 ON_COUNTER_TOLERANCE = 0.004  # m above its flat-on-counter height
 CLEARANCE = 0.012  # m of counter left between the set-down lid and its neighbours
 REACH_LIMIT = 0.43  # m from the waist axis: beyond it the arm nears full stretch and slows down
-MAX_SHIFT = 0.04  # m: the set-down spot stays this well inside the goal circle
+MAX_SHIFT = 0.04  # m: the set-down spot stays within this of the goal's centre (2 cm inside its circle)
 
 
 class LidOpening(LidTask):
@@ -22,13 +22,17 @@ class LidOpening(LidTask):
     target = "lid_a"
 
     def goal_position(self, physics: KitchenPhysics, layout: Layout) -> np.ndarray:
-        """A free spot inside the goal circle: the goal spot, moved (at most MAX_SHIFT) clear of
-        the pot, lid B and the ball and within comfortable reach, as a careful operator would."""
+        """Where the expert sets the lid down: the goal's centre, pulled in to REACH_LIMIT, then
+        pushed clear of the pot, lid B and the ball (clearance wins over reach), as far as
+        MAX_SHIFT allows. `placed` still judges against the goal circle itself.
+
+        The goal's centre lies 0.1389 m from the pot's, a hair under the 0.139 m that
+        clearance asks, so the pot's push (under 0.1 mm) acts in nearly every episode."""
         goal = np.asarray(layout.lid_opening_goal)
         neighbours = [(physics.pos("pot")[:2], POT["radius"]), (physics.pos("lid_b")[:2], LID["radius"]),
                       (physics.pos("ball")[:2], BALL["radius"])]
         spot = goal.copy()
-        for _ in range(20):  # reach first: a slow reach costs time, an overlap costs the task
+        for _ in range(20):  # reach, then clearance: a slow reach costs time, an overlap the task
             spot = spot * min(1.0, REACH_LIMIT / np.linalg.norm(spot))
             for centre, radius in neighbours:
                 away = spot - centre
