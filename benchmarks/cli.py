@@ -31,9 +31,9 @@ def _command() -> str:
 def _write_config(path: Path, args: argparse.Namespace) -> None:
     """The subcommand's arguments as JSON beside its output."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    body = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items() if k != "func"}
+    body = {k: v for k, v in vars(args).items() if k != "func"}
     path.write_text(json.dumps({"command": _command(), "args": body, "time": time.strftime("%Y-%m-%dT%H:%M:%S")},
-                               indent=1))
+                               indent=1, default=str))  # default: paths, also inside lists
 
 
 def _tasks(value: list[str] | None) -> list[str]:

@@ -7,6 +7,10 @@ mgu=.venv/bin/mgu
 RUNS=${RUNS:-runs/table1}
 time_it() { local t=$SECONDS; "$@"; echo "[$(( SECONDS - t )) s] $*" | tee -a results/timings.log; }
 
+for run in "$RUNS"/*_seed0; do  # each Table I run's training record (not its weights)
+  mkdir -p "results/training/$(basename "$run")"
+  cp "$run/metrics.jsonl" "$run/summary.json" "$run/config.json" "results/training/$(basename "$run")/"
+done
 time_it $mgu eval --expert --rollouts 100 --workers 2 --out results/expert_quality.json
 for task in lid_opening pan_transport ball_transport lid_closing lid_transport; do
   first=$(.venv/bin/python -c "import json; eps = json.load(open('data/kitchen/manifest.json'))['episodes']; \

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -9,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.cli import build_parser, main
+from benchmarks.cli import _write_config, build_parser, main
 
 SUBCOMMANDS = ("doctor", "demos", "validate", "train", "eval", "table", "occlusion", "video",
                "plots", "export", "perf")
@@ -56,3 +57,10 @@ def test_console_script_help():
     done = subprocess.run([str(script), "--help"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert "usage: mgu" in done.stdout
+
+
+def test_argument_record_holds_paths_inside_lists(tmp_path):
+    """`mgu perf --export A B` passes a list of paths; the record must still be written."""
+    args = build_parser().parse_args(["perf", "--export", "runs/a", "runs/b", "--out", str(tmp_path / "p.json")])
+    _write_config(tmp_path / "p_config.json", args)
+    assert json.loads((tmp_path / "p_config.json").read_text())["args"]["export"] == ["runs/a", "runs/b"]
