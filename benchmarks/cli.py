@@ -93,11 +93,12 @@ def cmd_validate(args) -> int:
 
 
 def cmd_train(args) -> int:
-    from benchmarks.table import train_row
+    from benchmarks.table import finished_run, train_row
 
     overrides = _overrides(args.set)
-    if not (Path(args.out) / "summary.json").is_file():  # a finished run keeps its own record
-        _write_config(Path(args.out) / "train_command.json", args)
+    done = finished_run(Path(args.out))
+    if done is None or (args.epochs is not None and done.get("epochs") != args.epochs):
+        _write_config(Path(args.out) / "train_command.json", args)  # a reused run keeps its record
     run = train_row(args.data, args.variant, Path(args.out), args.epochs, args.seed, args.device,
                     args.selection_rollouts, args.eval_every, overrides=overrides)
     print((run / "summary.json").read_text())

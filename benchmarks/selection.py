@@ -10,23 +10,25 @@ from collections.abc import Callable
 from kitchen_sim import constants as C
 
 SELECTION_SEED_START = 2_000_000
-TUNING_SEED_OFFSET = 1_000  # tuning seeds follow the selection seeds of each task
-
-
 TASK_STRIDE = 10_000  # each task's block: selection seeds first, then its tuning seeds
+TUNING_SEED_OFFSET = 1_000  # where a block's tuning seeds start
+
+
+def _block_start(task: str) -> int:
+    return SELECTION_SEED_START + C.TASK_NAMES.index(task) * TASK_STRIDE
 
 
 def selection_seeds(task: str, n: int) -> list[int]:
     if n > TUNING_SEED_OFFSET:
         raise ValueError(f"at most {TUNING_SEED_OFFSET} selection rollouts per task, got {n}")
-    return [SELECTION_SEED_START + C.TASK_NAMES.index(task) * TASK_STRIDE + i for i in range(n)]
+    return list(range(_block_start(task), _block_start(task) + n))
 
 
 def tuning_seeds(task: str, n: int) -> list[int]:
     """Seeds on which hyperparameter choices are compared: never evaluation, demo or selection."""
     if n > TASK_STRIDE - TUNING_SEED_OFFSET:
         raise ValueError(f"at most {TASK_STRIDE - TUNING_SEED_OFFSET} tuning rollouts per task, got {n}")
-    start = SELECTION_SEED_START + C.TASK_NAMES.index(task) * TASK_STRIDE + TUNING_SEED_OFFSET
+    start = _block_start(task) + TUNING_SEED_OFFSET
     return list(range(start, start + n))
 
 

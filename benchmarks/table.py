@@ -17,8 +17,8 @@ def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int
     from benchmarks.selection import make_eval_fn
     from mgu_policy.train import train
 
-    if (run / "summary.json").is_file() and (run / "best" / "model.safetensors").is_file():
-        done = json.loads((run / "summary.json").read_text())
+    done = finished_run(run)
+    if done is not None:
         _check_same_run(run, done, variant, overrides or {})
         if epochs is None or done.get("epochs") == epochs:
             return run
@@ -26,6 +26,13 @@ def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int
     train(data, variant, run, epochs=epochs, seed=seed, device=device, eval_fn=eval_fn,
           eval_every=eval_every, overrides=overrides)
     return run
+
+
+def finished_run(run: Path) -> dict | None:
+    """The summary of a finished training in `run` (summary and best weights written), else None."""
+    if (run / "summary.json").is_file() and (run / "best" / "model.safetensors").is_file():
+        return json.loads((run / "summary.json").read_text())
+    return None
 
 
 def _check_same_run(run: Path, done: dict, variant: str, overrides: dict) -> None:

@@ -76,8 +76,10 @@ def make_config(variant: str, dataset_meta: DatasetMeta | None = None, **overrid
     return cls(**fields)
 
 
-_KINDS = {bool: "a boolean", int: "an integer", float: "a number", str: "a string", tuple: "a list",
-          list: "a list", dict: "a mapping"}
+# default's type -> (what to call it, the value types accepted for it)
+_KINDS = {bool: ("a boolean", (bool,)), int: ("an integer", (int,)), float: ("a number", (int, float)),
+          str: ("a string", (str,)), tuple: ("a list", (tuple, list)), list: ("a list", (tuple, list)),
+          dict: ("a mapping", (dict,))}
 
 
 def _check_override_types(cls: type, overrides: dict[str, Any]) -> None:
@@ -85,18 +87,11 @@ def _check_override_types(cls: type, overrides: dict[str, Any]) -> None:
     defaults = cls()
     for name, value in overrides.items():
         default = getattr(defaults, name)
-        if isinstance(default, bool):
-            ok = isinstance(value, bool)
-        elif isinstance(default, int):
-            ok = isinstance(value, int) and not isinstance(value, bool)
-        elif isinstance(default, float):
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-        elif isinstance(default, (str, tuple, list, dict)):
-            ok = isinstance(value, (tuple, list) if isinstance(default, (tuple, list)) else type(default))
-        else:
-            ok = True
-        if not ok:
-            kind = _KINDS.get(type(default), type(default).__name__)
+        if type(default) not in _KINDS:
+            continue
+        kind, accepted = _KINDS[type(default)]
+        is_bool_for_number = isinstance(value, bool) and not isinstance(default, bool)
+        if not isinstance(value, accepted) or is_bool_for_number:
             raise ValueError(f"{cls.__name__}.{name} must be {kind} (default {default!r}), got {value!r}; "
                              f'on the command line values are JSON: 20, 0.5, true, "text", [1, 2]')
 

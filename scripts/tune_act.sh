@@ -9,15 +9,16 @@ mgu=.venv/bin/mgu
 EPOCHS=${EPOCHS:-100}
 ROLLOUTS=${ROLLOUTS:-6}  # tuning rollouts per task
 ROOT=${ROOT:-runs/tune_act}
-declare -A CONFIGS=(
-  [k15_d128]=""
-  [k5_d128]="--set chunk_size=5"
-  [k30_d128]="--set chunk_size=30"
-  [k15_d256]="--set dim_model=256 --set dim_feedforward=1024"
+CONFIGS=(  # name|mgu train overrides
+  "k15_d128|"
+  "k5_d128|--set chunk_size=5"
+  "k30_d128|--set chunk_size=30"
+  "k15_d256|--set dim_model=256 --set dim_feedforward=1024"
 )
-for name in k15_d128 k5_d128 k30_d128 k15_d256; do
+for entry in "${CONFIGS[@]}"; do
+  name=${entry%%|*}
   # shellcheck disable=SC2086  # the overrides are separate words on purpose
-  $mgu train --data data/kitchen --variant act --out "$ROOT/$name" --epochs "$EPOCHS" ${CONFIGS[$name]}
+  $mgu train --data data/kitchen --variant act --out "$ROOT/$name" --epochs "$EPOCHS" ${entry#*|}
   $mgu eval --checkpoint "$ROOT/$name" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 \
       --out "$ROOT/$name/tuning.json"
 done
