@@ -2,8 +2,8 @@
 
 Every rollout is a pure function of its four arguments and writes its own JSON file under
 `cache/<agent fingerprint>/<condition>/<task>/<seed>.json`, so an interrupted evaluation
-resumes, and the outcome does not depend on the number of workers. Evaluation seeds start at
-1,000,000 (demonstrations use seeds below it) and are the same list for every model.
+resumes, and the outcome does not depend on the number of workers. Seeds come from
+`kitchen_sim.seeds`: evaluation seeds (the same list for every model) or tuning seeds.
 """
 
 from __future__ import annotations
@@ -18,16 +18,9 @@ import numpy as np
 from tqdm import tqdm
 
 from kitchen_sim import constants as C
+from kitchen_sim import seeds
 
-EVAL_SEED_START = 1_000_000
-EVAL_SEED_STRIDE = 10_000
 DEFAULT_CACHE = Path("runs/rollout_cache")
-
-
-def eval_seeds(task: str, n: int, offset: int = 0) -> list[int]:
-    """The evaluation seeds of `task`: the same for every model, disjoint from the demo seeds."""
-    base = EVAL_SEED_START + C.TASK_NAMES.index(task) * EVAL_SEED_STRIDE + offset
-    return list(range(base, base + n))
 
 
 def run_rollout(agent, task: str, seed: int, condition: str = "none", record_frames: bool = False) -> dict:
@@ -90,9 +83,6 @@ def _job(args: tuple[str, str, int, str, str]) -> dict:
     return result
 
 
-SEED_RANGES = ("evaluation", "tuning")
-
-
 def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterable[str] = ("none",),
              workers: int = 1, cache: Path = DEFAULT_CACHE, progress: bool = True,
              on_result: Callable[[dict], None] | None = None, seed_range: str = "evaluation") -> list[dict]:
@@ -102,11 +92,10 @@ def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterabl
     """
     from benchmarks.agents import agent_fingerprint
     from benchmarks.conditions import check_condition
-    from benchmarks.selection import tuning_seeds
 
-    if seed_range not in SEED_RANGES:
-        raise ValueError(f"unknown seed range {seed_range!r}; valid: {', '.join(SEED_RANGES)}")
-    seed_list = eval_seeds if seed_range == "evaluation" else tuning_seeds
+    if seed_range not in seeds.ROLLOUT_RANGES:
+        raise ValueError(f"unknown seed range {seed_range!r}; valid: {', '.join(seeds.ROLLOUT_RANGES)}")
+    seed_list = seeds.seed_range(seed_range).seeds
 
     tasks, conditions = list(tasks), list(conditions)
     for t in tasks:

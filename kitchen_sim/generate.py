@@ -1,6 +1,6 @@
 """Generate a demonstration dataset headless: a process pool of expert episodes, resumable.
 
-Seeds of task k are k * 100_000, k * 100_000 + 1, ... (all below 1,000,000, the demo range).
+Seeds of task k are the demo seeds of `kitchen_sim.seeds`: 100,000 k, 100,000 k + 1, ...
 An episode whose expert fails is never saved: it is recorded in `failures.json` and the next
 seed is tried. The first `per_task` successful seeds of a task form its dataset, the last
 `val_per_task` of them (by seed) the validation split. Files already present and valid are
@@ -26,15 +26,9 @@ from kitchen_sim.dataset import (
     write_episode,
     write_manifest,
 )
+from kitchen_sim.seeds import DEMO
 
-SEED_STRIDE = 100_000
-DEMO_SEED_LIMIT = 1_000_000
 FAILURES = "failures.json"
-
-
-def task_seeds(task: str, count: int, start: int = 0) -> list[int]:
-    base = C.TASK_NAMES.index(task) * SEED_STRIDE
-    return [base + start + i for i in range(count)]
 
 
 def _init_worker() -> None:
@@ -86,10 +80,10 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
             for t in tasks:
                 missing = per_task - len(good[t])
                 while missing > 0:
-                    seed = task_seeds(t, 1, next_seed[t])[0]
-                    next_seed[t] += 1
-                    if seed >= (C.TASK_NAMES.index(t) + 1) * SEED_STRIDE:
+                    if next_seed[t] >= DEMO.capacity:
                         raise RuntimeError(f"{t}: the expert failed on too many seeds; see {out / FAILURES}")
+                    seed = DEMO.seeds(t, 1, skip=next_seed[t])[0]
+                    next_seed[t] += 1
                     if seed in good[t] or str(seed) in failures.get(t, {}):
                         continue
                     jobs.append((str(out), t, seed))

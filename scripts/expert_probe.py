@@ -14,7 +14,7 @@ from multiprocessing import get_context
 
 import kitchen_sim  # noqa: F401  (chooses MUJOCO_GL before mujoco is imported)
 from kitchen_sim import TASK_NAMES
-from kitchen_sim.generate import SEED_STRIDE, task_seeds
+from kitchen_sim.seeds import DEMO
 
 
 def _probe(job: tuple[str, int]) -> tuple[int, bool, str, dict]:
@@ -32,9 +32,9 @@ def main() -> None:
     p.add_argument("--count", type=int, default=100)
     p.add_argument("--workers", type=int, default=2)
     args = p.parse_args()
-    if args.start < 0 or args.count < 1 or args.start + args.count > SEED_STRIDE:
-        raise SystemExit(f"expert_probe: stay inside the task's demo seeds (0 <= start, start + count <= {SEED_STRIDE})")
-    seeds = task_seeds(args.task, args.count, start=args.start)
+    if args.start < 0 or args.count < 1 or args.start + args.count > DEMO.capacity:
+        raise SystemExit(f"expert_probe: stay inside the task's demo seeds (0 <= start, start + count <= {DEMO.capacity})")
+    seeds = DEMO.seeds(args.task, args.count, skip=args.start)
     os.environ.setdefault("LP_NUM_THREADS", "1")
     with get_context("spawn").Pool(args.workers) as pool:
         results = pool.map(_probe, [(args.task, s) for s in seeds])

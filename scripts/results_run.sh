@@ -20,7 +20,7 @@ done
 time_it $mgu occlusion --runs "$RUNS" --rollouts 2 --workers 2 --out results/occlusion
 time_it $mgu plots --runs "$RUNS" --task lid_opening --seed 1000000 --out results/figures
 for task in lid_opening pan_transport ball_transport lid_closing lid_transport; do
-  seed=$(.venv/bin/python -c "from benchmarks.rollout import eval_seeds; print(eval_seeds('$task', 1)[0])")
+  seed=$(.venv/bin/python -c "from kitchen_sim.seeds import EVALUATION; print(EVALUATION.first('$task'))")
   time_it $mgu video --checkpoint "$RUNS/proposed_seed0" --task "$task" --seed "$seed" \
       --out "results/videos/proposed_$task.mp4"
 done

@@ -9,22 +9,16 @@ import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from benchmarks import rollout
-from benchmarks.rollout import eval_seeds, evaluate
+from benchmarks.rollout import evaluate
 from kitchen_sim import TASK_NAMES
-
-
-def test_eval_seeds_are_disjoint_from_demo_seeds_and_shared():
-    seeds = {t: eval_seeds(t, 100) for t in TASK_NAMES}
-    assert all(s >= 1_000_000 for v in seeds.values() for s in v)
-    assert len({s for v in seeds.values() for s in v}) == 100 * len(TASK_NAMES)
-    assert eval_seeds("lid_opening", 3) == seeds["lid_opening"][:3]
+from kitchen_sim.seeds import EVALUATION
 
 
 def test_outcomes_do_not_depend_on_the_worker_count(tmp_path):
     task = "ball_transport"
     one = evaluate("expert", [task], 2, workers=1, cache=tmp_path / "one", progress=False)
     two = evaluate("expert", [task], 2, workers=2, cache=tmp_path / "two", progress=False)
-    assert [r["seed"] for r in one] == [r["seed"] for r in two] == eval_seeds("ball_transport", 2)
+    assert [r["seed"] for r in one] == [r["seed"] for r in two] == EVALUATION.seeds("ball_transport", 2)
     for a, b in zip(one, two, strict=True):
         assert a["success"] == b["success"]
         assert a["stages"] == b["stages"]
@@ -61,7 +55,7 @@ def test_interrupted_evaluation_resumes_from_the_cache(tmp_path, monkeypatch):
 
     monkeypatch.setattr(rollout, "run_rollout", counting)
     resumed = evaluate("expert", [task], 2, cache=tmp_path, progress=False)
-    assert calls == [eval_seeds(task, 2)[1]], "only the unfinished rollout runs again"
+    assert calls == [EVALUATION.seeds(task, 2)[1]], "only the unfinished rollout runs again"
     assert resumed == first
 
     def fail(*args, **kwargs):

@@ -6,11 +6,10 @@ import json
 
 import pytest
 
-from benchmarks.cli import SEED_NOTES, _overrides, main
-from benchmarks.rollout import SEED_RANGES, eval_seeds, evaluate
-from benchmarks.selection import selection_seeds, tuning_seeds
+from benchmarks.cli import _overrides, main
+from benchmarks.rollout import evaluate
 from benchmarks.tuning import sweep_rows, write_report
-from kitchen_sim import TASK_NAMES
+from kitchen_sim.seeds import TUNING
 
 
 def test_set_values_are_parsed_as_json_else_text():
@@ -25,21 +24,9 @@ def test_set_values_are_parsed_as_json_else_text():
         _overrides(["lr=1e-3", "lr=1e-4"])
 
 
-def test_tuning_seeds_are_disjoint_from_every_other_range():
-    for task in TASK_NAMES:
-        tuning = set(tuning_seeds(task, 100))
-        assert len(tuning) == 100 and min(tuning) >= 2_001_000
-        assert not tuning & set(selection_seeds(task, 100))
-        assert not tuning & {s for t in TASK_NAMES for s in eval_seeds(t, 100)}
-    assert not set(tuning_seeds("lid_opening", 9000)) & set(selection_seeds("pan_transport", 1000))
-    with pytest.raises(ValueError, match="at most 1000 selection"):
-        selection_seeds("lid_opening", 1001)
-    assert set(SEED_NOTES) == set(SEED_RANGES)  # the CLI documents every range
-
-
 def test_evaluate_on_tuning_seeds_uses_them(tmp_path):
     results = evaluate("random", ["ball_transport"], 2, cache=tmp_path, progress=False, seed_range="tuning")
-    assert [r["seed"] for r in results] == tuning_seeds("ball_transport", 2)
+    assert [r["seed"] for r in results] == TUNING.seeds("ball_transport", 2)
     with pytest.raises(ValueError, match="valid: evaluation, tuning"):
         evaluate("random", ["ball_transport"], 1, cache=tmp_path, progress=False, seed_range="test")
 

@@ -15,7 +15,8 @@ import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import TASK_NAMES
 from kitchen_sim import constants as C
 from kitchen_sim.dataset import MANIFEST, read_manifest, validate
-from kitchen_sim.generate import generate, task_seeds
+from kitchen_sim.generate import generate
+from kitchen_sim.seeds import DEMO
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +44,7 @@ def test_generated_dataset_is_valid_and_complete(dataset):
     manifest = read_manifest(dataset)
     entries = manifest["episodes"]
     assert [e["task"] for e in entries] == list(TASK_NAMES)
-    assert [e["seed"] for e in entries] == [task_seeds(t, 1)[0] for t in TASK_NAMES]
+    assert [e["seed"] for e in entries] == [DEMO.first(t) for t in TASK_NAMES]
     assert all(e["split"] == "train" and e["length"] == C.EPISODE_STEPS for e in entries)
     assert manifest["action_names"] == list(C.ACTION_NAMES)
     with h5py.File(dataset / entries[0]["file"], "r") as f:

@@ -14,7 +14,7 @@ from kitchen_sim import TASK_NAMES
 from kitchen_sim import constants as C
 from kitchen_sim.dimensions import PAN
 from kitchen_sim.experts import GRIP_SQUEEZE
-from kitchen_sim.generate import task_seeds
+from kitchen_sim.seeds import DEMO
 from kitchen_sim.recording import record_episode
 from kitchen_sim.tasks import STAGES, lid_closing, lid_opening
 from kitchen_sim.tasks.geometry import LID_REST_Z, SINK_CENTER, SINK_HALF
@@ -27,7 +27,7 @@ from tests.kitchen_sim.scripted import (
     task_copy,
 )
 
-SEEDS = {t: task_seeds(t, 3) for t in TASK_NAMES}
+SEEDS = {t: DEMO.seeds(t, 3) for t in TASK_NAMES}
 
 
 @functools.cache
@@ -220,7 +220,7 @@ def test_lid_opening_sets_the_lid_down_on_free_counter_inside_the_goal(task_env)
 
     env = task_env("lid_opening")
     p, moved = env.physics, 0
-    for seed in task_seeds("lid_opening", 220, start=100):  # demo seeds 142, 274, 306 were tight
+    for seed in DEMO.seeds("lid_opening", 220, skip=100):  # demo seeds 142, 274, 306 were tight
         env.reset(seed=seed)
         goal = np.asarray(env.layout.lid_opening_goal)
         spot = env.task.goal_position(p, env.layout)[:2]
