@@ -35,5 +35,6 @@ TARGET_RAMP = 0.5  # fraction of a control period over which the joint target ra
 
 HOME_ACTION = np.array([0.0, -0.179, 0.3679, 1.3819, GRIPPER_OPEN], dtype=np.float32)
 
+ROBOT_ROOT_BODY = "base_link"  # every geom of the bodies under it belongs to the robot
 TOOL_SITE = "tool"
 FINGER_PADS = ("left_finger_pad", "right_finger_pad")

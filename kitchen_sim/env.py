@@ -61,8 +61,10 @@ class KitchenEnv(gym.Env):
     `{"occluder": "top" | "side"}` stands an opaque panel in the scene in front of that camera.
 
     ## Info
-    `is_success` (strict: lifted, placed at the goal, at rest, released), `stages` (`reached`,
-    `grasped`, `lifted` latch; `placed`, `released` are the current state), `step`, `task`.
+    `is_success` (strict: lifted, placed at the goal, at rest for the last 0.5 s, touched by no
+    robot geom; a goal on the pan counts only while the pan stays where it started), `stages`
+    (`reached`, `grasped`, `lifted` latch; `placed`, `released` are the current state), `step`,
+    `task`. Stepping past the 60th step raises `ResetNeeded`.
 
     Args:
         task: task name.
@@ -110,6 +112,8 @@ class KitchenEnv(gym.Env):
     def step(self, action):
         if self._tracker is None:
             raise gym.error.ResetNeeded("call reset() before step()")
+        if self._steps >= C.EPISODE_STEPS:
+            raise gym.error.ResetNeeded(f"the episode ended after {C.EPISODE_STEPS} steps; call reset() to start another")
         action = self._validate(action)
         self.physics.step(action)
         self._steps += 1

@@ -33,6 +33,8 @@ class KitchenPhysics:
             name: frozenset(np.flatnonzero(model.geom_bodyid == self.index.body[name]).tolist())
             for name in OBJECTS
         }
+        robot_root = model.body(C.ROBOT_ROOT_BODY).id
+        self._robot_geoms = frozenset(np.flatnonzero(model.body_rootid[model.geom_bodyid] == robot_root).tolist())
         self._target = np.zeros(len(C.ACTION_NAMES))
 
     # ----------------------------------------------------------------- reset and actuation
@@ -136,6 +138,15 @@ class KitchenPhysics:
                 left |= other == left_pad
                 right |= other == right_pad
         return left, right
+
+    def robot_touches(self, name: str) -> bool:
+        """Whether any geom of the robot (fingers, gripper, wrist, links, base) touches object `name`."""
+        geoms, robot = self._object_geoms[name], self._robot_geoms
+        for c in self.data.contact[: self.data.ncon]:
+            g1, g2 = int(c.geom1), int(c.geom2)
+            if (g1 in geoms and g2 in robot) or (g2 in geoms and g1 in robot):
+                return True
+        return False
 
     def touching(self, name: str, other: str) -> bool:
         """Whether objects `name` and `other` are in contact."""
