@@ -62,6 +62,19 @@ class PolicyAgent(Agent):
         torch.set_num_threads(1)
         self.policy = load(run_dir)
         self.policy.eval()
+        config = self.policy.config
+        missing = [c for c in config.camera_names if c not in C.CAMERAS]
+        if missing:  # the policy would see them as blanked views, every step
+            raise ValueError(f"{run_dir} was trained with camera(s) {', '.join(missing)} that the kitchen does not "
+                             f"have (available: {', '.join(C.CAMERAS)}); evaluate a policy trained on `mgu demos` data")
+        wrong = [f"{c} {tuple(config.image_shapes[c])}" for c in config.camera_names
+                 if tuple(config.image_shapes[c]) != C.CAMERA_SHAPES[c]]
+        if wrong:
+            raise ValueError(f"{run_dir} was trained on images of other sizes ({', '.join(wrong)}); the kitchen "
+                             f"renders {C.CAMERA_SHAPES}: evaluate a policy trained on `mgu demos` data")
+        if tuple(config.task_names) != C.TASK_NAMES:
+            raise ValueError(f"{run_dir} was trained on tasks {list(config.task_names)}, the kitchen numbers "
+                             f"{list(C.TASK_NAMES)}: evaluate a policy trained on `mgu demos` data")
 
     def begin(self, env) -> None:
         self.task_index = env.task_index

@@ -4,21 +4,27 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import shlex
 import sys
 import time
+import traceback
+from collections.abc import Callable
 from pathlib import Path
 
-from kitchen_sim import render  # noqa: F401  (chooses MUJOCO_GL before anything imports mujoco)
+from kitchen_sim import render  # chooses MUJOCO_GL before anything imports mujoco
 
 # isort: split
 
+from benchmarks.conditions import condition_names
 from kitchen_sim import constants as C
 
 SEED_NOTES = {"evaluation": "evaluation seeds from 1,000,000 (never used for demos or tuning).",
               "tuning": "tuning seeds 2,000,000 + 10,000 k + 1,000 + i for task k (for choosing "
                         "hyperparameters; not results)."}
 VARIANTS = ("proposed", "act", "concat_kl", "uniform_kl", "mgu_recon", "mgu_kl_recon", "mgu_only")
+MAX_WORKERS = 64  # processes; more only queue up (each rollout worker holds a renderer and a policy)
+MAX_SEED = 2**31 - 1  # training seeds: numpy takes < 2**32, and seed + 1 seeds the augmentation
 
 
 _ARGV: list[str] = sys.argv[1:]  # set by main(): the arguments of this invocation
@@ -37,11 +43,7 @@ def _write_config(path: Path, args: argparse.Namespace) -> None:
 
 
 def _tasks(value: list[str] | None) -> list[str]:
-    tasks = value or list(C.TASK_NAMES)
-    for t in tasks:
-        if t not in C.TASK_NAMES:
-            raise SystemExit(f"mgu: unknown task {t!r}; valid tasks: {', '.join(C.TASK_NAMES)}")
-    return tasks
+    return value or list(C.TASK_NAMES)  # the parser checked the names
 
 
 def _overrides(pairs: list[str] | None) -> dict:
@@ -60,6 +62,72 @@ def _overrides(pairs: list[str] | None) -> dict:
     return fields
 
 
+def _check_overrides(variant: str, fields: dict) -> None:
+    """`--set` values have the kinds of their config fields, list items included."""
+    from mgu_policy.config import check_field_types, config_class
+    from mgu_policy.variants import get_variant
+
+    try:
+        check_field_types(config_class(get_variant(variant).model), fields)
+    except ValueError as err:
+        raise ValueError(f'--set {err}; values are JSON: 20, 0.5, true, "text", [1, 2]') from err
+
+
+# ---------------------------------------------------------------------------- argument types
+def int_in(low: int, high: int | None = None) -> Callable[[str], int]:
+    """An argparse ``type=``: an integer in [low, high] (no upper bound when high is None)."""
+    rule = f"an integer >= {low}" if high is None else f"an integer from {low} to {high}"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {rule}, got {text!r}") from None
+        if value < low or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"must be {rule}, got {value}")
+        return value
+
+    return parse
+
+
+positive_int, nonneg_int = int_in(1), int_in(0)
+workers_int, seed_int = int_in(1, MAX_WORKERS), int_in(0, MAX_SEED)
+
+
+def device_arg(text: str) -> str:
+    """An argparse ``type=``: "cpu", or a CUDA device that torch sees ("cuda", "cuda:N")."""
+    match = re.fullmatch(r"cpu|cuda(?::(\d+))?", text)
+    if match is None:
+        raise argparse.ArgumentTypeError(f"unknown device {text!r}; use cpu, cuda or cuda:N")
+    if text != "cpu":
+        import torch
+
+        if not torch.cuda.is_available():
+            raise argparse.ArgumentTypeError(f"{text} asked for, but torch {torch.__version__} sees no CUDA "
+                                             "device; use --device cpu")
+        count = torch.cuda.device_count()
+        if int(match.group(1) or 0) >= count:
+            raise argparse.ArgumentTypeError(f"{text} does not exist: torch sees {count} CUDA device(s); "
+                                             f"use cuda:0 .. cuda:{count - 1}, or --device cpu")
+    return text
+
+
+def folder_arg(text: str) -> Path:
+    """An argparse ``type=``: a folder to write into; it may not exist yet, but it may not be a file."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path} is an existing file; give a folder (an existing or a new one)")
+    return path
+
+
+def file_arg(text: str) -> Path:
+    """An argparse ``type=``: a file to write; it may not be an existing folder."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path} is a folder; give a file path (e.g. {path / 'results.json'})")
+    return path
+
+
 # ---------------------------------------------------------------------------- subcommands
 def cmd_doctor(args) -> int:
     from benchmarks.doctor import run_doctor
@@ -70,6 +138,9 @@ def cmd_doctor(args) -> int:
 def cmd_demos(args) -> int:
     from kitchen_sim.generate import generate
 
+    if args.val_per_task >= args.per_task:
+        raise ValueError(f"--val-per-task {args.val_per_task} leaves no training episodes of --per-task "
+                         f"{args.per_task}; give a --val-per-task below --per-task")
     t = time.perf_counter()
     summary = generate(args.out, per_task=args.per_task, val_per_task=args.val_per_task,
                        tasks=_tasks(args.tasks), workers=args.workers)
@@ -96,6 +167,7 @@ def cmd_train(args) -> int:
     from benchmarks.table import finished_run, train_row
 
     overrides = _overrides(args.set)
+    _check_overrides(args.variant, overrides)
     done = finished_run(Path(args.out))
     if done is None or (args.epochs is not None and done.get("epochs") != args.epochs):
         _write_config(Path(args.out) / "train_command.json", args)  # a reused run keeps its record
@@ -130,9 +202,7 @@ def cmd_eval(args) -> int:
 
 
 def _agent_spec(args) -> str:
-    chosen = [x for x in (args.checkpoint, args.exported, args.expert, args.random) if x]
-    if len(chosen) != 1:
-        raise SystemExit("mgu eval: give exactly one of --checkpoint RUN, --exported EXPORT, --expert, --random")
+    """The agent of `mgu eval` (the parser lets exactly one of its four options through)."""
     if args.checkpoint:
         return f"run:{args.checkpoint}"
     if args.exported:
@@ -164,10 +234,16 @@ def cmd_video(args) -> int:
     from benchmarks import videos
 
     if args.episode:
-        path = videos.episode_video(args.episode, args.out)
+        try:
+            path = videos.episode_video(args.episode, args.out)
+        except OSError as err:
+            if err.errno is not None:  # a file system error, not h5py's unreadable file
+                raise
+            raise ValueError(f"episode {args.episode} is unreadable: {err}; run `mgu validate` on its "
+                             "dataset folder") from err
     else:
         if not (args.checkpoint and args.task):
-            raise SystemExit("mgu video: give --episode FILE, or --checkpoint RUN --task T [--seed S]")
+            raise ValueError("give --episode FILE, or --checkpoint RUN with --task T [--seed S]")
         from benchmarks.rollout_video import rollout_video
 
         path = rollout_video(args.checkpoint, args.task, args.seed, args.out, condition=args.condition)
@@ -202,18 +278,23 @@ def cmd_perf(args) -> int:
 
 # ---------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mgu", description=__doc__)
+    p = argparse.ArgumentParser(prog="mgu", description=__doc__,
+                                epilog=f"Numbers are checked as they are read: --workers takes 1 to {MAX_WORKERS}, "
+                                       "counts of rollouts, epochs and episodes take 1 or more.")
+    p.add_argument("--debug", action="store_true",
+                   help="show the full traceback of an error instead of its one-line message")
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("doctor", help="check headless rendering (backend, GL renderer, ms per render)")
     s.set_defaults(func=cmd_doctor)
 
     s = sub.add_parser("demos", help="generate expert demonstrations (resumable)")
-    s.add_argument("--out", type=Path, required=True, help="dataset folder")
-    s.add_argument("--per-task", type=int, default=36, help="episodes per task (default 36)")
-    s.add_argument("--val-per-task", type=int, default=4, help="of which validation (default 4)")
-    s.add_argument("--workers", type=int, default=2, help="processes (default 2)")
-    s.add_argument("--tasks", nargs="+", help=f"subset of {', '.join(C.TASK_NAMES)}")
+    s.add_argument("--out", type=folder_arg, required=True, help="dataset folder")
+    s.add_argument("--per-task", type=positive_int, default=36, help="episodes per task (default 36)")
+    s.add_argument("--val-per-task", type=nonneg_int, default=4, help="of which validation (default 4)")
+    s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
+    s.add_argument("--tasks", nargs="+", choices=C.TASK_NAMES, metavar="TASK",
+                   help=f"subset of {', '.join(C.TASK_NAMES)}")
     s.set_defaults(func=cmd_demos)
 
     s = sub.add_parser("validate", help="check every episode file against the manifest")
@@ -223,55 +304,64 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("train", help="train one Table I row (resumes RUN/training_state)")
     s.add_argument("--data", type=Path, required=True)
     s.add_argument("--variant", required=True, choices=VARIANTS)
-    s.add_argument("--out", type=Path, required=True, help="run folder")
-    s.add_argument("--epochs", type=int, help="default: the variant's config")
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--device", default="cpu", help="cpu (default) or cuda")
-    s.add_argument("--selection-rollouts", type=int, default=2,
+    s.add_argument("--out", type=folder_arg, required=True, help="run folder")
+    s.add_argument("--epochs", type=positive_int, help="default: the variant's config")
+    s.add_argument("--seed", type=seed_int, default=0, help=f"0 to {MAX_SEED} (default 0)")
+    s.add_argument("--device", type=device_arg, default="cpu", help="cpu (default), cuda or cuda:N")
+    # upper bound: see kitchen_sim.seeds
+    s.add_argument("--selection-rollouts", type=nonneg_int, default=2,
                    help="closed-loop rollouts per task (selection seeds) to pick the best checkpoint; 0 = by val loss")
-    s.add_argument("--eval-every", type=int, default=25, help="epochs between closed-loop checks")
+    s.add_argument("--eval-every", type=positive_int, default=25, help="epochs between closed-loop checks")
     s.add_argument("--set", action="append", metavar="FIELD=VALUE",
                    help="change a config field, e.g. --set chunk_size=20 (repeatable; JSON values)")
     s.set_defaults(func=cmd_train)
 
     s = sub.add_parser("eval", help="roll out a policy on the evaluation (or tuning) seeds")
-    s.add_argument("--checkpoint", type=Path, help="run folder (uses RUN/best)")
-    s.add_argument("--exported", type=Path, help="folder written by `mgu export` (torch-free runtime)")
-    s.add_argument("--expert", action="store_true", help="the scripted expert (privileged yardstick)")
-    s.add_argument("--random", action="store_true", help="uniformly random actions")
-    s.add_argument("--rollouts", type=int, default=10, help="per task (default 10)")
-    s.add_argument("--tasks", nargs="+")
-    s.add_argument("--condition", default="none", help="observation condition (see `mgu occlusion --help`)")
-    s.add_argument("--workers", type=int, default=2)
-    s.add_argument("--cache", type=Path, default=Path("runs/rollout_cache"))
+    agent = s.add_mutually_exclusive_group(required=True)
+    agent.add_argument("--checkpoint", type=Path, help="run folder (uses RUN/best)")
+    agent.add_argument("--exported", type=Path, help="folder written by `mgu export` (torch-free runtime)")
+    agent.add_argument("--expert", action="store_true", help="the scripted expert (privileged yardstick)")
+    agent.add_argument("--random", action="store_true", help="uniformly random actions")
+    # upper bound: see kitchen_sim.seeds
+    s.add_argument("--rollouts", type=positive_int, default=10, help="per task (default 10)")
+    s.add_argument("--tasks", nargs="+", choices=C.TASK_NAMES, metavar="TASK",
+                   help=f"subset of {', '.join(C.TASK_NAMES)}")
+    s.add_argument("--condition", default="none", choices=condition_names(), metavar="NAME",
+                   help=f"observation condition: {', '.join(condition_names())} (default none)")
+    s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
+    s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
     s.add_argument("--seed-range", choices=tuple(SEED_NOTES), default="evaluation",
                    help="evaluation seeds (reported results, default) or tuning seeds (choosing hyperparameters)")
-    s.add_argument("--out", type=Path, required=True, help="results JSON")
+    s.add_argument("--out", type=file_arg, required=True, help="results JSON")
     s.set_defaults(func=cmd_eval)
 
     s = sub.add_parser("table", help="train + evaluate the Table I rows, write results/table1.{md,csv,json}")
     s.add_argument("--data", type=Path, required=True)
     s.add_argument("--out", type=Path, default=Path("results/table1"), help="output prefix")
-    s.add_argument("--runs", type=Path, default=Path("runs/table1"), help="where the trained models live")
+    s.add_argument("--runs", type=folder_arg, default=Path("runs/table1"), help="where the trained models live")
     s.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
-    s.add_argument("--rollouts", type=int, default=10, help="per task per model (default 10)")
-    s.add_argument("--train-seeds", type=int, default=1)
-    s.add_argument("--epochs", type=int, help="override the epochs of every MGU-family row")
-    s.add_argument("--act-epochs", type=int, help="override the epochs of the act row (default: --epochs)")
-    s.add_argument("--selection-rollouts", type=int, default=2)
-    s.add_argument("--eval-every", type=int, default=25)
-    s.add_argument("--workers", type=int, default=2)
-    s.add_argument("--device", default="cpu")
-    s.add_argument("--cache", type=Path, default=Path("runs/rollout_cache"))
+    # upper bound: see kitchen_sim.seeds
+    s.add_argument("--rollouts", type=positive_int, default=10, help="per task per model (default 10)")
+    s.add_argument("--train-seeds", type=positive_int, default=1, help="models trained per row (default 1)")
+    s.add_argument("--epochs", type=positive_int, help="override the epochs of every MGU-family row")
+    s.add_argument("--act-epochs", type=positive_int, help="override the epochs of the act row (default: --epochs)")
+    # upper bound: see kitchen_sim.seeds
+    s.add_argument("--selection-rollouts", type=nonneg_int, default=2, help="as in `mgu train` (default 2)")
+    s.add_argument("--eval-every", type=positive_int, default=25, help="as in `mgu train` (default 25)")
+    s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
+    s.add_argument("--device", type=device_arg, default="cpu", help="cpu (default), cuda or cuda:N")
+    s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
     s.set_defaults(func=cmd_table)
 
     s = sub.add_parser("occlusion", help="evaluate trained rows under blanked/occluded/noisy cameras")
     s.add_argument("--runs", type=Path, default=Path("runs/table1"))
     s.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
-    s.add_argument("--conditions", nargs="+", help="default: all (see benchmarks/conditions.py)")
-    s.add_argument("--rollouts", type=int, default=4, help="per task per condition")
-    s.add_argument("--workers", type=int, default=2)
-    s.add_argument("--cache", type=Path, default=Path("runs/rollout_cache"))
+    s.add_argument("--conditions", nargs="+", choices=condition_names(), metavar="NAME",
+                   help=f"default: all of {', '.join(condition_names())}")
+    # upper bound: see kitchen_sim.seeds
+    s.add_argument("--rollouts", type=positive_int, default=4, help="per task per condition (default 4)")
+    s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
+    s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
     s.add_argument("--out", type=Path, default=Path("results/occlusion"))
     s.set_defaults(func=cmd_occlusion)
 
@@ -279,25 +369,26 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--episode", type=Path, help="an episode .hdf5 file")
     s.add_argument("--checkpoint", type=Path, help="run folder")
     s.add_argument("--task", choices=C.TASK_NAMES)
-    s.add_argument("--seed", type=int, default=1_000_000)
-    s.add_argument("--condition", default="none")
-    s.add_argument("--out", type=Path, required=True, help=".mp4 or .gif")
+    s.add_argument("--seed", type=nonneg_int, default=1_000_000, help="environment seed (default 1000000)")
+    s.add_argument("--condition", default="none", choices=condition_names(), metavar="NAME",
+                   help="observation condition (see `mgu eval --help`; default none)")
+    s.add_argument("--out", type=file_arg, required=True, help=".mp4 or .gif")
     s.set_defaults(func=cmd_video)
 
     s = sub.add_parser("plots", help="Fig. 4 (gate weights over time) and Fig. 5 (PCA of latents)")
     s.add_argument("--runs", type=Path, default=Path("runs/table1"))
     s.add_argument("--task", default="lid_opening", choices=C.TASK_NAMES)
-    s.add_argument("--seed", type=int, default=1_000_000)
-    s.add_argument("--out", type=Path, default=Path("results/figures"))
+    s.add_argument("--seed", type=nonneg_int, default=1_000_000, help="environment seed (default 1000000)")
+    s.add_argument("--out", type=folder_arg, default=Path("results/figures"))
     s.set_defaults(func=cmd_plots)
 
     s = sub.add_parser("export", help="export a trained policy for the real robot (ONNX + deploy.json)")
     s.add_argument("--checkpoint", type=Path, required=True)
-    s.add_argument("--out", type=Path, required=True)
+    s.add_argument("--out", type=folder_arg, required=True, help="export folder")
     s.set_defaults(func=cmd_export)
 
     s = sub.add_parser("perf", help="speed figures (simulator, rendering, policies) to JSON")
-    s.add_argument("--out", type=Path, default=Path("benchmarks/results/perf.json"))
+    s.add_argument("--out", type=file_arg, default=Path("benchmarks/results/perf.json"))
     s.add_argument("--what", nargs="+", default=["env", "policy"], choices=["env", "policy", "demos"])
     s.add_argument("--export", nargs="+", type=Path, default=[], help="export folders: time the torch-free runtime")
     s.set_defaults(func=cmd_perf)
@@ -310,12 +401,60 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(_ARGV)
     try:
         return int(args.func(args) or 0)
-    except (FileNotFoundError, ValueError) as exc:
-        print(f"mgu {args.command}: error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         print(f"mgu {args.command}: interrupted; run the same command again to resume", file=sys.stderr)
         return 130
+    except Exception as exc:
+        if args.debug:
+            raise
+        _close_progress_bars()
+        if not isinstance(exc, _expected_errors()):
+            traceback.print_exc()
+            print(f"mgu {args.command}: internal error ({type(exc).__name__}): a bug, not a problem with "
+                  "the input; please report it with the traceback above (`mgu --debug ...` re-raises it)",
+                  file=sys.stderr)
+            return 1
+        print(f"mgu {args.command}: error: {_problem(exc)}", file=sys.stderr)
+        return 2
+
+
+def _close_progress_bars() -> None:
+    """End the progress bars the failure left open, so that the message starts a line of its own."""
+    tqdm = getattr(sys.modules.get("tqdm"), "tqdm", None)
+    for bar in list(getattr(tqdm, "_instances", ())):
+        bar.close()
+
+
+def _expected_errors() -> tuple[type[BaseException], ...]:
+    """What bad input, files or the machine cause, as opposed to bugs (which keep their traceback).
+
+    A module's own errors are listed once it is imported: before that, nothing raised them.
+    """
+    kinds: list[type[BaseException]] = [ValueError, OSError, render.RenderBackendError]
+    train = sys.modules.get("mgu_policy.train")
+    if train is not None:
+        kinds.append(train.TrainingDivergedError)
+    return tuple(kinds)
+
+
+# a file system error's kind -> how to fix it (its message says what happened)
+_OS_FIXES = ((FileExistsError, "give a folder there, or a path that does not exist yet"),
+             (NotADirectoryError, "a part of the path is a file: give a path through folders"),
+             (IsADirectoryError, "that is a folder: give a file path"),
+             (PermissionError, "choose a place you may write to, or change its permissions"),
+             (FileNotFoundError, "check the path"))
+
+
+def _problem(exc: Exception) -> str:
+    """One line: what went wrong and what to do (the project's messages say both)."""
+    if isinstance(exc, OSError) and exc.errno is not None and exc.strerror:
+        where = " -> ".join(str(f) for f in (exc.filename, exc.filename2) if f is not None)
+        fix = next((fix for kind, fix in _OS_FIXES if isinstance(exc, kind)),
+                   "check the path, its permissions and the free disk space")
+        text = f"{where + ': ' if where else ''}{exc.strerror}; {fix}"
+    else:
+        text = str(exc) or type(exc).__name__
+    return " ".join(text.split())
 
 
 if __name__ == "__main__":

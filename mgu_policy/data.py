@@ -152,7 +152,9 @@ def load_split(data_dir: str | os.PathLike, split: str, *, verify: bool = True) 
         verify: check each file's sha256 against the manifest first.
 
     Raises:
-        ValueError: a file that is corrupt, mismatching the manifest or of an unknown task.
+        FileNotFoundError: a file listed in the manifest is missing.
+        ValueError: a file that is corrupt or unreadable, mismatching the manifest or of an
+            unknown task.
     """
     data_dir = Path(data_dir)
     manifest, meta = read_manifest(data_dir), read_meta(data_dir)
@@ -166,7 +168,11 @@ def load_split(data_dir: str | os.PathLike, split: str, *, verify: bool = True) 
         if verify and _sha256(path) != entry["sha256"]:
             raise ValueError(f"{path}: sha256 differs from manifest.json (file corrupt or "
                              "rewritten); run `mgu validate` and regenerate it with `mgu demos`")
-        images, action, task = _read_episode(path, meta)
+        try:
+            images, action, task = _read_episode(path, meta)
+        except OSError as err:  # h5py's errors: truncated file, not HDF5, unreadable dataset
+            raise ValueError(f"episode {path} is unreadable: {err}; run `mgu validate {data_dir}` "
+                             "and regenerate it with `mgu demos`") from err
         if task not in meta.task_names:
             raise ValueError(f"{path}: task {task!r} is not in task_names {list(meta.task_names)}")
         episodes.append((images, action, meta.task_names.index(task), entry["file"]))

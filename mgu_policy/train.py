@@ -94,8 +94,12 @@ def train(
         The summary (also written to ``summary.json``).
 
     Raises:
+        ValueError: ``eval_every`` or the config's ``epochs`` below 1, or bad data or config.
+        RuntimeError: ``device`` is CUDA and torch sees none.
         TrainingDivergedError: the loss stopped being finite.
     """
+    if eval_every < 1:
+        raise ValueError(f"eval_every must be >= 1 (epochs between closed-loop checks), got {eval_every}")
     dev = resolve_device(device)
     out = Path(out_dir)
     fields = dict(overrides or {})
@@ -103,6 +107,9 @@ def train(
         fields["epochs"] = epochs
     meta = read_meta(data_dir)
     config = make_config(variant, meta, **fields)
+    if config.epochs < 1:
+        raise ValueError(f"epochs must be >= 1 to train a model, got {config.epochs}; "
+                         "give --epochs 1 or more")
     check_compatible(meta, config)
     train_data, val_data = load_split(data_dir, "train"), load_split(data_dir, "val")
     if len(train_data) == 0:

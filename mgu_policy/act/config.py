@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
-from mgu_policy.config import DEFAULT_CAMERAS, DEFAULT_IMAGE_SHAPES, DEFAULT_TASKS, config_to_dict
+from mgu_policy.config import (
+    DEFAULT_CAMERAS,
+    DEFAULT_IMAGE_SHAPES,
+    DEFAULT_TASKS,
+    checked_config,
+    config_to_dict,
+)
 
 TaskConditioning = Literal["concat", "token", "both"]
 
@@ -192,12 +197,9 @@ class ACTConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ACTConfig:
-        """Rebuild from :meth:`to_dict`'s output; unknown keys raise a ValueError."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"ACTConfig has no fields {unknown}; valid fields: {sorted(known)}")
-        return cls(**data)
+        """Rebuild from :meth:`to_dict`'s output; unknown keys and values of the wrong kind
+        raise a ValueError (see :func:`mgu_policy.config.check_field_types`)."""
+        return checked_config(cls, data)
 
     @classmethod
     def from_json(cls, text: str) -> ACTConfig:

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.cli import _write_config, build_parser, main
+from benchmarks.cli import MAX_WORKERS, _write_config, build_parser, main
 
 SUBCOMMANDS = ("doctor", "demos", "validate", "train", "eval", "table", "occlusion", "video",
                "plots", "export", "perf")
@@ -42,6 +42,16 @@ def test_subcommand_help_exits_zero(name, capsys):
         build_parser().parse_args([name, "--help"])
     assert exc.value.code == 0
     assert capsys.readouterr().out.startswith(f"usage: mgu {name}")
+
+
+def test_help_names_debug_and_the_workers_cap(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = " ".join(capsys.readouterr().out.split())  # argparse wraps to the terminal's width
+    assert "--debug" in out and f"--workers takes 1 to {MAX_WORKERS}" in out
+    with pytest.raises(SystemExit):
+        main(["eval", "--help"])
+    assert f"processes, 1 to {MAX_WORKERS}" in " ".join(capsys.readouterr().out.split())
 
 
 def test_no_subcommand_is_an_error(capsys):

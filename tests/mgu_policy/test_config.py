@@ -1,10 +1,12 @@
-"""MGUConfig: the paper's values by default, validation messages, JSON round trip."""
+"""MGUConfig: the paper's values by default, validation messages, JSON round trip, and the
+kind check of config files (MGU and ACT)."""
 
 import json
 
 import pytest
 
-from mgu_policy.config import MGUConfig, config_from_dict, load_config, save_config
+from mgu_policy.act.config import ACTConfig
+from mgu_policy.config import MGUConfig, check_field_types, config_from_dict, load_config, save_config
 
 
 def test_defaults_are_the_papers_values():
@@ -54,3 +56,50 @@ def test_unknown_keys_and_bad_json_are_clear_errors(tmp_path):
         load_config(tmp_path / "config.json")
     with pytest.raises(FileNotFoundError, match="no config file"):
         load_config(tmp_path / "missing.json")
+
+
+def _config_file(tmp_path, config, **changes):
+    save_config(config, tmp_path / "config.json")
+    data = {**json.loads((tmp_path / "config.json").read_text()), **changes}
+    (tmp_path / "config.json").write_text(json.dumps(data))
+    return tmp_path / "config.json"
+
+
+SHAPES_WITH_A_FLOAT = {"top": [48.0, 48], "side": [48, 64], "hand": [48, 64]}
+
+
+@pytest.mark.parametrize("config, field, value, kind", [
+    (MGUConfig(), "latent_dim", 16.0, "an integer"),
+    (MGUConfig(), "epochs", "300", "an integer"),
+    (MGUConfig(), "lr", "0.002", "a number"),
+    (MGUConfig(), "use_kl", 1, "a boolean"),
+    (MGUConfig(), "camera_names", "top", "a list of strings"),
+    (MGUConfig(), "image_shapes", SHAPES_WITH_A_FLOAT, "a mapping of lists of integers"),
+    (ACTConfig(), "latent_dim", 32.0, "an integer"),
+    (ACTConfig(), "temporal_ensemble", 1, "a boolean"),
+    (ACTConfig(), "backbone_channels", [32, 64, 128.5, 128], "a list of integers"),
+    (ACTConfig(), "image_shapes", SHAPES_WITH_A_FLOAT, "a mapping of lists of integers"),
+], ids=lambda v: v if isinstance(v, str) else None)
+def test_load_config_refuses_a_value_of_the_wrong_kind(tmp_path, config, field, value, kind):
+    path = _config_file(tmp_path, config, **{field: value})
+    with pytest.raises(ValueError) as err:
+        load_config(path)
+    message = str(err.value)
+    assert str(path) in message
+    assert f"{type(config).__name__}.{field} must be {kind}" in message
+    assert repr(value) in message
+
+
+@pytest.mark.parametrize("config", [MGUConfig(), ACTConfig()], ids=["mgu", "act"])
+def test_load_config_refuses_unknown_fields_naming_the_file(tmp_path, config):
+    path = _config_file(tmp_path, config, colour="red")
+    with pytest.raises(ValueError, match=r"config.json is not a valid config: \w+Config has no fields \['colour'\]"):
+        load_config(path)
+
+
+def test_an_integer_is_a_number_but_a_boolean_is_not():
+    check_field_types(MGUConfig, {"lr": 1, "brightness_range": [1, 1.1], "latent_dim": 8})
+    with pytest.raises(ValueError, match="lr must be a number"):
+        check_field_types(MGUConfig, {"lr": True})
+    with pytest.raises(ValueError, match=r"encoder_channels must be a list of integers \(default \[8, 16, 32\]\)"):
+        check_field_types(MGUConfig, {"encoder_channels": [8, "16", 32]})
