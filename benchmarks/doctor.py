@@ -15,13 +15,10 @@ from kitchen_sim import constants as C
 
 def run_doctor() -> int:
     """Print the rendering set-up; return a process exit code (non-zero when rendering fails)."""
-    import dm_control
-
     from kitchen_sim.env import KitchenEnv
 
     print(f"MUJOCO_GL        {render.BACKEND or '(unset)'}")
     print(f"mujoco           {mujoco.__version__}")
-    print(f"dm_control       {getattr(dm_control, '__version__', '?')}")
     try:
         info = render.gl_info()
         print(f"GL_VENDOR        {info['vendor']}")

@@ -43,13 +43,12 @@ def episode_path(task: str, seed: int) -> str:
 
 
 def versions() -> dict[str, str]:
+    """The versions recorded in every episode file (older files also name dm_control)."""
     from importlib.metadata import version
 
-    import dm_control
     import mujoco
 
     return {"package": version("mgu-kitchen"), "mujoco": mujoco.__version__,
-            "dm_control": getattr(dm_control, "__version__", version("dm-control")),
             "numpy": np.__version__, "h5py": h5py.__version__}
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from collections.abc import Iterator
@@ -13,6 +12,7 @@ from typing import Any
 import h5py
 import torch
 
+from mgu_policy.hashing import file_sha256
 from mgu_policy.policy import Batch
 
 SCHEMA_VERSION = 1
@@ -113,14 +113,6 @@ def check_compatible(meta: DatasetMeta, config: Any) -> None:
                          "config's cameras")
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
-
-
 def _read_episode(path: Path, meta: DatasetMeta) -> tuple[dict[str, Any], Any, str]:
     with h5py.File(path, "r") as f:
         images = {}
@@ -165,7 +157,7 @@ def load_split(data_dir: str | os.PathLike, split: str, *, verify: bool = True) 
         if not path.is_file():
             raise FileNotFoundError(f"{path} is listed in the manifest but missing; "
                                     "regenerate it with `mgu demos`")
-        if verify and _sha256(path) != entry["sha256"]:
+        if verify and file_sha256(path) != entry["sha256"]:
             raise ValueError(f"{path}: sha256 differs from manifest.json (file corrupt or "
                              "rewritten); run `mgu validate` and regenerate it with `mgu demos`")
         try:

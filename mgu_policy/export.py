@@ -21,8 +21,8 @@ The ONNX graph, batch-free (one robot, one step):
   ``(V, latent_dim)``. The uint8 -> [0, 1] conversion, the encoders' centring and the action
   de-normalisation are inside the graph.
 - ACT: inputs the images and ``task``; output ``chunk`` float32 ``(chunk_size, 5)``,
-  de-normalised. Temporal ensembling is not in the graph: :mod:`mgu_policy.runtime`
-  reimplements :class:`mgu_policy.act.ensemble.TemporalEnsembler` in numpy.
+  de-normalised. Temporal ensembling is not in the graph: :mod:`mgu_policy.runtime` runs
+  :class:`mgu_policy.ensemble.TemporalEnsembler` (numpy), the class ``ACTPolicy`` uses.
 
 Exporter choice: the TorchScript-based exporter, ``torch.onnx.export(..., dynamo=False)``, at
 opset 17, and the GRU cell written out as plain matrix products (:class:`mgu_policy.onnx_graphs.MatmulGRUCell`), so
@@ -69,8 +69,8 @@ from mgu_policy.deploy import (
     PARITY_TOL,
     deploy_manifest,
 )
+from mgu_policy.hashing import file_sha256
 from mgu_policy.onnx_graphs import ACTChunkGraph, MGUStepGraph, io_spec
-from mgu_policy.runtime import file_sha256
 
 
 def _example_inputs(inputs: list[dict], rng: np.random.Generator) -> dict[str, np.ndarray]:

@@ -10,23 +10,24 @@ robot computer with nothing but ``numpy`` and ``onnxruntime`` installed::
 
 ``step`` validates the frames (camera names, uint8, (H, W, 3) of the export), runs one control
 step, refuses non-finite outputs and clips the command to the joint limits in ``deploy.json``.
-For ACT the graph predicts a chunk every step and :class:`TemporalEnsembler` (a numpy copy of
-:class:`mgu_policy.act.ensemble.TemporalEnsembler`) averages the chunks covering the step.
+For ACT the graph predicts a chunk every step and :class:`mgu_policy.ensemble.TemporalEnsembler`
+(numpy, the same class torch's ``ACTPolicy`` uses) averages the chunks covering the step.
 :func:`prepare_frame` turns a raw 640x480 camera frame into the export's input (crop, area
 resize) as ``deploy.json`` describes.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
-import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from mgu_policy.ensemble import TemporalEnsembler
+from mgu_policy.hashing import file_sha256
 
 FORMAT = "mgu-kitchen-export"
 FORMAT_VERSION = 1
@@ -43,15 +44,6 @@ class ExportError(ValueError):
 
 class NonFiniteOutputError(RuntimeError):
     """The graph produced NaN or infinity; nothing was returned and the state was kept."""
-
-
-def file_sha256(path: Path) -> str:
-    """Hex sha256 of a file, read in 1 MiB blocks."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def verify_export(export_dir: str | os.PathLike) -> dict[str, Any]:
@@ -107,38 +99,6 @@ def load_deploy(source: str | os.PathLike | Mapping[str, Any]) -> dict[str, Any]
     if path.is_dir():
         return verify_export(path)
     return json.loads(path.read_text())
-
-
-class TemporalEnsembler:
-    """ACT's temporal ensembling in numpy, step for step the torch
-    :class:`mgu_policy.act.ensemble.TemporalEnsembler`.
-
-    At step t the chunk predicted at step s (t - k < s <= t) contributes its entry t - s;
-    predictions are ordered oldest first and weighted w_i = exp(-m i).
-    """
-
-    def __init__(self, chunk_size: int, decay: float) -> None:
-        self.chunk_size = chunk_size
-        self.decay = decay
-        self.reset()
-
-    def reset(self) -> None:
-        self.step = 0
-        self._chunks: list[tuple[int, np.ndarray]] = []
-        self.last_count = 0
-        self.last_preds = np.zeros((0, 0), np.float32)
-
-    def update(self, chunk: np.ndarray) -> np.ndarray:
-        """Add the ``(k, A)`` chunk predicted now; return the ``(A,)`` action for this step."""
-        self._chunks.append((self.step, chunk))
-        self._chunks = [(s, c) for s, c in self._chunks if self.step - s < self.chunk_size]
-        preds = np.stack([c[self.step - s] for s, c in self._chunks])  # (n, A), oldest first
-        weights = np.array([math.exp(-self.decay * i) for i in range(len(preds))], preds.dtype)
-        action = (weights[:, None] * preds).sum(0) / weights.sum()
-        self.last_count = len(preds)
-        self.last_preds = preds
-        self.step += 1
-        return action.astype(np.float32)
 
 
 def _area_weights(n_in: int, n_out: int) -> np.ndarray:

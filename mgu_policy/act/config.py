@@ -59,18 +59,15 @@ class ACTConfig:
       masked from attention), 32-D latent, ``kl_weight`` (beta) 10, all as ACT.
     - Chunk size: ACT uses k = 100 for 400-step episodes (a quarter of the episode); ours have
       60 steps, so k = 15 by the same ratio, and the tuning sweep kept it (below).
-    - Tuning (``scripts/tune_act.sh``, ``results/act_tuning.md``): chunk size 5 / 15 / 30 at
-      dim 128, and dim 256 (ff 1024) at k = 15, each trained 100 epochs with closed-loop
-      checkpoint selection and scored on 30 rollouts on the tuning seeds (never the
-      evaluation seeds): k = 15 / dim 128 scored 7/30 (Wilson [12, 41] %), dim 256 and
-      k = 30 1/30 each, k = 5 0/30, while their best validation losses lay within 0.18-0.20
-      (val loss did not predict closed-loop success; across k it is not even comparable).
-      30 rollouts per config separate only large gaps: 7/30 against 1/30 is borderline
-      (Fisher's exact p ~ 0.05), so k = 15 / dim 128 is kept as the best guess, not a proven
-      optimum. Training length: at epoch 100 the k = 15 run had reached its first non-zero
-      selection score (2/10), so Table I trains ACT 200 epochs, more than the 150 of the MGU
-      rows, which ran the paper's hyperparameters untuned. A larger sweep (lr, layers,
-      kl_weight) did not fit this CPU budget.
+    - Tuning (``scripts/tune_act.sh``): chunk size 5 / 15 / 30 at dim 128, and dim 256
+      (ff 1024) at k = 15, each trained 100 epochs with closed-loop checkpoint selection and
+      scored on the tuning seeds (never the evaluation seeds). k = 15 / dim 128 scored best
+      and is the default: a best guess from few rollouts, not a proven optimum. Validation
+      loss did not predict closed-loop success (across k it is not even comparable). The
+      scores, intervals and losses are in ``results/act_tuning.md``. Training length: at
+      epoch 100 the k = 15 run had only begun to succeed in closed-loop selection, so Table I
+      trains ACT longer than the MGU rows, which ran the paper's hyperparameters untuned.
+      A larger sweep (lr, layers, kl_weight) did not fit this CPU budget.
     - Samples: a batch is 20 whole sequences; ``forward`` draws ``samples_per_sequence`` = 2
       distinct real steps per sequence (ACT draws one per episode per epoch), i.e. 40 samples
       per optimiser step, and builds each target a[t:t+k] with a validity mask: steps past

@@ -23,10 +23,10 @@ from mgu_policy.act.chunks import (
 )
 from mgu_policy.act.config import ACTConfig
 from mgu_policy.act.cvae import StyleEncoder, kl_to_standard_normal
-from mgu_policy.act.ensemble import TemporalEnsembler
 from mgu_policy.act.tokens import ObservationTokens
 from mgu_policy.act.transformer import ChunkTransformer
 from mgu_policy.augment import AugmentParams, augment_batch
+from mgu_policy.ensemble import TemporalEnsembler
 from mgu_policy.policy import Batch, Policy
 
 
@@ -129,7 +129,8 @@ class ACTPolicy(Policy):
             if self.config.temporal_ensemble:
                 task_t = torch.tensor([task], dtype=torch.long, device=self.action_mean.device)
                 chunk = self.predict_chunk(self._observation(images), task_t)[0]  # (k, A)
-                action = self.ensembler.update(chunk)
+                action = torch.from_numpy(self.ensembler.update(chunk.cpu().numpy()))
+                action = action.to(self.action_mean.device)
                 self._telemetry = {
                     "ensemble_count": np.array(self.ensembler.last_count),
                     "ensemble_spread": np.array(self.ensembler.last_spread, np.float32),

@@ -12,10 +12,10 @@ import torch
 from mgu_policy import checkpoint
 from mgu_policy.act.chunks import gather_chunks, masked_l1, random_steps, strided_steps
 from mgu_policy.act.config import ACTConfig
-from mgu_policy.act.ensemble import TemporalEnsembler
 from mgu_policy.act.model import ACTPolicy
 from mgu_policy.config import config_from_dict, config_to_dict
 from mgu_policy.data import DatasetMeta
+from mgu_policy.ensemble import TemporalEnsembler
 from mgu_policy.train import train
 from mgu_policy.variants import build_policy, make_config
 
@@ -67,11 +67,15 @@ def test_temporal_ensembling_matches_offline_weighted_average(decay):
     chunks = torch.randn(steps, k, 3, generator=torch.Generator().manual_seed(1),
                          dtype=torch.float64)
     ensembler = TemporalEnsembler(k, decay)
-    online = torch.stack([ensembler.update(c) for c in chunks])
-    torch.testing.assert_close(online, offline_ensemble(chunks, decay), rtol=0, atol=1e-12)
+    online = np.stack([ensembler.update(c.numpy()) for c in chunks])
+    assert online.dtype == np.float64
+    np.testing.assert_allclose(online, offline_ensemble(chunks, decay).numpy(), rtol=0, atol=1e-12)
     assert ensembler.last_count == k
+    last = torch.stack([chunks[s, steps - 1 - s] for s in range(steps - k, steps)])
+    assert ensembler.last_spread == pytest.approx(float(last.std(0).mean()), abs=1e-12)
     ensembler.reset()
-    torch.testing.assert_close(ensembler.update(chunks[5]), chunks[5, 0])
+    np.testing.assert_array_equal(ensembler.update(chunks[5].numpy()), chunks[5, 0].numpy())
+    assert ensembler.last_count == 1 and ensembler.last_spread == 0.0
 
 
 def test_policy_act_ensembles_chunks_and_denormalises(monkeypatch):

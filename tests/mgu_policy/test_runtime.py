@@ -11,15 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 
 from mgu_policy import checkpoint
-from mgu_policy.act.ensemble import TemporalEnsembler as TorchEnsembler
+from mgu_policy.ensemble import TemporalEnsembler
 from mgu_policy.runtime import (
     ExportError,
     NonFiniteOutputError,
     PolicyRuntime,
-    TemporalEnsembler,
     prepare_frame,
 )
 from tests.mgu_policy.export_helpers import SMALL_ACT, SMALL_MGU, random_images
@@ -93,18 +91,11 @@ def test_renormalised_missing_view_parity(exported):
     np.testing.assert_allclose(gates.sum(0), 1.0, atol=1e-5)
 
 
-def test_numpy_ensembler_matches_torch():
-    rng = np.random.default_rng(0)
-    ours, theirs = TemporalEnsembler(4, 0.01), TorchEnsembler(4, 0.01)
-    for _ in range(10):
-        chunk = rng.normal(size=(4, 3)).astype(np.float32)
-        a = ours.update(chunk)
-        b = theirs.update(torch.from_numpy(chunk)).numpy()
-        np.testing.assert_allclose(a, b, atol=1e-6)
-        assert ours.last_count == theirs.last_count
-    assert ours.last_count == 4
-    ours.reset()
-    np.testing.assert_array_equal(ours.update(chunk), chunk[0])
+def test_runtime_and_torch_policy_share_one_ensembler(exported):
+    """One implementation: the runtime and ACTPolicy both hold mgu_policy.ensemble's class."""
+    ckpt, out = exported("act")
+    assert isinstance(PolicyRuntime(out).ensembler, TemporalEnsembler)
+    assert type(checkpoint.load(ckpt).ensembler) is TemporalEnsembler
 
 
 def test_runtime_imports_and_runs_without_torch(exported):

@@ -146,6 +146,6 @@ def test_every_variant_trains_through_the_same_loop(variant, tiny_dataset, tmp_p
 
 def test_training_never_imports_the_simulator():
     code = ("import sys, mgu_policy.train, mgu_policy.checkpoint, mgu_policy.model; "
-            "bad = {'mujoco', 'dm_control', 'kitchen_sim'} & set(sys.modules); "
+            "bad = {'mujoco', 'kitchen_sim'} & set(sys.modules); "
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).parents[2])
