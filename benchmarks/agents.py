@@ -128,24 +128,34 @@ def checkpoint_dir(run: Path) -> Path:
                             "and model.safetensors (train one with `mgu train`)")
 
 
-def simulator_fingerprint() -> str:
-    """A hash of the simulator's code and assets: a rollout's outcome depends on them too."""
-    import kitchen_sim
+ROLLOUT_CODE = ("agents.py", "conditions.py", "rollout.py")  # the benchmarks files a rollout runs
 
-    root = Path(kitchen_sim.__file__).resolve().parent
+
+def code_fingerprint() -> str:
+    """A hash of the code and assets a rollout's outcome depends on besides the agent's weights:
+    the simulator (`kitchen_sim/`, `assets/`), the policies (`mgu_policy/`) and the runner."""
+    import benchmarks
+    import kitchen_sim
+    import mgu_policy
+
+    sim = Path(kitchen_sim.__file__).resolve().parent
+    policy = Path(mgu_policy.__file__).resolve().parent
+    runner = Path(benchmarks.__file__).resolve().parent
+    files = [*sim.rglob("*.py"), *(sim.parent / "assets").glob("*.xml"), *policy.rglob("*.py"),
+             *(runner / name for name in ROLLOUT_CODE)]
     digest = hashlib.sha256()
-    for p in sorted([*root.rglob("*.py"), *(root.parent / "assets").glob("*.xml")]):
-        digest.update(p.name.encode())
+    for p in sorted(files):
+        digest.update(p.relative_to(sim.parent).as_posix().encode())
         digest.update(p.read_bytes())
     return digest.hexdigest()
 
 
 def agent_fingerprint(spec: str) -> str:
-    """A short hash of what the agent is (its weights for checkpoints/exports) and of the
-    simulator it runs in, for caching rollouts."""
+    """A short hash of what the agent is (its weights for checkpoints/exports) and of the code
+    it runs with (`code_fingerprint`), for caching rollouts."""
     kind, _, path = spec.partition(":")
     digest = hashlib.sha256(kind.encode())
-    digest.update(simulator_fingerprint().encode())
+    digest.update(code_fingerprint().encode())
     if path:
         root = checkpoint_dir(Path(path)) if kind == "run" else Path(path)
         files = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in (".json", ".safetensors", ".onnx")

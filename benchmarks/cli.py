@@ -18,11 +18,11 @@ from kitchen_sim import render  # chooses MUJOCO_GL before anything imports mujo
 
 from benchmarks.conditions import condition_names
 from kitchen_sim import constants as C
+from kitchen_sim import seeds
+from kitchen_sim.lock import LockedError, exclusive
+from mgu_policy.rows import VARIANT_NAMES
 
-SEED_NOTES = {"evaluation": "evaluation seeds from 1,000,000 (never used for demos or tuning).",
-              "tuning": "tuning seeds 2,000,000 + 10,000 k + 1,000 + i for task k (for choosing "
-                        "hyperparameters; not results)."}
-VARIANTS = ("proposed", "act", "concat_kl", "uniform_kl", "mgu_recon", "mgu_kl_recon", "mgu_only")
+VARIANTS = VARIANT_NAMES  # the Table I rows, from the one registry
 MAX_WORKERS = 64  # processes; more only queue up (each rollout worker holds a renderer and a policy)
 MAX_SEED = 2**31 - 1  # training seeds: numpy takes < 2**32, and seed + 1 seeds the augmentation
 
@@ -65,7 +65,7 @@ def _overrides(pairs: list[str] | None) -> dict:
 def _check_overrides(variant: str, fields: dict) -> None:
     """`--set` values have the kinds of their config fields, list items included."""
     from mgu_policy.config import check_field_types, config_class
-    from mgu_policy.variants import get_variant
+    from mgu_policy.rows import get_variant
 
     try:
         check_field_types(config_class(get_variant(variant).model), fields)
@@ -182,16 +182,16 @@ def cmd_eval(args) -> int:
     from benchmarks.stats import summarise
 
     spec = _agent_spec(args)
-    results = evaluate(spec, _tasks(args.tasks), args.rollouts, [args.condition], workers=args.workers,
-                       cache=args.cache, seed_range=args.seed_range)
-    summary = summarise(results)
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    with exclusive(out.with_name(out.name + ".lock"), f"mgu eval --out {out}"):
+        results = evaluate(spec, _tasks(args.tasks), args.rollouts, [args.condition], workers=args.workers,
+                           cache=args.cache, seed_range=args.seed_range)
+    summary = summarise(results)
     slim = [{k: v for k, v in r.items() if k not in ("actions", "latents", "gates")} for r in results]
     out.write_text(json.dumps({"command": _command(), "agent": spec, "summary": summary, "rollouts": slim}))
     _write_config(out.with_name(out.stem + "_config.json"), args)
     lines = [f"# Evaluation of `{spec}`\n", f"Command: `{_command()}`\n",
-             f"Condition `{args.condition}`; " + SEED_NOTES[args.seed_range] + "\n",
+             f"Condition `{args.condition}`; " + seeds.seed_range(args.seed_range).help + "\n",
              "| task | success | rate | Wilson 95 % |", "|---|---|---|---|"]
     for task, s in [*summary["tasks"].items(), ("overall", summary["overall"])]:
         lo, hi = s["wilson95"]
@@ -330,7 +330,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"observation condition: {', '.join(condition_names())} (default none)")
     s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
     s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
-    s.add_argument("--seed-range", choices=tuple(SEED_NOTES), default="evaluation",
+    s.add_argument("--seed-range", choices=seeds.ROLLOUT_RANGES, default="evaluation",
                    help="evaluation seeds (reported results, default) or tuning seeds (choosing hyperparameters)")
     s.add_argument("--out", type=file_arg, required=True, help="results JSON")
     s.set_defaults(func=cmd_eval)
@@ -430,7 +430,7 @@ def _expected_errors() -> tuple[type[BaseException], ...]:
 
     A module's own errors are listed once it is imported: before that, nothing raised them.
     """
-    kinds: list[type[BaseException]] = [ValueError, OSError, render.RenderBackendError]
+    kinds: list[type[BaseException]] = [ValueError, OSError, render.RenderBackendError, LockedError]
     train = sys.modules.get("mgu_policy.train")
     if train is not None:
         kinds.append(train.TrainingDivergedError)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import signal
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
@@ -66,6 +67,7 @@ _AGENTS: dict[str, object] = {}
 
 def _worker_init() -> None:
     os.environ.setdefault("LP_NUM_THREADS", "1")
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: leaving the pool terminates it
 
 
 def _job(args: tuple[str, str, int, str, str]) -> dict:

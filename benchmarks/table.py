@@ -9,6 +9,7 @@ from pathlib import Path
 
 from benchmarks.paper import PAPER_TABLE1, ROW_LABELS, TASK_ORDER
 from benchmarks.stats import summarise, wilson
+from kitchen_sim.lock import folder_lock
 
 
 def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int, device: str,
@@ -19,12 +20,13 @@ def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int
 
     done = finished_run(run)
     if done is not None:
-        _check_same_run(run, done, variant, overrides or {})
+        _check_same_run(run, done, data, variant, epochs, overrides or {})
         if epochs is None or done.get("epochs") == epochs:
             return run
     eval_fn = make_eval_fn(selection_rollouts) if selection_rollouts > 0 else None
-    train(data, variant, run, epochs=epochs, seed=seed, device=device, eval_fn=eval_fn,
-          eval_every=eval_every, overrides=overrides)
+    with folder_lock(run, f"training {variant} into {run}"):
+        train(data, variant, run, epochs=epochs, seed=seed, device=device, eval_fn=eval_fn,
+              eval_every=eval_every, overrides=overrides)
     return run
 
 
@@ -35,15 +37,30 @@ def finished_run(run: Path) -> dict | None:
     return None
 
 
-def _check_same_run(run: Path, done: dict, variant: str, overrides: dict) -> None:
-    """A finished run in `run` is only reused if it is the variant and config fields asked for."""
-    saved = done.get("config", {})
-    differ = [f"{k}={saved.get(k)!r} (asked {v!r})" for k, v in overrides.items()
-              if saved.get(k) != (list(v) if isinstance(v, tuple) else v)]
+def _check_same_run(run: Path, done: dict, data: Path, variant: str, epochs: int | None,
+                    overrides: dict) -> None:
+    """A finished run in `run` is only reused if it is the variant asked for, with the whole
+    config that would be trained now (epochs may grow: training resumes) and the same dataset."""
+    from mgu_policy.config import config_to_dict
+    from mgu_policy.data import dataset_fingerprint, read_meta
+    from mgu_policy.variants import make_config
+
+    differ = []
     if done.get("variant") != variant:
-        differ.insert(0, f"variant={done.get('variant')!r} (asked {variant!r})")
+        differ.append(f"variant={done.get('variant')!r} (asked {variant!r})")
+    else:
+        fields = dict(overrides, **({"epochs": epochs} if epochs is not None else {}))
+        wanted = json.loads(json.dumps(config_to_dict(make_config(variant, read_meta(data), **fields))))
+        saved = done.get("config", {})
+        differ += [f"{k}={saved.get(k)!r} (asked {wanted.get(k)!r})" for k in sorted(set(saved) | set(wanted))
+                   if k != "epochs" and saved.get(k) != wanted.get(k)]
+    fingerprint = dataset_fingerprint(data)
+    if done.get("dataset_fingerprint") != fingerprint:
+        differ.append(f"dataset {done.get('dataset_fingerprint') or 'unrecorded'} "
+                      f"(asked {data}, fingerprint {fingerprint})")
     if differ:
-        raise ValueError(f"{run} holds a finished run with {', '.join(differ)}; use a new --out")
+        raise ValueError(f"{run} holds a finished run with {', '.join(differ)}; "
+                         f"use a new --out/--runs folder, or delete {run} to retrain it")
 
 
 def row_summary(per_seed: list[dict]) -> dict:

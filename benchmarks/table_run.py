@@ -10,6 +10,7 @@ from benchmarks.rollout import evaluate
 from benchmarks.stats import summarise
 from benchmarks.table import row_summary, train_row, write_table
 from kitchen_sim import constants as C
+from kitchen_sim.lock import folder_lock
 
 
 def run_dir(runs: Path, variant: str, seed: int) -> Path:
@@ -17,6 +18,11 @@ def run_dir(runs: Path, variant: str, seed: int) -> Path:
 
 
 def run_table(args, command: str) -> int:
+    with folder_lock(args.runs, f"mgu table --runs {args.runs}"):
+        return _run_table(args, command)
+
+
+def _run_table(args, command: str) -> int:
     started = time.perf_counter()
     rows, timings = {}, {}
     for variant in args.variants:

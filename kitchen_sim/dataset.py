@@ -179,6 +179,12 @@ def check_episode(path: Path, expected: dict | None = None) -> list[str]:
 def validate(root: Path) -> dict[str, list[str]]:
     """Every bad file of the dataset at `root` with its problems; empty when all is sound."""
     root = Path(root)
+    if not (root / MANIFEST).exists() and any(root.glob("*/episode_*.hdf5")):
+        files = sorted(root.glob("*/episode_*.hdf5"))
+        unsound = [p.relative_to(root).as_posix() for p in files if check_episode(p)]
+        state = f"{len(unsound)} of them unsound ({', '.join(unsound[:3])})" if unsound else "all sound"
+        raise FileNotFoundError(f"{root} has no {MANIFEST}: its generation did not finish ({len(files)} episode "
+                                f"file(s), {state}); run `mgu demos --out {root}` again to complete it")
     manifest = read_manifest(root)
     bad: dict[str, list[str]] = {}
     listed = set()

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import os
+import signal
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -26,6 +27,7 @@ from kitchen_sim.dataset import (
     write_episode,
     write_manifest,
 )
+from kitchen_sim.lock import folder_lock
 from kitchen_sim.seeds import DEMO
 
 FAILURES = "failures.json"
@@ -33,6 +35,7 @@ FAILURES = "failures.json"
 
 def _init_worker() -> None:
     os.environ.setdefault("LP_NUM_THREADS", "1")
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it terminates the pool
 
 
 def _run(job: tuple[str, str, int]) -> tuple[str, int, bool, dict, str | None]:
@@ -57,9 +60,19 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
             raise ValueError(f"unknown task {t!r}; valid tasks: {', '.join(C.TASK_NAMES)}")
     if not 0 <= val_per_task < per_task:
         raise ValueError(f"val_per_task must be in [0, per_task), got {val_per_task} with per_task={per_task}")
-    out.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out, f"mgu demos --out {out}"):
+        return _generate(out, per_task, val_per_task, tasks, workers, progress)
+
+
+def _remove_temporaries(out: Path, tasks: list[str]) -> None:
+    """Temporary files of interrupted atomic writes (only ever ours: the folder is locked)."""
     for stray in [*out.glob(".*.tmp"), *(p for t in tasks for p in (out / t).glob(".*.tmp"))]:
-        stray.unlink()  # left by an atomic write that was interrupted
+        stray.unlink(missing_ok=True)
+
+
+def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], workers: int,
+              progress: bool) -> dict:
+    _remove_temporaries(out, tasks)
     failures = _load_failures(out)
     good: dict[str, dict[int, str]] = {t: {} for t in tasks}
     for t in tasks:  # resume: keep sound files
@@ -98,6 +111,13 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
                 else:
                     failures.setdefault(task, {})[str(seed)] = stages
                     _save_failures(out, failures)
+    except BaseException:  # Ctrl-C or an error: stop the workers now, leave no temporary file
+        if pool:
+            pool.terminate()
+            pool.join()
+            pool = None
+        _remove_temporaries(out, tasks)
+        raise
     finally:
         bar.close()
         if pool:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from collections.abc import Iterator
@@ -79,6 +80,15 @@ def read_manifest(data_dir: str | os.PathLike) -> dict[str, Any]:
         if key not in manifest:
             raise ValueError(f"{path} lacks the key {key!r}; regenerate with `mgu demos`")
     return manifest
+
+
+def dataset_fingerprint(data_dir: str | os.PathLike) -> str:
+    """A short hash of what a dataset holds: every episode's file, checksum and split, its
+    cameras, actions and tasks (two datasets with equal fingerprints train the same model)."""
+    manifest = read_manifest(data_dir)
+    episodes = sorted((e["file"], e["sha256"], e.get("split", "train")) for e in manifest["episodes"])
+    body = [episodes, manifest["cameras"], manifest["action_names"], manifest["task_names"]]
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def read_meta(data_dir: str | os.PathLike) -> DatasetMeta:

@@ -26,6 +26,7 @@ from mgu_policy.data import (
     action_stats,
     batches,
     check_compatible,
+    dataset_fingerprint,
     load_split,
     read_meta,
 )
@@ -125,9 +126,13 @@ def train(
                                   weight_decay=config.weight_decay)
     generators = {"data": torch.Generator().manual_seed(seed),
                   "augment": torch.Generator().manual_seed(seed + 1)}
-    run = {"epoch": 0, "best_val": None, "best_success": None, "seconds": 0.0}
+    data_print = dataset_fingerprint(data_dir)
+    run = {"epoch": 0, "best_val": None, "best_success": None, "seconds": 0.0, "dataset": data_print}
     if (out / STATE_FILE).is_file():
         run = _resume(out, config, policy, optimizer, generators)
+        if run.setdefault("dataset", data_print) != data_print:
+            raise ValueError(f"{out} holds a run trained on another dataset (fingerprint {run['dataset']}, "
+                             f"{data_dir} is {data_print}); resume on the same data, or use a new --out")
     else:
         out.mkdir(parents=True, exist_ok=True)
         (out / "metrics.jsonl").write_text("")
@@ -229,6 +234,7 @@ def _summary(run: dict, config: Any, variant: str, seed: int, device: torch.devi
         "best_val_loss": best_val.get("loss"),
         "best_success_epoch": best_success.get("epoch"),
         "best_success_rate": best_success.get("success_rate"),
+        "dataset_fingerprint": run.get("dataset"),
         "train_seconds": run["seconds"],
         "sequences_per_second": epochs_done * num_train / max(run["seconds"], 1e-9),
         "config": config_to_dict(config),

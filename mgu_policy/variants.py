@@ -1,52 +1,16 @@
-"""The seven rows of Table I as named config deltas, and the one model factory."""
+"""A Table I row's config from its name (`mgu_policy.rows`), and the one model factory."""
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
 from typing import Any
 
-from mgu_policy.config import config_class
+from mgu_policy.config import check_field_types, config_class
 from mgu_policy.data import DatasetMeta
 from mgu_policy.policy import Policy
+from mgu_policy.rows import VARIANT_NAMES, VARIANTS, Variant, get_variant
 
-
-@dataclass(frozen=True)
-class Variant:
-    """A Table I row: which model it builds and how its config differs from the default."""
-
-    name: str
-    model: str
-    description: str
-    delta: dict[str, Any] = field(default_factory=dict)
-
-
-VARIANTS: dict[str, Variant] = {
-    v.name: v
-    for v in [
-        Variant("proposed", "mgu", "MGU + KL alignment (the paper's model)",
-                {"fusion": "mgu", "use_kl": True, "recon": False}),
-        Variant("act", "act", "modified ACT baseline with a task one-hot"),
-        Variant("concat_kl", "mgu", "concatenated latents into the GRU + KL alignment",
-                {"fusion": "concat", "use_kl": True, "recon": False}),
-        Variant("uniform_kl", "mgu", "one scalar gate weight per view + KL alignment",
-                {"fusion": "uniform", "use_kl": True, "recon": False}),
-        Variant("mgu_recon", "mgu", "MGU + image reconstruction, no KL",
-                {"fusion": "mgu", "use_kl": False, "recon": True}),
-        Variant("mgu_kl_recon", "mgu", "MGU + KL alignment + image reconstruction",
-                {"fusion": "mgu", "use_kl": True, "recon": True}),
-        Variant("mgu_only", "mgu", "MGU alone, neither KL nor reconstruction",
-                {"fusion": "mgu", "use_kl": False, "recon": False}),
-    ]
-}
-VARIANT_NAMES = tuple(VARIANTS)
-
-
-def get_variant(name: str) -> Variant:
-    """The registry entry for ``name``; an unknown name raises a ValueError listing the valid."""
-    if name not in VARIANTS:
-        raise ValueError(f"unknown variant {name!r}; valid variants: {', '.join(VARIANT_NAMES)}")
-    return VARIANTS[name]
+__all__ = ["VARIANTS", "VARIANT_NAMES", "Variant", "build_policy", "get_variant", "make_config"]
 
 
 def make_config(variant: str, dataset_meta: DatasetMeta | None = None, **overrides: Any) -> Any:
@@ -63,37 +27,17 @@ def make_config(variant: str, dataset_meta: DatasetMeta | None = None, **overrid
     """
     spec = get_variant(variant)
     cls = config_class(spec.model)
+    try:
+        check_field_types(cls, overrides)
+    except ValueError as err:
+        raise ValueError(f'{err}; on the command line values are JSON: 20, 0.5, true, "text", [1, 2]') from None
     known = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(overrides) - known)
-    if unknown:
-        raise ValueError(f"{cls.__name__} has no fields {unknown}; valid fields: {sorted(known)}")
-    _check_override_types(cls, overrides)
     fields = {}
     if dataset_meta is not None:
         fields.update({k: v for k, v in dataset_meta.config_fields().items() if k in known})
     fields.update(spec.delta)
     fields.update(overrides)
     return cls(**fields)
-
-
-# default's type -> (what to call it, the value types accepted for it)
-_KINDS = {bool: ("a boolean", (bool,)), int: ("an integer", (int,)), float: ("a number", (int, float)),
-          str: ("a string", (str,)), tuple: ("a list", (tuple, list)), list: ("a list", (tuple, list)),
-          dict: ("a mapping", (dict,))}
-
-
-def _check_override_types(cls: type, overrides: dict[str, Any]) -> None:
-    """Each override must have the kind of value its field's default has (bool, int, ...)."""
-    defaults = cls()
-    for name, value in overrides.items():
-        default = getattr(defaults, name)
-        if type(default) not in _KINDS:
-            continue
-        kind, accepted = _KINDS[type(default)]
-        is_bool_for_number = isinstance(value, bool) and not isinstance(default, bool)
-        if not isinstance(value, accepted) or is_bool_for_number:
-            raise ValueError(f"{cls.__name__}.{name} must be {kind} (default {default!r}), got {value!r}; "
-                             f'on the command line values are JSON: 20, 0.5, true, "text", [1, 2]')
 
 
 def build_policy(config: Any) -> Policy:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from benchmarks import cli
 from kitchen_sim import constants, tasks
-from mgu_policy.variants import VARIANT_NAMES
+from mgu_policy.rows import VARIANT_NAMES
 
 
 def test_cli_variants_are_the_registry_in_order():
@@ -13,3 +13,12 @@ def test_cli_variants_are_the_registry_in_order():
 
 def test_task_names_agree_in_order():
     assert constants.TASK_NAMES == tasks.TASK_NAMES == tuple(tasks.TASKS)
+
+
+def test_the_command_line_lists_the_rows_without_loading_torch():
+    import subprocess
+    import sys
+
+    code = "import sys, benchmarks.cli; print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

@@ -81,3 +81,18 @@ def test_unknown_task_or_condition_is_rejected(tmp_path):
     with pytest.raises(ValueError, match="agent spec"):
         from benchmarks.agents import make_agent
         make_agent("oracle")
+
+
+def test_the_cache_key_changes_with_the_policy_code_and_the_runner(monkeypatch):
+    from pathlib import Path
+
+    from benchmarks import agents
+
+    before = agents.agent_fingerprint("expert")
+    read = Path.read_bytes
+    for edited in ("mgu_policy/gating.py", "benchmarks/conditions.py", "kitchen_sim/physics.py"):
+        monkeypatch.setattr(Path, "read_bytes",
+                            lambda self, e=edited: read(self) + (b"#" if self.as_posix().endswith(e) else b""))
+        assert agents.agent_fingerprint("expert") != before, edited
+    monkeypatch.setattr(Path, "read_bytes", read)
+    assert agents.agent_fingerprint("expert") == before

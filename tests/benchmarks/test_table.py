@@ -32,3 +32,27 @@ def test_table_rerun_redoes_no_training_and_no_rollout(tmp_path, small_dataset, 
     assert again == first
     md = args.out.with_suffix(".md").read_text()
     assert "MGU only" in md and "(5/10)" in md  # the paper's cell beside ours
+
+
+def test_a_finished_run_is_refused_for_other_data_or_another_config(tmp_path, small_dataset):
+    import shutil
+
+    import pytest
+
+    from benchmarks.table import train_row
+
+    run = tmp_path / "runs" / "mgu_only_seed0"
+    train_row(small_dataset, "mgu_only", run, 1, 0, "cpu", 0, 1)
+    assert train_row(small_dataset, "mgu_only", run, 1, 0, "cpu", 0, 1) == run  # same: reused
+
+    other = tmp_path / "other_data"
+    shutil.copytree(small_dataset, other)
+    manifest = json.loads((other / "manifest.json").read_text())
+    manifest["episodes"] = manifest["episodes"][1:]  # one episode fewer
+    (other / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ValueError, match="finished run with dataset .* fingerprint"):
+        train_row(other, "mgu_only", run, 1, 0, "cpu", 0, 1)
+    with pytest.raises(ValueError, match=r"latent_dim=16 \(asked 8\)"):
+        train_row(small_dataset, "mgu_only", run, 1, 0, "cpu", 0, 1, overrides={"latent_dim": 8})
+    with pytest.raises(ValueError, match="variant='mgu_only' \\(asked 'proposed'\\)"):
+        train_row(small_dataset, "proposed", run, 1, 0, "cpu", 0, 1)

@@ -14,8 +14,8 @@ from kitchen_sim import TASK_NAMES
 from kitchen_sim import constants as C
 from kitchen_sim.dimensions import PAN
 from kitchen_sim.experts import GRIP_SQUEEZE
-from kitchen_sim.seeds import DEMO
 from kitchen_sim.recording import record_episode
+from kitchen_sim.seeds import DEMO
 from kitchen_sim.tasks import STAGES, lid_closing, lid_opening
 from kitchen_sim.tasks.geometry import LID_REST_Z, SINK_CENTER, SINK_HALF
 from tests.kitchen_sim.scripted import (

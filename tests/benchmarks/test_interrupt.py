@@ -1,0 +1,66 @@
+"""Ctrl-C stops `mgu demos` promptly and cleanly, a rerun completes, and two runs on one folder
+are refused."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from kitchen_sim.dataset import check_episode, validate
+from kitchen_sim.lock import LockedError, folder_lock
+
+
+def _demos(out: Path, *extra: str) -> list[str]:
+    return [sys.executable, "-m", "benchmarks.cli", "demos", "--out", str(out), "--per-task", "4",
+            "--val-per-task", "1", "--workers", "2", "--tasks", "ball_transport", "lid_transport", *extra]
+
+
+@pytest.mark.slow
+def test_sigint_to_demos_with_two_workers_stops_within_10_s_and_a_rerun_completes(tmp_path):
+    out = tmp_path / "data"
+    env = dict(os.environ, LP_NUM_THREADS="1")
+    proc = subprocess.Popen(_demos(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
+    deadline = time.monotonic() + 120
+    while not list(out.glob("*/episode_*.hdf5")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert proc.poll() is None, "still working when interrupted"
+    proc.send_signal(signal.SIGINT)
+    sent = time.monotonic()
+    _, err = proc.communicate(timeout=30)
+    assert time.monotonic() - sent < 10, "Ctrl-C took too long"
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, err
+    files = list(out.rglob("*"))
+    assert not [p for p in files if p.name.endswith(".tmp")], "no temporary file left"
+    assert not (out / ".mgu.lock").exists()
+    episodes = list(out.glob("*/episode_*.hdf5"))
+    assert episodes and all(not check_episode(p) for p in episodes), "every file there is whole"
+    with pytest.raises(FileNotFoundError, match=r"did not finish \(\d+ episode file\(s\), all sound\); run `mgu demos"):
+        validate(out)
+    done = subprocess.run(_demos(out), capture_output=True, env=env, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert validate(out) == {}
+
+
+def test_a_second_run_on_a_locked_folder_is_refused_naming_the_first(tmp_path):
+    with folder_lock(tmp_path, "mgu demos --out X"):
+        with pytest.raises(LockedError, match=rf"mgu demos --out X \(pid {os.getpid()}"):
+            with folder_lock(tmp_path, "another"):
+                pass
+    with folder_lock(tmp_path, "after"):  # released on exit
+        pass
+
+
+def test_a_lock_left_by_a_dead_process_is_taken_over(tmp_path):
+    import json
+    import socket
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    (tmp_path / ".mgu.lock").write_text(json.dumps({"pid": int(dead.stdout), "host": socket.gethostname()}))
+    with folder_lock(tmp_path, "me") as path:
+        assert json.loads(path.read_text())["pid"] == os.getpid()
