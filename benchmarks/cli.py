@@ -27,19 +27,21 @@ MAX_WORKERS = 64  # processes; more only queue up (each rollout worker holds a r
 MAX_SEED = 2**31 - 1  # training seeds: numpy takes < 2**32, and seed + 1 seeds the augmentation
 
 
-_ARGV: list[str] = sys.argv[1:]  # set by main(): the arguments of this invocation
+NOT_OPTIONS = ("func", "command_line")  # on the parsed arguments: the subcommand, the invocation
 
 
-def _command() -> str:
-    return "mgu " + " ".join(shlex.quote(a) for a in _ARGV)
+def command_line(argv: list[str]) -> str:
+    """The invocation as a shell line, `mgu ...`, for the records beside every output."""
+    return "mgu " + " ".join(shlex.quote(a) for a in argv)
 
 
 def _write_config(path: Path, args: argparse.Namespace) -> None:
     """The subcommand's arguments as JSON beside its output."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    body = {k: v for k, v in vars(args).items() if k != "func"}
-    path.write_text(json.dumps({"command": _command(), "args": body, "time": time.strftime("%Y-%m-%dT%H:%M:%S")},
-                               indent=1, default=str))  # default: paths, also inside lists
+    body = {k: v for k, v in vars(args).items() if k not in NOT_OPTIONS}
+    record = {"command": args.command_line, "args": body,
+              "time": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    path.write_text(json.dumps(record, indent=1, default=str))  # default: paths, also inside lists
 
 
 def _tasks(value: list[str] | None) -> list[str]:
@@ -188,9 +190,10 @@ def cmd_eval(args) -> int:
                            cache=args.cache, seed_range=args.seed_range)
     summary = summarise(results)
     slim = [{k: v for k, v in r.items() if k not in ("actions", "latents", "gates")} for r in results]
-    out.write_text(json.dumps({"command": _command(), "agent": spec, "summary": summary, "rollouts": slim}))
+    out.write_text(json.dumps({"command": args.command_line, "agent": spec, "summary": summary,
+                               "rollouts": slim}))
     _write_config(out.with_name(out.stem + "_config.json"), args)
-    lines = [f"# Evaluation of `{spec}`\n", f"Command: `{_command()}`\n",
+    lines = [f"# Evaluation of `{spec}`\n", f"Command: `{args.command_line}`\n",
              f"Condition `{args.condition}`; " + seeds.seed_range(args.seed_range).help + "\n",
              "| task | success | rate | Wilson 95 % |", "|---|---|---|---|"]
     for task, s in [*summary["tasks"].items(), ("overall", summary["overall"])]:
@@ -220,14 +223,14 @@ def cmd_table(args) -> int:
     from benchmarks.table_run import run_table
 
     _write_config(_beside(args.out, "config"), args)
-    return run_table(args, _command())
+    return run_table(args, args.command_line)
 
 
 def cmd_occlusion(args) -> int:
     from benchmarks.occlusion import run_occlusion
 
     _write_config(_beside(args.out, "config"), args)
-    return run_occlusion(args, _command())
+    return run_occlusion(args, args.command_line)
 
 
 def cmd_video(args) -> int:
@@ -395,10 +398,15 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    """The parsed `argv`, with `command_line` (not an option: the invocation, for the records)."""
+    args = build_parser().parse_args(argv)
+    args.command_line = command_line(argv)
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
-    global _ARGV
-    _ARGV = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(_ARGV)
+    args = parse_args(list(sys.argv[1:] if argv is None else argv))
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:

@@ -1,16 +1,21 @@
 """Observation conditions for robustness tests: blanked views, patches, noise, a physical occluder.
 
-A condition is applied to a `KitchenEnv` before its reset: pixel conditions install
-`env.pixel_filter` (what the policy receives), the physical one asks `reset` to put the scene's
-occluder panel in front of a camera (what the camera really sees). All randomness comes from the
-rollout seed, so every model meets the same occlusions.
+`with_condition(env, name, seed)` gives the env an agent meets under a condition and the options
+of its reset. Pixel conditions are observation wrappers around the `KitchenEnv` (what the policy
+receives, and what the wrapper's `render()` shows); the base env is never changed, so an env
+reused for the next rollout carries nothing over. The physical condition asks `reset` to stand
+the scene's occluder panel in front of a camera (what the camera really sees; the next reset
+without it puts the panel away). All randomness comes from the rollout seed, so every model
+meets the same conditions.
 """
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 
 from kitchen_sim import constants as C
+from kitchen_sim.env import tile_views
 
 PATCH_FRACTION = 0.5  # side of the square patch, as a fraction of the image height
 NOISE_STD = 25.0  # grey levels
@@ -29,33 +34,101 @@ def check_condition(name: str) -> None:
         raise ValueError(f"unknown condition {name!r}; valid conditions: {', '.join(condition_names())}")
 
 
-def apply_condition(env, name: str, seed: int) -> dict:
-    """Install condition `name` on `env`; returns the options to pass to `env.reset`."""
+def with_condition(env: gym.Env, name: str, seed: int) -> tuple[gym.Env, dict]:
+    """The env an agent meets under condition `name` in the rollout of `seed`.
+
+    Returns:
+        (`env` itself or a wrapper around it, the options to pass to its `reset`).
+    """
     check_condition(name)
-    rng = np.random.default_rng([seed, 7])
-    env.pixel_filter = None
-    if name == "none":
-        return {}
     kind, _, cam = name.partition("_")
     if kind == "blank":
-        target = C.CAMERAS[rng.integers(len(C.CAMERAS))] if cam == "random" else cam
-        env.pixel_filter = lambda views: {c: (np.zeros_like(v) if c == target else v) for c, v in views.items()}
-    elif kind == "patch":
-        env.pixel_filter = lambda views: {c: (_patch(v) if c == cam else v) for c, v in views.items()}
-    elif kind == "noise":
-        noise_rng = np.random.default_rng([seed, 11])
-        env.pixel_filter = lambda views: {
-            c: np.clip(v + noise_rng.normal(0, NOISE_STD, v.shape), 0, 255).astype(np.uint8)
-            for c, v in views.items()}
-    elif kind == "occluder":
-        return {"occluder": cam}
-    return {}
+        if cam == "random":
+            cam = C.CAMERAS[np.random.default_rng([seed, 7]).integers(len(C.CAMERAS))]
+        return BlankView(env, cam), {}
+    if kind == "patch":
+        return PatchView(env, cam), {}
+    if kind == "noise":
+        return SensorNoise(env, seed), {}
+    if kind == "occluder":
+        return env, {"occluder": cam}
+    return env, {}
 
 
-def _patch(image: np.ndarray) -> np.ndarray:
-    out = image.copy()
-    h, w = image.shape[:2]
-    s = int(h * PATCH_FRACTION)
-    y0, x0 = (h - s) // 2, (w - s) // 2
-    out[y0:y0 + s, x0:x0 + s] = 128
-    return out
+class ViewFilter(gym.ObservationWrapper):
+    """Changes the camera images of every observation, and `render()` shows the changed ones."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self._pixels: dict[str, np.ndarray] | None = None
+
+    def filter_views(self, views: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+    def observation(self, observation: dict) -> dict:
+        self._pixels = self.filter_views(observation["pixels"])
+        return {**observation, "pixels": self._pixels}
+
+    def render(self):
+        """The views of the last observation, tiled as `KitchenEnv.render` tiles them."""
+        if self.render_mode != "rgb_array":
+            return None
+        if self._pixels is None:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        return tile_views(self._pixels)
+
+
+def _check_camera(camera: str) -> str:
+    if camera not in C.CAMERAS:
+        raise ValueError(f"unknown camera {camera!r}; valid cameras: {', '.join(C.CAMERAS)}")
+    return camera
+
+
+class BlankView(ViewFilter):
+    """One camera's image replaced by zeros (a dead camera)."""
+
+    def __init__(self, env: gym.Env, camera: str):
+        super().__init__(env)
+        self.camera = _check_camera(camera)
+
+    def filter_views(self, views):
+        return {c: (np.zeros_like(v) if c == self.camera else v) for c, v in views.items()}
+
+
+class PatchView(ViewFilter):
+    """A mid-grey square over the centre of one camera's image (a partial occlusion)."""
+
+    def __init__(self, env: gym.Env, camera: str, fraction: float = PATCH_FRACTION):
+        super().__init__(env)
+        self.camera = _check_camera(camera)
+        self.fraction = fraction
+
+    def filter_views(self, views):
+        return {c: (self._patch(v) if c == self.camera else v) for c, v in views.items()}
+
+    def _patch(self, image: np.ndarray) -> np.ndarray:
+        out = image.copy()
+        h, w = image.shape[:2]
+        s = int(h * self.fraction)
+        y0, x0 = (h - s) // 2, (w - s) // 2
+        out[y0:y0 + s, x0:x0 + s] = 128
+        return out
+
+
+class SensorNoise(ViewFilter):
+    """Gaussian noise on every image, drawn afresh each step from a generator that each reset
+    seeds from the rollout seed (so every model meets the same noise)."""
+
+    def __init__(self, env: gym.Env, seed: int, std: float = NOISE_STD):
+        super().__init__(env)
+        self.rollout_seed = seed
+        self.std = std
+        self._rng = np.random.default_rng([seed, 11])
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._rng = np.random.default_rng([self.rollout_seed, 11])
+        return super().reset(seed=seed, options=options)
+
+    def filter_views(self, views):
+        return {c: np.clip(v + self._rng.normal(0, self.std, v.shape), 0, 255).astype(np.uint8)
+                for c, v in views.items()}

@@ -18,6 +18,9 @@ def run_doctor() -> int:
     from kitchen_sim.env import KitchenEnv
 
     print(f"MUJOCO_GL        {render.BACKEND or '(unset)'}")
+    works = {b: render.probe(b) for b in render.BACKENDS}  # each in a child process
+    print("backends         " + ", ".join(f"{b} {'works' if ok else 'fails'}"
+                                          for b, ok in works.items()))
     print(f"mujoco           {mujoco.__version__}")
     try:
         info = render.gl_info()
@@ -39,7 +42,8 @@ def run_doctor() -> int:
         env.close()
     except Exception as exc:  # any GL failure ends here with the fix
         print(f"\nRENDERING FAILED: {exc}\n")
-        print(render.INSTALL_HINT)
+        if not isinstance(exc, render.RenderBackendError):  # whose message ends with the hint
+            print(render.INSTALL_HINT)
         return 1
     print("\nOK: headless rendering works.")
     return 0

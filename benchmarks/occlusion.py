@@ -1,8 +1,14 @@
-"""`mgu occlusion`: every trained row under every observation condition, a table and a plot."""
+"""`mgu occlusion`: every trained row under every observation condition, a table and a plot.
+
+A requested row without a trained model is named on stderr with the command that trains it and
+listed as missing in the results; no trained row at all is an error.
+"""
 
 from __future__ import annotations
 
 import json
+import shlex
+import sys
 from pathlib import Path
 
 from benchmarks.conditions import condition_names
@@ -13,21 +19,35 @@ from benchmarks.table_run import run_dir
 from kitchen_sim import constants as C
 
 
+def train_command(variant: str, run: Path) -> str:
+    """The command that trains `variant` into `run` (the dataset is the user's to give)."""
+    return f"mgu train --data DATA --variant {variant} --out {shlex.quote(str(run))}"
+
+
 def run_occlusion(args, command: str) -> int:
     conditions = args.conditions or condition_names()
+    runs = {variant: run_dir(args.runs, variant, 0) for variant in args.variants}
+    missing = {variant: run for variant, run in runs.items() if not (run / "best").is_dir()}
+    for variant, run in missing.items():
+        print(f"mgu occlusion: no trained {variant} model in {run} (no best/ checkpoint); train it "
+              f"with `{train_command(variant, run)}`", file=sys.stderr)
+    if len(missing) == len(runs):
+        raise ValueError(f"none of the requested rows ({', '.join(runs)}) has a trained model "
+                         f"under {args.runs}; train them first (`mgu table --data DATA --runs "
+                         f"{args.runs}`, or the `mgu train` commands above), or point --runs at "
+                         "their folder")
     table: dict[str, dict[str, dict]] = {}
-    for variant in args.variants:
-        run = run_dir(args.runs, variant, 0)
-        if not (run / "best").is_dir():
-            print(f"skipping {variant}: no trained model in {run} (run `mgu table` first)")
+    for variant, run in runs.items():
+        if variant in missing:
             continue
         results = evaluate(f"run:{run}", C.TASK_NAMES, args.rollouts, conditions, workers=args.workers,
                            cache=args.cache)
         table[variant] = {c: summarise([r for r in results if r["condition"] == c])["overall"] for c in conditions}
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps({"command": command, "rollouts_per_task": args.rollouts,
-                                                    "conditions": conditions, "rows": table}, indent=1))
+    record = {"command": command, "rollouts_per_task": args.rollouts, "conditions": conditions,
+              "rows": table, "missing": {variant: str(run) for variant, run in missing.items()}}
+    out.with_suffix(".json").write_text(json.dumps(record, indent=1))
     lines = ["# Occlusion robustness\n", f"Command: `{command}`\n",
              f"Overall success over the five tasks ({args.rollouts} rollouts per task per condition), "
              "k/n with the Wilson 95 % interval.\n",
@@ -35,6 +55,9 @@ def run_occlusion(args, command: str) -> int:
     for variant, row in table.items():
         cells = [f"{r['k']}/{r['n']} [{100 * r['wilson95'][0]:.0f}–{100 * r['wilson95'][1]:.0f}]" for r in row.values()]
         lines.append(f"| {ROW_LABELS.get(variant, variant)} | " + " | ".join(cells) + " |")
+    if missing:
+        lines.append("\nMissing (no trained model): "
+                     + ", ".join(f"{ROW_LABELS.get(v, v)} (`{run}`)" for v, run in missing.items()))
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     plot_occlusion(table, conditions, out.with_suffix(".png"))
     print("\n".join(lines))

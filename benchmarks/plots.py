@@ -11,17 +11,18 @@ from benchmarks.agents import make_agent
 from benchmarks.rollout import run_rollout
 from benchmarks.table_run import run_dir
 from kitchen_sim import constants as C
+from kitchen_sim.env import KitchenEnv
 
 FIG5_VARIANTS = ("proposed", "mgu_recon", "mgu_kl_recon", "mgu_only")
 VIEW_COLOURS = ("tab:blue", "tab:orange", "tab:green")
 
 
-def _rollout(runs: Path, variant: str, task: str, seed: int) -> dict | None:
+def _rollout(runs: Path, variant: str, env: KitchenEnv, seed: int) -> dict | None:
     run = run_dir(runs, variant, 0)
     if not (run / "best").is_dir():
         print(f"skipping {variant}: no trained model in {run}")
         return None
-    return run_rollout(make_agent(f"run:{run}"), task, seed)
+    return run_rollout(make_agent(f"run:{run}"), env, seed)
 
 
 def fig4(result: dict, path: Path, title: str) -> None:
@@ -83,14 +84,19 @@ def fig5(results: dict[str, dict], path: Path, task: str) -> None:
 def run_plots(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    proposed = _rollout(args.runs, "proposed", args.task, args.seed)
+    with KitchenEnv(args.task) as env:
+        return _plots(args, out, env)
+
+
+def _plots(args, out: Path, env: KitchenEnv) -> int:
+    proposed = _rollout(args.runs, "proposed", env, args.seed)
     if proposed is None:
         raise FileNotFoundError(f"no trained `proposed` model under {args.runs}; run `mgu table` first")
     outcome = "success" if proposed["success"] else "failure"
     fig4(proposed, out / "fig4_gates.png", f"proposed, {args.task}, seed {args.seed} ({outcome})")
     results = {"proposed": proposed}
     for v in FIG5_VARIANTS[1:]:
-        r = _rollout(args.runs, v, args.task, args.seed)
+        r = _rollout(args.runs, v, env, args.seed)
         if r is not None:
             results[v] = r
     fig5(results, out / "fig5_latents_pca.png", args.task)

@@ -18,20 +18,26 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from benchmarks.agents import Agent, make_agent
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
+from kitchen_sim.env import EnvPool, KitchenEnv
 
 DEFAULT_CACHE = Path("runs/rollout_cache")
 
 
-def run_rollout(agent, task: str, seed: int, condition: str = "none", record_frames: bool = False) -> dict:
-    """One 60-step episode of `agent` on (task, seed) under `condition`."""
-    from benchmarks.conditions import apply_condition
-    from kitchen_sim.recording import get_env
+def run_rollout(agent: Agent, env: KitchenEnv, seed: int, condition: str = "none",
+                record_frames: bool = False) -> dict:
+    """One 60-step episode of `agent` on `env`'s task and `seed` under `condition`.
 
-    env = get_env(task)
-    options = apply_condition(env, condition, seed)
-    obs, info = env.reset(seed=seed, options=options)
+    The condition wraps `env` for this episode only (`benchmarks.conditions`), so `env` can be
+    reused for the next rollout; the agent begins with `env` itself, the observations it gets
+    (and the recorded frames) are the wrapped ones.
+    """
+    from benchmarks.conditions import with_condition
+
+    seen, options = with_condition(env, condition, seed)
+    obs, info = seen.reset(seed=seed, options=options)
     agent.begin(env)
     gates, latents, frames, actions = [], [], [], []
     for _ in range(C.EPISODE_STEPS):
@@ -45,12 +51,12 @@ def run_rollout(agent, task: str, seed: int, condition: str = "none", record_fra
                             "fused": np.asarray(tele["fused_latent"]).round(5).tolist()})
         if record_frames:
             frames.append(obs["pixels"])
-        obs, _, terminated, truncated, info = env.step(action)
+        obs, _, terminated, truncated, info = seen.step(action)
         agent.after_step()
         if terminated or truncated:
             break
-    env.pixel_filter = None
-    result = {"task": task, "seed": seed, "condition": condition, "success": bool(info["is_success"]),
+    result = {"task": env.task.name, "seed": seed, "condition": condition,
+              "success": bool(info["is_success"]),
               "stages": {k: bool(v) for k, v in info["stages"].items()}, "steps": len(actions),
               "physics_unstable": bool(info.get("physics_unstable", False)), "actions": actions}
     if gates:
@@ -62,27 +68,50 @@ def run_rollout(agent, task: str, seed: int, condition: str = "none", record_fra
     return result
 
 
-_AGENTS: dict[str, object] = {}
+class RolloutWorker:
+    """What a process keeps between rollouts: one env per task and one agent per spec.
+
+    `evaluate` makes one for its serial path; each pool worker process makes one in the pool
+    initializer and keeps it in `_WORKER` (the worker's state) for all of its jobs.
+    """
+
+    def __init__(self):
+        self.envs = EnvPool()
+        self._agents: dict[str, Agent] = {}
+
+    def agent(self, spec: str) -> Agent:
+        if spec not in self._agents:
+            self._agents[spec] = make_agent(spec)
+        return self._agents[spec]
+
+    def run(self, job: tuple[str, str, int, str, str]) -> dict:
+        """Roll out (spec, task, seed, condition) and write the result to the job's path."""
+        spec, task, seed, condition, path = job
+        result = run_rollout(self.agent(spec), self.envs.get(task), seed, condition)
+        out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(result))
+        os.replace(tmp, out)
+        return result
+
+    def close(self) -> None:
+        self.envs.close()
+
+
+_WORKER: RolloutWorker | None = None  # a pool worker process's state, made by _worker_init
 
 
 def _worker_init() -> None:
+    global _WORKER
     os.environ.setdefault("LP_NUM_THREADS", "1")
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: leaving the pool terminates it
+    _WORKER = RolloutWorker()
 
 
-def _job(args: tuple[str, str, int, str, str]) -> dict:
-    spec, task, seed, condition, path = args
-    from benchmarks.agents import make_agent
-
-    if spec not in _AGENTS:
-        _AGENTS[spec] = make_agent(spec)
-    result = run_rollout(_AGENTS[spec], task, seed, condition)
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(result))
-    os.replace(tmp, out)
-    return result
+def _pool_job(job: tuple[str, str, int, str, str]) -> dict:
+    """`RolloutWorker.run` in a pool worker, with the worker's envs and agents."""
+    return _WORKER.run(job)
 
 
 def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterable[str] = ("none",),
@@ -123,14 +152,18 @@ def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterabl
                disable=not progress)
     if workers > 1 and len(jobs) > 1:
         with mp.get_context("spawn").Pool(workers, initializer=_worker_init) as pool:
-            for res in pool.imap_unordered(_job, jobs):
+            for res in pool.imap_unordered(_pool_job, jobs):
                 results[(res["condition"], res["task"], res["seed"])] = res
                 bar.update()
-    else:
-        for job in jobs:
-            res = _job(job)
-            results[(res["condition"], res["task"], res["seed"])] = res
-            bar.update()
+    elif jobs:
+        worker = RolloutWorker()
+        try:
+            for job in jobs:
+                res = worker.run(job)
+                results[(res["condition"], res["task"], res["seed"])] = res
+                bar.update()
+        finally:
+            worker.close()
     bar.close()
     ordered = [results[(c, t, s)] for c in conditions for t in tasks for s in seed_list(t, rollouts)]
     if on_result:

@@ -9,12 +9,17 @@ import numpy as np
 from benchmarks.agents import make_agent
 from benchmarks.rollout import run_rollout
 from benchmarks.videos import compose_frame, write_video
+from kitchen_sim.env import KitchenEnv
 
 
 def rollout_video(run: Path, task: str, seed: int, out: Path, condition: str = "none") -> Path:
-    """Roll out the checkpoint once and write the video (gate strips for MGU-family models)."""
+    """Roll out the checkpoint once and write the video (gate strips for MGU-family models).
+
+    The frames are the views the policy received: under a condition, the changed ones.
+    """
     agent = make_agent(f"run:{run}")
-    result = run_rollout(agent, task, seed, condition, record_frames=True)
+    with KitchenEnv(task) as env:
+        result = run_rollout(agent, env, seed, condition, record_frames=True)
     frames = []
     n = len(result["frames"])
     name = Path(run).name

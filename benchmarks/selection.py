@@ -7,6 +7,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from kitchen_sim import constants as C
+from kitchen_sim.env import EnvPool
 from kitchen_sim.seeds import SELECTION
 
 
@@ -31,12 +32,15 @@ class _InMemoryAgent:
 
 
 def make_eval_fn(rollouts_per_task: int, tasks=C.TASK_NAMES) -> Callable[[object], float]:
-    """An `eval_fn(policy) -> success rate` for `mgu_policy.train.train`."""
+    """An `eval_fn(policy) -> success rate` for `mgu_policy.train.train`; it keeps one env per
+    task (`EnvPool`) for all of its calls."""
     from benchmarks.rollout import run_rollout
+
+    envs = EnvPool()
 
     def eval_fn(policy) -> float:
         agent = _InMemoryAgent(policy)
-        outcomes = [run_rollout(agent, task, seed)["success"]
+        outcomes = [run_rollout(agent, envs.get(task), seed)["success"]
                     for task in tasks for seed in SELECTION.seeds(task, rollouts_per_task)]
         return sum(outcomes) / len(outcomes)
 

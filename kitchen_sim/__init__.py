@@ -9,7 +9,7 @@ from kitchen_sim import render  # noqa: F401, I001  (must precede any mujoco imp
 import gymnasium as gym
 
 from kitchen_sim import constants
-from kitchen_sim.env import KitchenEnv, tile_views
+from kitchen_sim.env import EnvPool, KitchenEnv, tile_views
 from kitchen_sim.experts import ScriptedExpert
 from kitchen_sim.tasks import TASK_NAMES, gym_id, make_task
 
@@ -18,4 +18,5 @@ for _name in TASK_NAMES:
         gym.register(gym_id(_name), entry_point="kitchen_sim.env:KitchenEnv",
                      max_episode_steps=constants.EPISODE_STEPS, kwargs={"task": _name})
 
-__all__ = ["KitchenEnv", "ScriptedExpert", "TASK_NAMES", "constants", "gym_id", "make_task", "tile_views"]
+__all__ = ["EnvPool", "KitchenEnv", "ScriptedExpert", "TASK_NAMES", "constants", "gym_id",
+           "make_task", "tile_views"]

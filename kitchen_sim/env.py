@@ -95,7 +95,6 @@ class KitchenEnv(gym.Env):
         self.layout: Layout | None = None
         self._tracker: StageTracker | None = None
         self._steps = 0
-        self.pixel_filter = None  # optional callable(dict[cam, image]) -> dict, for conditions
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -137,8 +136,8 @@ class KitchenEnv(gym.Env):
     # ------------------------------------------------------------------ helpers
     def render_views(self) -> dict[str, np.ndarray]:
         """The three camera images of the current state."""
-        views = {cam: self._renderer.render(self.physics.data, cam, *C.CAMERA_SHAPES[cam]) for cam in C.CAMERAS}
-        return self.pixel_filter(views) if self.pixel_filter is not None else views
+        return {cam: self._renderer.render(self.physics.data, cam, *C.CAMERA_SHAPES[cam])
+                for cam in C.CAMERAS}
 
     def _observation(self) -> dict[str, Any]:
         return {"pixels": self.render_views(), "agent_pos": self.physics.arm_state()}
@@ -165,3 +164,33 @@ def tile_views(views: dict[str, np.ndarray]) -> np.ndarray:
     height = max(v.shape[0] for v in views.values())
     padded = [np.pad(v, ((0, height - v.shape[0]), (0, 0), (0, 0))) for v in views.values()]
     return np.concatenate(padded, axis=1)
+
+
+class EnvPool:
+    """One `KitchenEnv` per task, built on first use and kept (each holds a model and a renderer):
+    what a process that runs many episodes owns, instead of building an env per episode.
+
+    An env from the pool is shared by every later episode of its task: change what an episode
+    sees by wrapping the env (as `benchmarks.conditions` does), not by changing it.
+    """
+
+    def __init__(self):
+        self._envs: dict[str, KitchenEnv] = {}
+
+    def get(self, task: str) -> KitchenEnv:
+        """The pool's env for `task` (an unknown task raises an error listing the valid ones)."""
+        if task not in self._envs:
+            self._envs[task] = KitchenEnv(task)
+        return self._envs[task]
+
+    def close(self) -> None:
+        """Close every env (their renderers); the pool can be used again afterwards."""
+        for env in self._envs.values():
+            env.close()
+        self._envs.clear()
+
+    def __enter__(self) -> EnvPool:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

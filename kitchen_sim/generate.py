@@ -27,23 +27,33 @@ from kitchen_sim.dataset import (
     write_episode,
     write_manifest,
 )
+from kitchen_sim.env import EnvPool
 from kitchen_sim.lock import folder_lock
 from kitchen_sim.seeds import DEMO
 
 FAILURES = "failures.json"
 
+_WORKER_ENVS: EnvPool | None = None  # a pool worker process's state, made by _init_worker
+
 
 def _init_worker() -> None:
+    global _WORKER_ENVS
     os.environ.setdefault("LP_NUM_THREADS", "1")
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it terminates the pool
+    _WORKER_ENVS = EnvPool()
 
 
-def _run(job: tuple[str, str, int]) -> tuple[str, int, bool, dict, str | None]:
-    """Worker: record (task, seed); write the file if the expert succeeded."""
+def _pool_run(job: tuple[str, str, int]) -> tuple[str, int, bool, dict, str | None]:
+    """`_run` in a pool worker, with the worker's envs."""
+    return _run(job, _WORKER_ENVS)
+
+
+def _run(job: tuple[str, str, int], envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
+    """Record (task, seed); write the file if the expert succeeded."""
     from kitchen_sim.recording import record_episode
 
     root, task, seed = job
-    ep = record_episode(task, seed)
+    ep = record_episode(task, seed, envs=envs)
     if not ep.success:
         return task, seed, False, ep.stages, None
     path = write_episode(Path(root), ep)
@@ -84,6 +94,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
                 path.unlink()
     ctx = mp.get_context("spawn")
     pool = ctx.Pool(workers, initializer=_init_worker) if workers > 1 else None
+    envs = EnvPool()  # the serial path's
     bar = tqdm(total=per_task * len(tasks), desc="demos", unit="ep", disable=not progress)
     bar.update(sum(min(per_task, len(g)) for g in good.values()))
     try:
@@ -103,7 +114,10 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
                     missing -= 1
             if not jobs:
                 break
-            results = pool.imap_unordered(_run, jobs) if pool else map(_run, jobs)
+            if pool:
+                results = pool.imap_unordered(_pool_run, jobs)
+            else:
+                results = (_run(job, envs) for job in jobs)
             for task, seed, ok, stages, digest in results:
                 if ok:
                     good[task][seed] = digest
@@ -120,6 +134,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
         raise
     finally:
         bar.close()
+        envs.close()
         if pool:
             pool.close()
             pool.join()

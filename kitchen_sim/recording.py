@@ -6,21 +6,23 @@ import numpy as np
 
 from kitchen_sim import constants as C
 from kitchen_sim.dataset import Episode
-from kitchen_sim.env import KitchenEnv
+from kitchen_sim.env import EnvPool
 from kitchen_sim.experts import ScriptedExpert
 
-_ENVS: dict[str, KitchenEnv] = {}  # one env (and renderer) per task per process
 
+def record_episode(task: str, seed: int, render: bool = True,
+                   envs: EnvPool | None = None) -> Episode:
+    """The expert's episode for (task, seed): a pure function of its arguments.
 
-def get_env(task: str) -> KitchenEnv:
-    if task not in _ENVS:
-        _ENVS[task] = KitchenEnv(task)
-    return _ENVS[task]
-
-
-def record_episode(task: str, seed: int, render: bool = True) -> Episode:
-    """The expert's episode for (task, seed): a pure function of its arguments."""
-    env = get_env(task)
+    Args:
+        render: record the camera images (False leaves them out, for expert work).
+        envs: where to take the task's env from, to reuse it across episodes; None builds one
+            for this episode and closes it.
+    """
+    if envs is None:
+        with EnvPool() as own:
+            return record_episode(task, seed, render, own)
+    env = envs.get(task)
     obs, info = env.reset(seed=seed)
     expert = ScriptedExpert(env.task, env.physics, env.layout)
     d = env.physics.data

@@ -1,16 +1,22 @@
-"""Headless rendering: pick EGL or OSMesa before MuJoCo loads, one renderer per process.
+"""Headless rendering: choose EGL or OSMesa before MuJoCo loads, one renderer per process.
 
 `MUJOCO_GL` is read once, when `mujoco` is first imported, so `select_backend()` runs when this
-module is imported (kitchen_sim imports it before mujoco). An explicit `MUJOCO_GL` wins.
+module is imported (kitchen_sim imports it before mujoco). An explicit `MUJOCO_GL` wins;
+otherwise the first backend whose library loads is chosen, EGL first. Choosing creates no GL
+context: whether the backend really works is found out on the first render, which raises
+`RenderBackendError` with the fix. `mgu doctor` tries each backend (`probe`).
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import subprocess
 import sys
 
 BACKENDS = ("egl", "osmesa")
+LIBRARIES = {"egl": ("libEGL.so.1", "libEGL.so"),
+             "osmesa": ("libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so")}
 INSTALL_HINT = (
     "No headless OpenGL backend works. Install one of:\n"
     "  EGL (Mesa, works without a GPU):  sudo apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri\n"
@@ -23,7 +29,18 @@ class RenderBackendError(RuntimeError):
     """Neither EGL nor OSMesa can create an offscreen OpenGL context."""
 
 
-def _probe(backend: str) -> bool:
+def library_found(backend: str) -> bool:
+    """Whether the shared library of `backend` loads (no GL context is created)."""
+    for name in LIBRARIES[backend]:
+        try:
+            ctypes.CDLL(name)
+        except OSError:
+            continue
+        return True
+    return False
+
+
+def probe(backend: str) -> bool:
     """Whether `backend` can create a context, tried in a child process (a failed GL init can abort)."""
     code = "import mujoco; c = mujoco.GLContext(8, 8); c.make_current(); c.free()"
     env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
@@ -35,21 +52,18 @@ def _probe(backend: str) -> bool:
 
 
 def select_backend() -> str:
-    """Set MUJOCO_GL (and PYOPENGL_PLATFORM) to the first working backend, EGL first."""
+    """Set MUJOCO_GL (and PYOPENGL_PLATFORM): the first backend whose library loads, EGL first."""
     chosen = os.environ.get("MUJOCO_GL")
     if chosen:
         os.environ.setdefault("PYOPENGL_PLATFORM", chosen if chosen in BACKENDS else "")
         return chosen
     if "mujoco" in sys.modules:  # too late to choose; mujoco picked its default
         return os.environ.get("MUJOCO_GL", "")
-    for backend in BACKENDS:
-        if _probe(backend):
-            os.environ["MUJOCO_GL"] = backend
-            os.environ["PYOPENGL_PLATFORM"] = backend
-            return backend
-    os.environ["MUJOCO_GL"] = "egl"  # rendering will fail with INSTALL_HINT; physics still works
-    os.environ["PYOPENGL_PLATFORM"] = "egl"
-    return "none"
+    # none found: egl, and the first render fails with the fix
+    backend = next((b for b in BACKENDS if library_found(b)), "egl")
+    os.environ["MUJOCO_GL"] = backend
+    os.environ["PYOPENGL_PLATFORM"] = backend
+    return backend
 
 
 BACKEND = select_backend()
@@ -83,7 +97,7 @@ class CameraRenderer:
             try:
                 self._renderers[key] = mujoco.Renderer(self.model, *key)
             except Exception as exc:  # mujoco raises several types for a missing GL
-                raise RenderBackendError(f"MUJOCO_GL={BACKEND!r} failed: {exc}\n{INSTALL_HINT}") from exc
+                raise backend_error(exc) from exc
         return self._renderers[key]
 
     def render(self, data: mujoco.MjData, camera: str, height: int, width: int) -> np.ndarray:
@@ -102,10 +116,22 @@ class CameraRenderer:
         self._renderers.clear()
 
 
+def backend_error(exc: BaseException) -> RenderBackendError:
+    """The error for a backend that failed to create a context: what failed, and the fix."""
+    others = [b for b in BACKENDS if b != BACKEND and library_found(b)]
+    fix = (f"try MUJOCO_GL={others[0]} (its library is installed), or run `mgu doctor`" if others
+           else INSTALL_HINT)
+    return RenderBackendError(f"MUJOCO_GL={BACKEND!r} cannot create an offscreen OpenGL "
+                              f"context: {exc}\n{fix}")
+
+
 def gl_info() -> dict[str, str]:
     """GL vendor/renderer/version of the current backend (creates a throwaway context)."""
-    ctx = mujoco.GLContext(8, 8)
-    ctx.make_current()
+    try:
+        ctx = mujoco.GLContext(8, 8)
+        ctx.make_current()
+    except Exception as exc:  # as in CameraRenderer
+        raise backend_error(exc) from exc
     try:
         from OpenGL import GL
 

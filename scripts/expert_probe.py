@@ -13,15 +13,22 @@ from collections import Counter
 from multiprocessing import get_context
 
 import kitchen_sim  # noqa: F401  (chooses MUJOCO_GL before mujoco is imported)
-from kitchen_sim import TASK_NAMES
+from kitchen_sim import TASK_NAMES, EnvPool
 from kitchen_sim.seeds import DEMO
+
+_WORKER_ENVS: EnvPool | None = None  # a pool worker process's state, made by _init_worker
+
+
+def _init_worker() -> None:
+    global _WORKER_ENVS
+    _WORKER_ENVS = EnvPool()
 
 
 def _probe(job: tuple[str, int]) -> tuple[int, bool, str, dict]:
     from kitchen_sim.recording import record_episode
 
     task, seed = job
-    ep = record_episode(task, seed, render=False)
+    ep = record_episode(task, seed, render=False, envs=_WORKER_ENVS)
     return seed, ep.success, ep.phases[-1], ep.stages
 
 
@@ -36,7 +43,7 @@ def main() -> None:
         raise SystemExit(f"expert_probe: stay inside the task's demo seeds (0 <= start, start + count <= {DEMO.capacity})")
     seeds = DEMO.seeds(args.task, args.count, skip=args.start)
     os.environ.setdefault("LP_NUM_THREADS", "1")
-    with get_context("spawn").Pool(args.workers) as pool:
+    with get_context("spawn").Pool(args.workers, initializer=_init_worker) as pool:
         results = pool.map(_probe, [(args.task, s) for s in seeds])
     failures = [r for r in results if not r[1]]
     print(f"{args.task}: {len(results) - len(failures)}/{len(results)} succeeded on demo seeds "

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.cli import MAX_WORKERS, _write_config, build_parser, main
+from benchmarks.cli import MAX_WORKERS, _write_config, build_parser, main, parse_args
 
 SUBCOMMANDS = ("doctor", "demos", "validate", "train", "eval", "table", "occlusion", "video",
                "plots", "export", "perf")
@@ -71,6 +71,9 @@ def test_console_script_help():
 
 def test_argument_record_holds_paths_inside_lists(tmp_path):
     """`mgu perf --export A B` passes a list of paths; the record must still be written."""
-    args = build_parser().parse_args(["perf", "--export", "runs/a", "runs/b", "--out", str(tmp_path / "p.json")])
-    _write_config(tmp_path / "p_config.json", args)
-    assert json.loads((tmp_path / "p_config.json").read_text())["args"]["export"] == ["runs/a", "runs/b"]
+    argv = ["perf", "--export", "runs/a", "runs/b", "--out", str(tmp_path / "my p.json")]
+    _write_config(tmp_path / "p_config.json", parse_args(argv))
+    record = json.loads((tmp_path / "p_config.json").read_text())
+    assert record["args"]["export"] == ["runs/a", "runs/b"]
+    assert record["command"] == f"mgu perf --export runs/a runs/b --out '{tmp_path / 'my p.json'}'"
+    assert "command_line" not in record["args"] and "func" not in record["args"]

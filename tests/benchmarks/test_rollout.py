@@ -49,9 +49,9 @@ def test_interrupted_evaluation_resumes_from_the_cache(tmp_path, monkeypatch):
     (files[1].parent / f".{files[1].name}.123.tmp").write_text("{")  # its half-written file
     real, calls = rollout.run_rollout, []
 
-    def counting(agent, task, seed, condition="none", record_frames=False):
+    def counting(agent, env, seed, condition="none", record_frames=False):
         calls.append(seed)
-        return real(agent, task, seed, condition, record_frames)
+        return real(agent, env, seed, condition, record_frames)
 
     monkeypatch.setattr(rollout, "run_rollout", counting)
     resumed = evaluate("expert", [task], 2, cache=tmp_path, progress=False)

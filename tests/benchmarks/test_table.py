@@ -26,7 +26,7 @@ def test_table_rerun_redoes_no_training_and_no_rollout(tmp_path, small_dataset, 
     import mgu_policy.train
 
     monkeypatch.setattr(mgu_policy.train, "train", must_not_run)
-    monkeypatch.setattr(rollout, "_job", must_not_run)
+    monkeypatch.setattr(rollout, "run_rollout", must_not_run)
     assert run_table(args, "mgu table (test)") == 0
     again = json.loads(args.out.with_suffix(".json").read_text())["rows"]
     assert again == first

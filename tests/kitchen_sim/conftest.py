@@ -5,12 +5,19 @@ from __future__ import annotations
 import pytest
 
 import kitchen_sim  # noqa: F401  (selects MUJOCO_GL before any test module imports mujoco)
-from kitchen_sim.recording import get_env
+from kitchen_sim import EnvPool
 
 
 @pytest.fixture(scope="session")
-def task_env():
-    """`task_env(task)`: the process's shared KitchenEnv for `task` (the one record_episode uses).
+def env_pool():
+    """The session's envs, one per task (pass it to `record_episode` to reuse them)."""
+    with EnvPool() as pool:
+        yield pool
 
-    Tests that change the env (pixel filters, task attributes) must undo it."""
-    return get_env
+
+@pytest.fixture(scope="session")
+def task_env(env_pool):
+    """`task_env(task)`: the session's shared KitchenEnv for `task`.
+
+    Tests that change the env (task attributes) must undo it."""
+    return env_pool.get

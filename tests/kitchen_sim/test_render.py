@@ -52,3 +52,28 @@ def test_camera_field_of_view_is_the_d435():
 def test_supersample_below_one_is_rejected(scene):
     with pytest.raises(ValueError, match="supersample"):
         render.CameraRenderer(scene[0], supersample=0)
+
+
+def test_choosing_the_backend_at_import_creates_no_context_and_starts_no_process():
+    import subprocess
+    import sys
+
+    code = ("import subprocess\n"
+            "def refuse(*a, **k): raise AssertionError('a process was started at import')\n"
+            "subprocess.run = subprocess.Popen = refuse\n"
+            "import kitchen_sim.render as r, mujoco\n"
+            "assert r.BACKEND in r.BACKENDS and 'GLContext' in dir(mujoco)\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+
+
+def test_a_backend_that_fails_on_the_first_render_says_how_to_fix_it(scene, monkeypatch):
+    def no_context(*args, **kwargs):
+        raise RuntimeError("no display")
+
+    monkeypatch.setattr(render.mujoco, "Renderer", no_context)
+    renderer = render.CameraRenderer(scene[0])  # building it still costs nothing
+    with pytest.raises(render.RenderBackendError, match=r"MUJOCO_GL='\w+' cannot create .* no display"):
+        renderer.render(scene[1], "top", *C.CAMERA_SHAPES["top"])

@@ -31,14 +31,14 @@ SEEDS = {t: DEMO.seeds(t, 3) for t in TASK_NAMES}
 
 
 @functools.cache
-def expert_episode(task: str, seed: int):
-    return record_episode(task, seed, render=False)
+def expert_episode(envs, task: str, seed: int):
+    return record_episode(task, seed, render=False, envs=envs)
 
 
 # ---------------------------------------------------------------------------- the expert
 @pytest.mark.parametrize("task, seed", [(t, s) for t in TASK_NAMES for s in SEEDS[t]])
-def test_expert_succeeds_on_demo_seeds(task, seed):
-    ep = expert_episode(task, seed)
+def test_expert_succeeds_on_demo_seeds(env_pool, task, seed):
+    ep = expert_episode(env_pool, task, seed)
     assert ep.success, f"{task} seed {seed}: stages {ep.stages}, phases {ep.phases[-5:]}"
     assert all(ep.stages[s] for s in STAGES)
     assert len(ep.action) == C.EPISODE_STEPS
@@ -47,14 +47,11 @@ def test_expert_succeeds_on_demo_seeds(task, seed):
 
 
 @pytest.mark.parametrize("task", TASK_NAMES)
-def test_expert_is_deterministic_bit_for_bit(task, monkeypatch):
+def test_expert_is_deterministic_bit_for_bit(env_pool, task):
     """Same (task, seed) twice, the second time in a freshly built env: identical episode."""
-    from kitchen_sim import recording
-
     seed = SEEDS[task][0]
-    first = expert_episode(task, seed)
-    monkeypatch.setattr(recording, "_ENVS", {})  # a new env, renderer and model
-    again = record_episode(task, seed, render=False)
+    first = expert_episode(env_pool, task, seed)
+    again = record_episode(task, seed, render=False)  # no pool: a new env, renderer and model
     assert np.array_equal(first.action, again.action)
     assert np.array_equal(first.sim_qpos, again.sim_qpos)
     assert np.array_equal(first.sim_qvel, again.sim_qvel)

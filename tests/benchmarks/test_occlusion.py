@@ -1,0 +1,53 @@
+"""`mgu occlusion` names every requested row that has no trained model, with the command that
+trains it, lists it as missing in the results, and refuses to run when no row is trained."""
+
+from __future__ import annotations
+
+import json
+
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
+from benchmarks import occlusion
+from benchmarks.cli import main
+from kitchen_sim import TASK_NAMES
+
+
+def _occlusion(tmp_path, *variants: str) -> list[str]:
+    return ["occlusion", "--runs", str(tmp_path / "runs"), "--variants", *variants,
+            "--conditions", "none", "blank_top", "--rollouts", "1", "--workers", "1",
+            "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / "results" / "occlusion")]
+
+
+def test_no_trained_row_is_an_error_naming_each_missing_run(tmp_path, capsys):
+    assert main(_occlusion(tmp_path, "proposed", "act")) == 2
+    err = capsys.readouterr().err.splitlines()
+    for variant in ("proposed", "act"):
+        run = tmp_path / "runs" / f"{variant}_seed0"
+        (line,) = [e for e in err if f"no trained {variant} model" in e]
+        assert f"in {run} " in line
+        assert f"mgu train --data DATA --variant {variant} --out {run}" in line
+    assert err[-1].startswith("mgu occlusion: error: none of the requested rows (proposed, act)")
+    assert not (tmp_path / "results" / "occlusion.json").exists()
+
+
+def test_a_missing_row_is_reported_and_listed_beside_the_trained_ones(tmp_path, capsys,
+                                                                       monkeypatch):
+    (tmp_path / "runs" / "mgu_only_seed0" / "best").mkdir(parents=True)  # as good as trained here
+    evaluated = []
+
+    def fake_evaluate(spec, tasks, rollouts, conditions, **kwargs):
+        evaluated.append(spec)
+        return [{"condition": c, "task": t, "success": c == "none"} for c in conditions for t in tasks]
+
+    monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
+    assert main(_occlusion(tmp_path, "proposed", "mgu_only")) == 0
+    out, err = capsys.readouterr()
+    assert evaluated == [f"run:{tmp_path / 'runs' / 'mgu_only_seed0'}"]
+    missing_run = tmp_path / "runs" / "proposed_seed0"
+    assert f"no trained proposed model in {missing_run}" in err and "mgu_only" not in err
+    record = json.loads((tmp_path / "results" / "occlusion.json").read_text())
+    assert record["missing"] == {"proposed": str(missing_run)}
+    assert list(record["rows"]) == ["mgu_only"]
+    assert record["rows"]["mgu_only"]["none"]["k"] == len(TASK_NAMES)
+    md = (tmp_path / "results" / "occlusion.md").read_text()
+    assert f"Missing (no trained model): Proposed (MGU + KL alignment) (`{missing_run}`)" in md
+    assert "Missing" in out
