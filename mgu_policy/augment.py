@@ -53,11 +53,14 @@ def symmetric_crop(
     b, t, h, w, _ = images.shape
     trims = torch.randint(0, max_px + 1, (b, 2), generator=generator).tolist()  # [k_v, k_h]
     out = images.clone()
+    groups: dict[tuple[int, int], list[int]] = {}
     for i, (kv, kh) in enumerate(trims):
         if kv or kh:
-            crop = images[i, :, kv:h - kv, kh:w - kh].contiguous().permute(0, 3, 1, 2)
-            resized = F.interpolate(crop, size=(h, w), mode="bilinear", align_corners=False)
-            out[i] = resized.permute(0, 2, 3, 1)  # (T, H, W, 3)
+            groups.setdefault((kv, kh), []).append(i)
+    for (kv, kh), rows in groups.items():  # one resize per distinct trim, not per sequence
+        crop = images[rows, :, kv:h - kv, kh:w - kh].flatten(0, 1).permute(0, 3, 1, 2)
+        resized = F.interpolate(crop, size=(h, w), mode="bilinear", align_corners=False)
+        out[rows] = resized.permute(0, 2, 3, 1).unflatten(0, (len(rows), t))  # (n, T, H, W, 3)
     return out
 
 

@@ -7,6 +7,7 @@ import torch.nn.functional as F
 from torch import nn
 
 KERNEL, STRIDE, PADDING = 4, 2, 1
+CONV_CHUNK = 256  # frames per convolution call: a chunk's activations stay in the CPU's caches
 
 
 def conv_grid(height: int, width: int) -> list[tuple[int, int]]:
@@ -68,7 +69,8 @@ class ViewEncoder(nn.Module):
         Returns:
             ``(N, fc[0])`` pre-activations still missing the h_{t-1} term.
         """
-        x = self.conv(images.contiguous(memory_format=torch.channels_last))
+        images = images.contiguous(memory_format=torch.channels_last)
+        x = torch.cat([self.conv(chunk) for chunk in images.split(CONV_CHUNK)])
         return self.fc1_features(x.permute(0, 2, 3, 1).flatten(1))  # (N, h*w*C3), no copy
 
     def distribution(

@@ -36,12 +36,29 @@ def _sample(mean: torch.Tensor, var: torch.Tensor, sample: bool) -> torch.Tensor
     return mean + var.sqrt() * torch.randn_like(mean) if sample else mean
 
 
+class ViewWeights(NamedTuple):
+    """The recurrent part of every view encoder stacked over views, for batched matmuls."""
+
+    fc1_hidden: torch.Tensor  # (H, V * F0)
+    fc2: torch.Tensor  # (V, F0, F1)
+    fc2_bias: torch.Tensor  # (V, 1, F1)
+    fc3: torch.Tensor  # (V, F1, 2D)
+    fc3_bias: torch.Tensor  # (V, 1, 2D)
+
+
 class MGUPolicy(Policy):
     """Every MGU-family row of Table I; ``config.fusion``, ``use_kl`` and ``recon`` pick it.
 
     Training (``forward``) samples every latent with the reparameterisation trick; inference
     (``act``, and ``forward`` in eval mode) uses the means.
+
+    ``batched_views`` (True) computes the per-view Gaussians of all views with one batched
+    matmul per layer instead of one small matmul per view and layer: the same values (tested
+    against the per-view path, the reference), a third of the operations in the 60-step
+    recurrence.
     """
+
+    batched_views: bool = True
 
     def __init__(self, config: MGUConfig) -> None:
         super().__init__()
@@ -74,6 +91,7 @@ class MGUPolicy(Policy):
         task_onehot: torch.Tensor,
         sample: bool,
         present: torch.Tensor | None = None,
+        stacked: ViewWeights | None = None,
     ) -> Step:
         """One time step: view Gaussians, gate, fused latent, GRU update (Eqs. 1, 4-10).
 
@@ -84,11 +102,9 @@ class MGUPolicy(Policy):
             sample: draw z^n_t and z_t (training) or use the means (inference).
             present: optional bool ``(B, V)``; when given, the gate is renormalised over the
                 views present.
+            stacked: :meth:`stacked_view_weights`, made once per sequence (else per step).
         """
-        dists = [enc.distribution(f, hidden)
-                 for enc, f in zip(self.encoders.values(), features, strict=True)]
-        view_means = torch.stack([m for m, _ in dists], dim=1)  # (B, V, D)
-        view_vars = torch.stack([v for _, v in dists], dim=1)  # (B, V, D)
+        view_means, view_vars = self.view_distributions(features, hidden, stacked)
         view_latents = _sample(view_means, view_vars, sample)
         weights = self.gate(view_latents, hidden)  # (B, V, D)
         if present is not None:
@@ -100,6 +116,33 @@ class MGUPolicy(Policy):
             latent = _sample(fused_mean, fused_var, sample)  # (B, D)
         hidden = self.gru(torch.cat([latent, task_onehot], dim=-1), hidden)
         return Step(hidden, view_means, view_vars, view_latents, weights, fused_mean, fused_var)
+
+    def stacked_view_weights(self) -> ViewWeights:
+        """The encoders' recurrent layers stacked over views (differentiable)."""
+        encs = list(self.encoders.values())
+        return ViewWeights(
+            torch.cat([e.fc1_hidden.weight for e in encs]).t(),
+            torch.stack([e.fc2.weight.t() for e in encs]),
+            torch.stack([e.fc2.bias for e in encs]).unsqueeze(1),
+            torch.stack([e.fc3.weight.t() for e in encs]),
+            torch.stack([e.fc3.bias for e in encs]).unsqueeze(1),
+        )
+
+    def view_distributions(
+        self, features: list[torch.Tensor], hidden: torch.Tensor, stacked: ViewWeights | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Means and variances ``(B, V, D)`` of every view's Gaussian (Eq. 4) at one step."""
+        if not self.batched_views:
+            dists = [enc.distribution(f, hidden)
+                     for enc, f in zip(self.encoders.values(), features, strict=True)]
+            return torch.stack([m for m, _ in dists], dim=1), torch.stack([v for _, v in dists], dim=1)
+        w = stacked if stacked is not None else self.stacked_view_weights()
+        b, v = hidden.shape[0], len(features)
+        x = torch.stack(features, dim=0) + (hidden @ w.fc1_hidden).view(b, v, -1).transpose(0, 1)
+        x = torch.baddbmm(w.fc2_bias, F.relu(x), w.fc2)  # (V, B, F1)
+        out = torch.baddbmm(w.fc3_bias, F.relu(x), w.fc3).transpose(0, 1)  # (B, V, 2D)
+        mean, raw = out.contiguous().chunk(2, dim=-1)
+        return mean.contiguous(), F.softplus(raw) + self.config.min_variance  # randn_like keeps strides
 
     def forward(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
         """Loss of Eq. (12) (plus reconstruction when configured) on a batch of sequences."""
@@ -113,10 +156,11 @@ class MGUPolicy(Policy):
         ]
         task_onehot = F.one_hot(batch["task"], c.num_tasks).to(action.dtype)
         hidden = action.new_zeros(b, c.gru_hidden)
+        stacked = self.stacked_view_weights() if self.batched_views else None
         steps = []
         for t in range(t_len):
             steps.append(self.step([f[:, t] for f in features], hidden, task_onehot,
-                                   self.training))
+                                   self.training, stacked=stacked))
             hidden = steps[-1].hidden
         seq = Step(*(torch.stack(x, dim=1) for x in zip(*steps, strict=True)))  # (B, T, ...)
         hiddens = seq.hidden  # (B, T, H)

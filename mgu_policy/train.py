@@ -59,6 +59,16 @@ def resolve_device(device: str | torch.device) -> torch.device:
     return device
 
 
+def make_optimizer(policy: Policy, config: Any) -> torch.optim.Optimizer:
+    """AdamW with the config's lr and weight decay; the fused kernel (one pass over all
+    parameters, several times faster than a Python loop over them on CPU) where torch has it."""
+    params = list(policy.parameters())
+    try:
+        return torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay, fused=True)
+    except (RuntimeError, TypeError, ValueError):  # no fused kernel for this device or dtype
+        return torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay)
+
+
 def train(
     data_dir: str | os.PathLike,
     variant: str,
@@ -122,8 +132,7 @@ def train(
     policy = build_policy(config)
     policy.set_action_stats(mean, std)
     policy.to(dev)
-    optimizer = torch.optim.AdamW(policy.parameters(), lr=config.lr,
-                                  weight_decay=config.weight_decay)
+    optimizer = make_optimizer(policy, config)
     generators = {"data": torch.Generator().manual_seed(seed),
                   "augment": torch.Generator().manual_seed(seed + 1)}
     data_print = dataset_fingerprint(data_dir)
