@@ -96,6 +96,19 @@ positive_int, nonneg_int = int_in(1), int_in(0)
 workers_int, seed_int = int_in(1, MAX_WORKERS), int_in(0, MAX_SEED)
 
 
+def noise_std(text: str) -> float:
+    """An argparse ``type=``: a recovery-demo noise std in radians, 0 to MAX_NOISE_STD."""
+    from kitchen_sim.generate import MAX_NOISE_STD
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of radians, got {text!r}") from None
+    if not 0.0 <= value <= MAX_NOISE_STD:  # also refuses nan
+        raise argparse.ArgumentTypeError(f"must be from 0 to {MAX_NOISE_STD} rad, got {text}")
+    return value
+
+
 def device_arg(text: str) -> str:
     """An argparse ``type=``: "cpu", or a CUDA device that torch sees ("cuda", "cuda:N")."""
     match = re.fullmatch(r"cpu|cuda(?::(\d+))?", text)
@@ -111,6 +124,14 @@ def device_arg(text: str) -> str:
         if int(match.group(1) or 0) >= count:
             raise argparse.ArgumentTypeError(f"{text} does not exist: torch sees {count} CUDA device(s); "
                                              f"use cuda:0 .. cuda:{count - 1}, or --device cpu")
+    return text
+
+
+def dask_arg(text: str) -> str:
+    """An argparse ``type=``: "local" (a cluster on this machine) or a scheduler's tcp://HOST:PORT."""
+    if text != "local" and re.fullmatch(r"(tcp|tls)://[^\s/:]+:\d{1,5}", text) is None:
+        raise argparse.ArgumentTypeError(f"must be local or a scheduler address tcp://HOST:PORT "
+                                         f"(e.g. tcp://127.0.0.1:8786), got {text!r}")
     return text
 
 
@@ -145,7 +166,7 @@ def cmd_demos(args) -> int:
                          f"{args.per_task}; give a --val-per-task below --per-task")
     t = time.perf_counter()
     summary = generate(args.out, per_task=args.per_task, val_per_task=args.val_per_task,
-                       tasks=_tasks(args.tasks), workers=args.workers)
+                       tasks=_tasks(args.tasks), workers=args.workers, noise_std=args.noise)
     summary["seconds"] = round(time.perf_counter() - t, 1)
     _write_config(Path(args.out) / "demos_config.json", args)
     print(json.dumps(summary))
@@ -298,6 +319,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
     s.add_argument("--tasks", nargs="+", choices=C.TASK_NAMES, metavar="TASK",
                    help=f"subset of {', '.join(C.TASK_NAMES)}")
+    s.add_argument("--noise", type=noise_std, default=0.0, metavar="STD",
+                   help="recovery demonstrations: Gaussian noise of this std (rad) on the executed arm "
+                        "targets, the expert's clean command recorded as the label (default 0: nominal)")
     s.set_defaults(func=cmd_demos)
 
     s = sub.add_parser("validate", help="check every episode file against the manifest")
@@ -354,6 +378,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
     s.add_argument("--device", type=device_arg, default="cpu", help="cpu (default), cuda or cuda:N")
     s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
+    s.add_argument("--dask", type=dask_arg, metavar="local|tcp://HOST:PORT",
+                   help="run every training and shard of rollouts as a Dask task: `local` starts one "
+                        "single-threaded worker per core on 127.0.0.1, tcp://HOST:PORT submits to a running "
+                        "scheduler (workers share --data, --runs and --cache); --workers is then unused")
     s.set_defaults(func=cmd_table)
 
     s = sub.add_parser("occlusion", help="evaluate trained rows under blanked/occluded/noisy cameras")
@@ -442,6 +470,9 @@ def _expected_errors() -> tuple[type[BaseException], ...]:
     train = sys.modules.get("mgu_policy.train")
     if train is not None:
         kinds.append(train.TrainingDivergedError)
+    engine = sys.modules.get("benchmarks.engine")
+    if engine is not None:
+        kinds.append(engine.ClusterError)
     return tuple(kinds)
 
 

@@ -36,6 +36,8 @@ class Episode:
     success: bool
     stages: dict[str, bool]
     phases: list[str] = field(default_factory=list)
+    noise_std: float = 0.0  # rad on the executed arm targets (recovery demos); labels stay clean
+    error: str | None = None  # why an episode stopped early (never saved)
 
 
 def episode_path(task: str, seed: int) -> str:
@@ -102,6 +104,8 @@ def write_episode(root: Path, ep: Episode) -> Path:
             a["action_high"] = C.ACTION_HIGH
             a["expert_phases"] = json.dumps(ep.phases)
             a["versions"] = json.dumps(versions())
+            if ep.noise_std > 0:  # absent on nominal demos, whose files stay as they always were
+                a["action_noise_std"] = float(ep.noise_std)
 
     atomic_write_bytes(path, write)
     return path
@@ -112,11 +116,12 @@ def camera_specs() -> dict[str, dict]:
             for cam in C.CAMERAS}
 
 
-def write_manifest(root: Path, entries: list[dict]) -> Path:
-    """Write `manifest.json` atomically; `entries` as in docs/dataset_format.md."""
+def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0) -> Path:
+    """Write `manifest.json` atomically; `entries` as in docs/dataset_format.md; `noise_std` is
+    the recovery-demo noise (rad) every episode was recorded with."""
     entries = sorted(entries, key=lambda e: (C.TASK_NAMES.index(e["task"]), e["seed"]))
     body = {"schema_version": SCHEMA_VERSION, "task_names": list(C.TASK_NAMES), "cameras": camera_specs(),
-            "action_names": list(C.ACTION_NAMES), "episodes": entries}
+            "action_names": list(C.ACTION_NAMES), "action_noise_std": float(noise_std), "episodes": entries}
     path = Path(root) / MANIFEST
     atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(body, indent=1)))
     return path
@@ -130,6 +135,12 @@ def read_manifest(root: Path) -> dict:
         return json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path} is not valid JSON ({exc}); regenerate it with `mgu demos --out {root}`") from exc
+
+
+def episode_noise(path: Path) -> float:
+    """The recovery-demo noise std (rad) an episode file was recorded with (0 for nominal demos)."""
+    with h5py.File(path, "r") as f:
+        return float(f.attrs.get("action_noise_std", 0.0))
 
 
 def check_episode(path: Path, expected: dict | None = None) -> list[str]:

@@ -20,8 +20,10 @@ from tqdm import tqdm
 
 from kitchen_sim import constants as C
 from kitchen_sim.dataset import (
+    MANIFEST,
     atomic_write_bytes,
     check_episode,
+    episode_noise,
     episode_path,
     sha256,
     write_episode,
@@ -32,6 +34,7 @@ from kitchen_sim.lock import folder_lock
 from kitchen_sim.seeds import DEMO
 
 FAILURES = "failures.json"
+MAX_NOISE_STD = 0.2  # rad: beyond it a demonstration shows noise more than it shows the task
 
 _WORKER_ENVS: EnvPool | None = None  # a pool worker process's state, made by _init_worker
 
@@ -43,26 +46,32 @@ def _init_worker() -> None:
     _WORKER_ENVS = EnvPool()
 
 
-def _pool_run(job: tuple[str, str, int]) -> tuple[str, int, bool, dict, str | None]:
+def _pool_run(job: tuple[str, str, int, float]) -> tuple[str, int, bool, dict, str | None]:
     """`_run` in a pool worker, with the worker's envs."""
     return _run(job, _WORKER_ENVS)
 
 
-def _run(job: tuple[str, str, int], envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
-    """Record (task, seed); write the file if the expert succeeded."""
+def _run(job: tuple[str, str, int, float], envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
+    """Record (task, seed) with the job's noise; write the file if the expert succeeded
+    (a failure's stages, and the reason if it stopped early, go back instead)."""
     from kitchen_sim.recording import record_episode
 
-    root, task, seed = job
-    ep = record_episode(task, seed, envs=envs)
+    root, task, seed, noise_std = job
+    ep = record_episode(task, seed, envs=envs, noise_std=noise_std)
     if not ep.success:
-        return task, seed, False, ep.stages, None
+        return task, seed, False, dict(ep.stages, **({"error": ep.error} if ep.error else {})), None
     path = write_episode(Path(root), ep)
     return task, seed, True, ep.stages, sha256(path)
 
 
 def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterable[str] = C.TASK_NAMES,
-             workers: int = 2, progress: bool = True) -> dict:
-    """Write (or complete) a dataset under `out`; returns a summary dict."""
+             workers: int = 2, progress: bool = True, noise_std: float = 0.0) -> dict:
+    """Write (or complete) a dataset under `out`; returns a summary dict.
+
+    `noise_std` > 0 records recovery demonstrations (`kitchen_sim.recording`): noise of that std
+    (rad) on the executed arm targets, the clean expert command as the label. A dataset holds
+    one noise level: completing one recorded with another is refused.
+    """
     out = Path(out)
     tasks = list(tasks)
     for t in tasks:
@@ -70,8 +79,10 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
             raise ValueError(f"unknown task {t!r}; valid tasks: {', '.join(C.TASK_NAMES)}")
     if not 0 <= val_per_task < per_task:
         raise ValueError(f"val_per_task must be in [0, per_task), got {val_per_task} with per_task={per_task}")
+    if not noise_std >= 0 or noise_std > MAX_NOISE_STD:
+        raise ValueError(f"noise must be in [0, {MAX_NOISE_STD}] rad, got {noise_std}")
     with folder_lock(out, f"mgu demos --out {out}"):
-        return _generate(out, per_task, val_per_task, tasks, workers, progress)
+        return _generate(out, per_task, val_per_task, tasks, workers, progress, float(noise_std))
 
 
 def _remove_temporaries(out: Path, tasks: list[str]) -> None:
@@ -81,17 +92,26 @@ def _remove_temporaries(out: Path, tasks: list[str]) -> None:
 
 
 def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], workers: int,
-              progress: bool) -> dict:
+              progress: bool, noise_std: float) -> dict:
+    manifest = out / MANIFEST
+    if manifest.is_file():
+        before = float(json.loads(manifest.read_text()).get("action_noise_std", 0.0))
+        if before != noise_std:
+            raise ValueError(f"{out} holds demonstrations recorded with noise {before} rad, not {noise_std}; "
+                             "give each noise level its own --out")
     _remove_temporaries(out, tasks)
     failures = _load_failures(out)
     good: dict[str, dict[int, str]] = {t: {} for t in tasks}
     for t in tasks:  # resume: keep sound files
         for path in sorted((out / t).glob("episode_*.hdf5")):
             seed = int(path.stem.split("_")[1])
-            if not check_episode(path):
-                good[t][seed] = sha256(path)
-            else:
+            if check_episode(path):
                 path.unlink()
+                continue
+            if episode_noise(path) != noise_std:
+                raise ValueError(f"{path} was recorded with noise {episode_noise(path)} rad, not {noise_std}; "
+                                 "give recovery demonstrations of another noise level their own --out")
+            good[t][seed] = sha256(path)
     ctx = mp.get_context("spawn")
     pool = ctx.Pool(workers, initializer=_init_worker) if workers > 1 else None
     envs = EnvPool()  # the serial path's
@@ -110,7 +130,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
                     next_seed[t] += 1
                     if seed in good[t] or str(seed) in failures.get(t, {}):
                         continue
-                    jobs.append((str(out), t, seed))
+                    jobs.append((str(out), t, seed, noise_std))
                     missing -= 1
             if not jobs:
                 break
@@ -147,9 +167,9 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             split = "val" if i >= per_task - val_per_task else "train"
             entries.append({"file": episode_path(t, seed), "sha256": good[t][seed], "task": t,
                             "seed": seed, "split": split, "length": C.EPISODE_STEPS})
-    write_manifest(out, entries)
+    write_manifest(out, entries, noise_std)
     n_fail = {t: len(failures.get(t, {})) for t in tasks}
-    return {"episodes": len(entries), "failures": n_fail, "out": str(out)}
+    return {"episodes": len(entries), "failures": n_fail, "noise_std": noise_std, "out": str(out)}
 
 
 def _load_failures(out: Path) -> dict:

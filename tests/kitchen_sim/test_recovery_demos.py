@@ -1,0 +1,97 @@
+"""Recovery demonstrations (`mgu demos --noise`): noise on the executed arm targets, the clean
+expert command as the label, nominal demos unchanged, one noise level per dataset."""
+
+from __future__ import annotations
+
+import h5py
+import numpy as np
+import pytest
+
+import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
+from kitchen_sim import constants as C
+from kitchen_sim.dataset import read_manifest, sha256, validate, write_episode
+from kitchen_sim.generate import generate
+from kitchen_sim.recording import ARM_JOINTS, executed_action, noise_rng, record_episode
+from kitchen_sim.seeds import DEMO
+
+NOISE = 0.02
+
+
+def test_no_noise_records_the_nominal_episode_byte_for_byte(tmp_path, env_pool):
+    seed = DEMO.first("lid_closing")
+    default = write_episode(tmp_path / "a", record_episode("lid_closing", seed, envs=env_pool))
+    zero = write_episode(tmp_path / "b", record_episode("lid_closing", seed, envs=env_pool, noise_std=0.0))
+    assert sha256(default) == sha256(zero)
+    with h5py.File(zero) as f:
+        assert "action_noise_std" not in f.attrs
+
+
+def test_the_label_is_the_clean_command_and_the_arm_got_it_plus_the_noise(env_pool):
+    task, seed = "ball_transport", DEMO.first("ball_transport")
+    ep = record_episode(task, seed, render=False, envs=env_pool, noise_std=NOISE)
+    assert ep.success and ep.noise_std == NOISE
+    # replay: the same seed's noise on the recorded labels reproduces the recorded physics
+    env = env_pool.get(task)
+    env.reset(seed=seed)
+    rng = noise_rng(seed)
+    sent = []
+    for t, label in enumerate(ep.action):
+        assert np.array_equal(env.physics.data.qpos, ep.sim_qpos[t]), f"diverged at step {t}"
+        sent.append(executed_action(label, rng.normal(0.0, NOISE, ARM_JOINTS)))
+        env.step(sent[-1])
+    diff = np.array(sent) - ep.action
+    assert np.all(diff[:, ARM_JOINTS:] == 0), "the gripper gets no noise"
+    assert 0.5 * NOISE < diff[:, :ARM_JOINTS].std() < 1.5 * NOISE
+    # and the labels alone (the expert's clean commands) do not give that trajectory
+    env.reset(seed=seed)
+    for label in ep.action[:10]:
+        env.step(label)
+    assert not np.array_equal(env.physics.data.qpos, ep.sim_qpos[10])
+
+
+def test_the_executed_target_stays_inside_the_joint_limits():
+    out = executed_action(C.ACTION_HIGH.copy(), np.full(ARM_JOINTS, 0.5))
+    assert np.all(out <= C.ACTION_HIGH) and out[4] == C.ACTION_HIGH[4]
+
+
+def test_an_unplannable_perturbation_is_a_failed_episode_not_an_error(env_pool, monkeypatch):
+    from kitchen_sim import experts
+    from kitchen_sim.kinematics import UnreachableError
+
+    calls = {"n": 0}
+    real = experts.ScriptedExpert.act
+
+    def flaky(self):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            raise UnreachableError("tool point (0.9, 0, 0) with pitch 1.57 is out of reach")
+        return real(self)
+
+    monkeypatch.setattr(experts.ScriptedExpert, "act", flaky)
+    ep = record_episode("lid_opening", DEMO.first("lid_opening"), render=False, envs=env_pool, noise_std=NOISE)
+    assert not ep.success and "step 4" in ep.error and "out of reach" in ep.error
+
+
+@pytest.mark.slow
+def test_a_noisy_dataset_validates_trains_and_keeps_its_noise_level(tmp_path):
+    from benchmarks.table import train_row
+
+    data = tmp_path / "noisy"
+    summary = generate(data, per_task=2, val_per_task=1, workers=1, progress=False, noise_std=NOISE)
+    assert summary["episodes"] == 10 and summary["noise_std"] == NOISE
+    assert validate(data) == {} and read_manifest(data)["action_noise_std"] == NOISE
+    with h5py.File(next(data.glob("*/episode_*.hdf5"))) as f:
+        assert f.attrs["action_noise_std"] == NOISE
+    run = train_row(data, "mgu_only", tmp_path / "run", 1, 0, "cpu", 0, 1)
+    assert (run / "best" / "model.safetensors").is_file()
+    with pytest.raises(ValueError, match="noise 0.02 rad, not 0.04"):
+        generate(data, per_task=2, val_per_task=1, workers=1, progress=False, noise_std=0.04)
+
+
+@pytest.mark.parametrize("bad", ["-0.01", "nan", "0.5", "lots"])
+def test_the_command_line_refuses_a_bad_noise(bad, tmp_path, capsys):
+    from benchmarks.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["demos", "--out", str(tmp_path / "d"), "--noise", bad])
+    assert exit_.value.code == 2 and "--noise" in capsys.readouterr().err
