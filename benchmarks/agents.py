@@ -1,6 +1,8 @@
-"""What the rollout runner can drive: a trained checkpoint, an exported policy, the scripted
-expert (privileged), or uniformly random actions. Each is named by a spec string so that worker
-processes can rebuild it: `run:PATH`, `export:PATH`, `expert`, `random`."""
+"""What the rollout runner can drive, each named by a spec string that workers rebuild it from.
+
+A trained checkpoint (`run:PATH`), an exported policy (`export:PATH`), the scripted expert
+(`expert`, privileged) or uniformly random actions (`random`).
+"""
 
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ from kitchen_sim import constants as C
 
 
 class Agent:
-    """Drives one episode: `begin(env)` after reset, then `act(obs)` each step."""
+    """Drives one episode: `begin(env)` after reset, then `act(obs)` and `after_step()` per step."""
 
     def begin(self, env) -> None:
         pass
@@ -44,6 +46,8 @@ class ExpertAgent(Agent):
 
 
 class RandomAgent(Agent):
+    """Uniform actions within the action bounds, from a generator seeded by the env's reset."""
+
     def begin(self, env) -> None:
         self.rng = np.random.default_rng(env.np_random.integers(1 << 31))
 
@@ -52,7 +56,11 @@ class RandomAgent(Agent):
 
 
 class PolicyAgent(Agent):
-    """A trained policy from `mgu_policy` (sees only the images and the task)."""
+    """A trained policy from `mgu_policy` (sees only the images and the task).
+
+    Loading refuses (ValueError) a policy trained on cameras, image sizes or a task list other
+    than the kitchen's.
+    """
 
     def __init__(self, run_dir: Path):
         import torch
@@ -107,6 +115,11 @@ class ExportedAgent(Agent):
 
 
 def make_agent(spec: str) -> Agent:
+    """The agent a spec string names: `run:DIR`, `export:DIR`, `expert` or `random`.
+
+    Raises:
+        ValueError: an unknown spec.
+    """
     kind, _, path = spec.partition(":")
     if kind == "expert":
         return ExpertAgent()
@@ -132,8 +145,11 @@ ROLLOUT_CODE = ("agents.py", "conditions.py", "rollout.py")  # the benchmarks fi
 
 
 def code_fingerprint() -> str:
-    """A hash of the code and assets a rollout's outcome depends on besides the agent's weights:
-    the simulator (`kitchen_sim/`, `assets/`), the policies (`mgu_policy/`) and the runner."""
+    """A hash of the code and assets a rollout's outcome depends on besides the agent's weights.
+
+    The simulator (every `.py` file of `kitchen_sim/`, and `assets/*.xml`), the policies (every
+    `.py` file of `mgu_policy/`) and the runner's files named in ROLLOUT_CODE.
+    """
     import benchmarks
     import kitchen_sim
     import mgu_policy
@@ -151,8 +167,14 @@ def code_fingerprint() -> str:
 
 
 def agent_fingerprint(spec: str) -> str:
-    """A short hash of what the agent is (its weights for checkpoints/exports) and of the code
-    it runs with (`code_fingerprint`), for caching rollouts."""
+    """A short hash of what the agent is and of the code it runs with, for caching rollouts.
+
+    For `run:` and `export:` specs, what it is means its files (.json, .safetensors, .onnx; for a
+    run, those of the checkpoint `checkpoint_dir` picks); the code is `code_fingerprint`.
+
+    Raises:
+        FileNotFoundError: a run holds no checkpoint, or an export folder none of those files.
+    """
     kind, _, path = spec.partition(":")
     digest = hashlib.sha256(kind.encode())
     digest.update(code_fingerprint().encode())

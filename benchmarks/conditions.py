@@ -22,6 +22,7 @@ NOISE_STD = 25.0  # grey levels
 
 
 def condition_names() -> list[str]:
+    """Every condition `with_condition` knows, "none" first."""
     names = ["none", "blank_random", "noise"]
     names += [f"blank_{c}" for c in C.CAMERAS]
     names += [f"patch_{c}" for c in C.CAMERAS]
@@ -30,6 +31,7 @@ def condition_names() -> list[str]:
 
 
 def check_condition(name: str) -> None:
+    """Raise ValueError, listing the valid names, when `name` is not a condition."""
     if name not in condition_names():
         raise ValueError(f"unknown condition {name!r}; valid conditions: {', '.join(condition_names())}")
 
@@ -37,8 +39,14 @@ def check_condition(name: str) -> None:
 def with_condition(env: gym.Env, name: str, seed: int) -> tuple[gym.Env, dict]:
     """The env an agent meets under condition `name` in the rollout of `seed`.
 
+    Args:
+        seed: the rollout seed; `blank_random` draws its camera from it, `noise` its noise.
+
     Returns:
         (`env` itself or a wrapper around it, the options to pass to its `reset`).
+
+    Raises:
+        ValueError: `name` is not one of `condition_names()`.
     """
     check_condition(name)
     kind, _, cam = name.partition("_")
@@ -63,6 +71,7 @@ class ViewFilter(gym.ObservationWrapper):
         self._pixels: dict[str, np.ndarray] | None = None
 
     def filter_views(self, views: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The changed views, camera -> uint8 (H, W, 3); `views` itself is left as it is."""
         raise NotImplementedError
 
     def observation(self, observation: dict) -> dict:
@@ -116,8 +125,11 @@ class PatchView(ViewFilter):
 
 
 class SensorNoise(ViewFilter):
-    """Gaussian noise on every image, drawn afresh each step from a generator that each reset
-    seeds from the rollout seed (so every model meets the same noise)."""
+    """Gaussian noise of `std` grey levels on every image, drawn afresh each step.
+
+    Each reset seeds the generator from the rollout seed (not from the reset's `seed`), so every
+    model meets the same noise.
+    """
 
     def __init__(self, env: gym.Env, seed: int, std: float = NOISE_STD):
         super().__init__(env)

@@ -25,6 +25,20 @@ def train_command(variant: str, run: Path) -> str:
 
 
 def run_occlusion(args, command: str) -> int:
+    """Score the seed-0 run of every requested row under every condition; write and print the table.
+
+    Writes `args.out` with the suffixes .json (the record), .md (the table) and .png (the plot).
+
+    Args:
+        args: the parsed `mgu occlusion` arguments.
+        command: the command line, recorded in the outputs.
+
+    Returns:
+        The exit code, 0.
+
+    Raises:
+        ValueError: none of the requested rows has a trained model.
+    """
     conditions = args.conditions or condition_names()
     runs = {variant: run_dir(args.runs, variant, 0) for variant in args.variants}
     missing = {variant: run for variant, run in runs.items() if not (run / "best").is_dir()}
@@ -65,6 +79,7 @@ def run_occlusion(args, command: str) -> int:
 
 
 def plot_occlusion(table: dict, conditions: list[str], path: Path) -> None:
+    """Each row's success rate per condition as bars with Wilson 95 % intervals, into `path`."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -8,7 +8,11 @@ from pathlib import Path
 
 
 def policy_figures() -> dict:
-    """Training throughput (sequences/s, all threads) and act() latency (1 thread) per model."""
+    """Training throughput (sequences/s, all threads) and act() latency (1 thread) per model.
+
+    For `proposed` and `act` at their default configs, on a synthetic batch of 20 sequences x 60
+    steps: optimiser steps for 10 s, then the median of 60 `act()` calls.
+    """
     import torch
 
     from mgu_policy.variants import build_policy, make_config
@@ -82,7 +86,7 @@ def runtime_figures(export_dirs: list[Path]) -> dict:
 
 
 def demo_figures(per_task: int = 36, workers: int = 2) -> dict:
-    """Wall-clock time to generate the full demonstration set from scratch."""
+    """Wall-clock time to generate the demonstration set from scratch, in a temporary folder."""
     import tempfile
 
     from kitchen_sim.generate import generate
@@ -107,6 +111,11 @@ def _synthetic_batch(config, batch: int, steps: int) -> dict:
 
 
 def run_perf(args) -> int:
+    """Measure what `args.what` (and `args.export`) asks for, merge it into `args.out`, print it.
+
+    Figures already in `args.out` from other `--what` runs are kept unless measured again.
+    Returns the exit code, 0.
+    """
     from benchmarks.perf_env import machine, measure_env
 
     result = {"machine": machine(), "time": time.strftime("%Y-%m-%dT%H:%M:%S"),

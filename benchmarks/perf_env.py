@@ -19,6 +19,7 @@ from kitchen_sim.experts import ScriptedExpert
 
 
 def machine() -> dict:
+    """Platform, CPU count and model, and GL renderer ("unavailable" if none) of this machine."""
     info = {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
             "cpus": os.cpu_count()}
     try:
@@ -36,7 +37,12 @@ def machine() -> dict:
 
 
 def measure_env(seconds: float = 3.0) -> dict:
-    """Time the pieces of one env step on the lid_opening task under its expert."""
+    """Time the pieces of one env step on the lid_opening task, the whole step under its expert.
+
+    Args:
+        seconds: how long raw physics steps are timed; each camera's render takes a third of
+            it, and whole env steps (expert episodes) twice it.
+    """
     env = KitchenEnv("lid_opening")
     env.reset(seed=0)
     m, d = env.physics.model, env.physics.data

@@ -1,5 +1,8 @@
-"""`mgu plots`: the paper's Fig. 4 (gate weights over a lid-opening rollout) and Fig. 5 (PCA of
-the per-view and fused latents), from rollouts of the trained MGU-family rows."""
+"""`mgu plots`: the paper's Fig. 4 and Fig. 5, from rollouts of the trained MGU-family rows.
+
+Fig. 4 shows the gate weights of `proposed` over one rollout, Fig. 5 a PCA of the per-view and
+fused latents of each row in FIG5_VARIANTS that has a trained model.
+"""
 
 from __future__ import annotations
 
@@ -26,6 +29,7 @@ def _rollout(runs: Path, variant: str, env: KitchenEnv, seed: int) -> dict | Non
 
 
 def fig4(result: dict, path: Path, title: str) -> None:
+    """Heat maps of each view's gate weights over time and dimension, and their means, to `path`."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -52,6 +56,12 @@ def fig4(result: dict, path: Path, title: str) -> None:
 
 
 def fig5(results: dict[str, dict], path: Path, task: str) -> None:
+    """One panel per row: its per-view and fused latents of steps 6 to T-10 on two PCs, to `path`.
+
+    Args:
+        results: row name -> its rollout result, with the latents recorded.
+        task: the rollout's task, for the title.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -82,6 +92,13 @@ def fig5(results: dict[str, dict], path: Path, task: str) -> None:
 
 
 def run_plots(args) -> int:
+    """Write both figures into `args.out` from rollouts of `args.task`, seed `args.seed`.
+
+    Returns the exit code, 0.
+
+    Raises:
+        FileNotFoundError: `args.runs` holds no trained `proposed` model.
+    """
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with KitchenEnv(args.task) as env:

@@ -16,6 +16,14 @@ def rollout_video(run: Path, task: str, seed: int, out: Path, condition: str = "
     """Roll out the checkpoint once and write the video (gate strips for MGU-family models).
 
     The frames are the views the policy received: under a condition, the changed ones.
+
+    Args:
+        run: a run folder (its `best/` checkpoint) or a checkpoint folder.
+        out: the video file, .mp4 or .gif.
+        condition: an observation condition of `benchmarks.conditions`.
+
+    Returns:
+        `out`.
     """
     agent = make_agent(f"run:{run}")
     with KitchenEnv(task) as env:

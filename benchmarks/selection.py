@@ -1,6 +1,8 @@
-"""Closed-loop checkpoint selection during training, on the selection seeds of
-`kitchen_sim.seeds` (neither demo, evaluation nor tuning seeds), so no model is ever selected on
-its test episodes."""
+"""Closed-loop checkpoint selection during training, on the selection seeds of `kitchen_sim.seeds`.
+
+Those are neither demo, evaluation nor tuning seeds, so no model is ever selected on its test
+episodes.
+"""
 
 from __future__ import annotations
 
@@ -32,8 +34,13 @@ class _InMemoryAgent:
 
 
 def make_eval_fn(rollouts_per_task: int, tasks=C.TASK_NAMES) -> Callable[[object], float]:
-    """An `eval_fn(policy) -> success rate` for `mgu_policy.train.train`; it keeps one env per
-    task (`EnvPool`) for all of its calls."""
+    """An `eval_fn(policy) -> success rate` for `mgu_policy.train.train`.
+
+    It keeps one env per task (`EnvPool`) for all of its calls.
+
+    Args:
+        rollouts_per_task: rollouts per task and call, on the task's first selection seeds.
+    """
     from benchmarks.rollout import run_rollout
 
     envs = EnvPool()

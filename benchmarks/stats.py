@@ -9,7 +9,7 @@ Z95 = 1.959963984540054
 
 
 def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval for k successes in n trials (95 % by default)."""
+    """Wilson score interval for k successes in n trials (95 % by default; (0, 1) when n = 0)."""
     if n == 0:
         return (0.0, 1.0)
     p = k / n
@@ -20,7 +20,15 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
 
 
 def summarise(results: list[dict]) -> dict:
-    """Successes per task and overall, with Wilson intervals."""
+    """Successes per task and overall, with Wilson intervals.
+
+    Args:
+        results: rollout results, each with its `task` and `success`.
+
+    Returns:
+        `{"tasks": {task: summary}, "overall": summary}`, a summary holding `k`, `n`, `rate`
+        and `wilson95`.
+    """
     per_task: dict[str, list[bool]] = defaultdict(list)
     for r in results:
         per_task[r["task"]].append(bool(r["success"]))

@@ -27,7 +27,10 @@ SHAPES = {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
 
 
 def _worker(variant: str, threads: int, warmup: int, steps: int, overrides: dict) -> dict:
-    """Time `steps` optimiser steps (after `warmup`) with the `mgu_policy` on sys.path."""
+    """Time `steps` optimiser steps (after `warmup`) with the `mgu_policy` on sys.path.
+
+    Returns the fastest step's seconds and its sequences per second.
+    """
     import torch
 
     from mgu_policy.augment import AugmentParams, augment_batch
@@ -71,7 +74,23 @@ def _measure(tree: Path, variant: str, threads: int, warmup: int, steps: int, ov
 
 def compare(against: str, variants: list[str], threads: list[int], repeats: int, warmup: int,
             steps: int) -> dict:
-    """Best sequences/s of this tree and of commit `against`, timed alternately, and their ratio."""
+    """Best sequences/s of this tree and of commit `against`, timed alternately, and their ratio.
+
+    Args:
+        against: the commit to compare with, checked out in a temporary `git worktree`.
+        threads: the torch thread counts to time each variant at.
+        repeats: measurements per tree, variant and thread count; the best is reported.
+        warmup: untimed optimiser steps per measurement.
+        steps: timed optimiser steps per measurement; a measurement is its fastest step.
+
+    Returns:
+        `against`, this tree's commit, the machine, `repeats`, `steps_timed` and one row per
+        variant and thread count.
+
+    Raises:
+        RuntimeError: a measurement failed (its stderr is in the message).
+        subprocess.CalledProcessError: `git worktree add` failed (e.g. an unknown commit).
+    """
     from benchmarks.perf_env import machine
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -12,8 +12,14 @@ from benchmarks.stats import wilson
 
 
 def sweep_rows(root: Path) -> list[dict]:
-    """Every finished run `root/<name>/` (summary.json), with its score from tuning.json
-    (`mgu eval --seed-range tuning`) when it has one."""
+    """One row per finished run `root/<name>/` (one with a summary.json), sorted by name.
+
+    A row holds the run's training command, epochs, minutes, best val loss and selection, and
+    `tuning`: the overall score of its tuning.json (`mgu eval --seed-range tuning`), or None.
+
+    Raises:
+        ValueError: a run's tuning.json was made on seeds other than the tuning seeds.
+    """
     rows = []
     for run in sorted(p for p in Path(root).iterdir() if (p / "summary.json").is_file()):
         summary = json.loads((run / "summary.json").read_text())
@@ -29,7 +35,11 @@ def sweep_rows(root: Path) -> list[dict]:
 
 
 def _tuning_score(path: Path) -> dict | None:
-    """The overall score in `mgu eval`'s JSON, if it was made on the tuning seeds."""
+    """The overall score in `mgu eval`'s JSON at `path`, or None when there is none.
+
+    Raises:
+        ValueError: its `_config.json` says it was made on seeds other than the tuning seeds.
+    """
     if not path.is_file():
         return None
     config = path.with_name(path.stem + "_config.json")
@@ -41,7 +51,13 @@ def _tuning_score(path: Path) -> dict | None:
 
 
 def write_report(rows: list[dict], out: Path, title: str, command: str = "") -> None:
-    """`out`.md and `out`.json; `command` is the one that made the report."""
+    """Write the rows as `out` with the suffix .md (a table and the commands) and .json.
+
+    Args:
+        rows: from `sweep_rows`.
+        title: the heading of the .md.
+        command: the command that made the report, named in the .md when given.
+    """
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(rows, indent=1))
     lines = [f"# {title}\n", "Each run trained with `mgu train` (command below); its best checkpoint "

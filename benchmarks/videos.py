@@ -1,5 +1,8 @@
-"""Rollout and episode videos: the three views tiled and upscaled, with task, step, outcome and,
-for MGU-family models, the per-view gate weights as a 16-dimension heat strip per camera."""
+"""Rollout and episode videos: the three views tiled and upscaled, with a caption and the outcome.
+
+For MGU-family models each frame also shows the step's gate weights, a heat column of the latent
+dimensions and a bar of their mean per camera.
+"""
 
 from __future__ import annotations
 
@@ -42,8 +45,15 @@ def compose_frame(views: dict[str, np.ndarray], caption: str, gates: np.ndarray 
 
 
 def gate_strip(gates: np.ndarray, cameras: list[str], height: int) -> np.ndarray:
-    """A (height, 3 * 14 + bars) picture: each camera's 16 gate weights as a heat column, and a
-    bar of their mean."""
+    """A (height, 30 V + 8) RGB picture: per camera, its D gate weights as a heat column.
+
+    Beside each column stands a bar of their mean; the camera's initial sits at its foot.
+
+    Args:
+        gates: (V, D) gate weights, rows in the order of `cameras`.
+        cameras: camera names (they pick the colours).
+        height: the picture's height in pixels; each weight gets height // D rows.
+    """
     v, dims = gates.shape
     cell = max(1, height // dims)
     panel = Image.new("RGB", (v * 30 + 8, height), (255, 255, 255))
@@ -62,7 +72,11 @@ def gate_strip(gates: np.ndarray, cameras: list[str], height: int) -> np.ndarray
 
 
 def write_video(frames: list[np.ndarray], out: Path, fps: int = 10) -> Path:
-    """Write frames to `out` (.mp4 with H.264, or .gif), atomically."""
+    """Write frames to `out` (.mp4 with H.264, or .gif), atomically; returns `out`.
+
+    Raises:
+        ValueError: `out` ends in neither .mp4 nor .gif.
+    """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.stem}.tmp{out.suffix}")

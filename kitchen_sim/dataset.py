@@ -117,8 +117,15 @@ def camera_specs() -> dict[str, dict]:
 
 
 def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0) -> Path:
-    """Write `manifest.json` atomically; `entries` as in docs/dataset_format.md; `noise_std` is
-    the recovery-demo noise (rad) every episode was recorded with."""
+    """Write `manifest.json` under `root` atomically, episodes sorted by task order and seed.
+
+    Args:
+        entries: one per episode file, as in docs/dataset_format.md.
+        noise_std: the recovery-demo noise (rad) every episode was recorded with.
+
+    Returns:
+        The manifest's path.
+    """
     entries = sorted(entries, key=lambda e: (C.TASK_NAMES.index(e["task"]), e["seed"]))
     body = {"schema_version": SCHEMA_VERSION, "task_names": list(C.TASK_NAMES), "cameras": camera_specs(),
             "action_names": list(C.ACTION_NAMES), "action_noise_std": float(noise_std), "episodes": entries}
@@ -128,6 +135,12 @@ def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0) -> P
 
 
 def read_manifest(root: Path) -> dict:
+    """The parsed `manifest.json` of the dataset at `root`.
+
+    Raises:
+        FileNotFoundError: `root` holds no manifest.
+        ValueError: the manifest is not valid JSON.
+    """
     path = Path(root) / MANIFEST
     if not path.exists():
         raise FileNotFoundError(f"{path} is missing: {root} is not a dataset (make one with `mgu demos --out {root}`)")
@@ -144,7 +157,16 @@ def episode_noise(path: Path) -> float:
 
 
 def check_episode(path: Path, expected: dict | None = None) -> list[str]:
-    """Problems with one episode file (empty when it is sound)."""
+    """Problems with one episode file (empty when it is sound; `["missing"]` when it is absent).
+
+    Checks the images (uint8, the camera's shape, the last chunk readable), the action and joint
+    state (float32, 5 wide) and the sim datasets, each as long as the first camera's images; the
+    schema version; and that the actions are finite.
+
+    Args:
+        expected: the file's manifest entry, when known: its `sha256`, `task`, `seed` and
+            `length` (those it has) must then match the file.
+    """
     problems: list[str] = []
     if not path.exists():
         return ["missing"]
@@ -188,7 +210,15 @@ def check_episode(path: Path, expected: dict | None = None) -> list[str]:
 
 
 def validate(root: Path) -> dict[str, list[str]]:
-    """Every bad file of the dataset at `root` with its problems; empty when all is sound."""
+    """Every bad file of the dataset at `root` with its problems; empty when all is sound.
+
+    A file on disk that the manifest does not list counts as bad too.
+
+    Raises:
+        FileNotFoundError: `root` has no manifest (if it holds episode files, an unfinished
+            generation: the message counts them and names unsound ones).
+        ValueError: the manifest is not valid JSON.
+    """
     root = Path(root)
     if not (root / MANIFEST).exists() and any(root.glob("*/episode_*.hdf5")):
         files = sorted(root.glob("*/episode_*.hdf5"))

@@ -1,7 +1,9 @@
-"""Sizes, masses and nominal places of the kitchen props (metres, kilograms): one source for
-the MJCF generator (assets/make_kitchen.py) and for the tasks."""
+"""Sizes, masses and nominal places of the kitchen props, in metres and kilograms.
 
-# Dimensions in metres; where each came from is in assets/README.md.
+One source for the MJCF generator (assets/make_kitchen.py), the layout and the tasks; where each
+number came from is in assets/README.md.
+"""
+
 COUNTER = dict(x=(-0.25, 0.70), y=(-0.55, 0.45), thickness=0.04)
 SINK = dict(x=(0.0, 0.20), y=(-0.48, -0.22), depth=0.09, wall=0.01)
 POT = dict(pos=(0.30, 0.0), radius=0.06, wall=0.006, height=0.07, mass=0.6)

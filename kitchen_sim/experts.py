@@ -4,7 +4,8 @@ The expert reads the true object poses (it is privileged), plans the tool point 
 waypoints, and turns each interpolated point into the 5-D joint-target action by closed-form
 inverse kinematics, with the gripper pointing down. It checks the grasp where contact matters:
 if the pads do not both touch the object after closing, or the object slips out on the way, it
-opens, backs off and re-approaches from the object's new pose.
+opens, backs off and re-approaches from the object's new pose (at most MAX_REGRASPS times, then
+it gives up and lifts away, open).
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ def _min_jerk(s: float) -> float:
 
 
 class ScriptedExpert:
-    """Pick-and-place expert for any `Task`: call `act()` once per control step."""
+    """Pick-and-place expert for any `Task`: `act()` before each env step, `observe()` after it."""
 
     def __init__(self, task: Task, physics: KitchenPhysics, layout: Layout):
         self.task, self.physics, self.layout = task, physics, layout
@@ -77,7 +78,7 @@ class ScriptedExpert:
         )
 
     def _plan_place(self) -> None:
-        """From the grasp, plan lift, carry, lower, release and retreat with the measured hold."""
+        """Plan lift, carry, lower, settle, release and retreat from the grasp as held now."""
         p, task = self.physics, self.task
         tool = self.tool
         obj = p.pos(task.target)
@@ -101,7 +102,10 @@ class ScriptedExpert:
         )
 
     def _lowest_point(self) -> float:
-        """Lowest z of the carried object's geoms (bounding spheres; good enough for clearance)."""
+        """Lowest z of the carried object: each geom's centre less half its bounding radius.
+
+        A rough estimate (not the bounding spheres' bottoms), enough for clearance.
+        """
         m, d = self.physics.model, self.physics.data
         body = self.physics.index.body[self.task.target]
         geoms = np.flatnonzero(m.geom_bodyid == body)
@@ -109,10 +113,13 @@ class ScriptedExpert:
 
     @staticmethod
     def _tool_xy_for(goal: np.ndarray, offset: np.ndarray, grasp_angle: float) -> np.ndarray:
-        """Tool xy that puts the object at `goal`: its `offset` from the tool, measured at waist
-        angle `grasp_angle`, turns with the waist."""
+        """Tool xy that puts the object at `goal`, by fixed-point iteration.
+
+        The object's `offset` from the tool, measured at waist angle `grasp_angle`, turns with
+        the waist.
+        """
         xy = goal[:2] - offset[:2]
-        for _ in range(10):  # fixed point
+        for _ in range(10):
             rot = math.atan2(xy[1], xy[0]) - grasp_angle
             c, s = math.cos(rot), math.sin(rot)
             xy = goal[:2] - np.array([c * offset[0] - s * offset[1], s * offset[0] + c * offset[1]])
@@ -155,7 +162,11 @@ class ScriptedExpert:
 
     # ------------------------------------------------------------------ execution
     def act(self) -> np.ndarray:
-        """The action for this control step."""
+        """The action for this control step.
+
+        Raises:
+            UnreachableError: the next tool point is out of the arm's reach.
+        """
         if self._segment is None and self.queue:
             wp = self.queue.popleft()
             wp.steps = max(wp.steps, self._steps_for_joint_speed(self.tool, wp.tool))

@@ -42,6 +42,8 @@ def forward(q: np.ndarray) -> tuple[np.ndarray, float]:
 def inverse(pos: np.ndarray, pitch: float = math.pi / 2) -> np.ndarray:
     """Joint angles (waist, shoulder, elbow, wrist_angle) that put the tool point at `pos`.
 
+    The elbow-up solution.
+
     Args:
         pos: tool point (x, y, z) in the base frame (m).
         pitch: tool angle below horizontal (rad); pi/2 points the fingers straight down.
@@ -70,11 +72,15 @@ def inverse(pos: np.ndarray, pitch: float = math.pi / 2) -> np.ndarray:
 
 
 def inverse_pointing_down(pos: np.ndarray, min_pitch: float = 0.9) -> np.ndarray:
-    """Like `inverse` with the fingers straight down, tilting them outward only as far as
-    needed when the point is beyond the straight-down reach.
+    """Like `inverse` with the fingers straight down, or tilted outward as little as reach needs.
+
+    The pitch starts at pi/2 and drops in steps of 0.02 rad until `pos` is reachable.
+
+    Args:
+        min_pitch: the lowest pitch below horizontal (rad) to try.
 
     Raises:
-        UnreachableError: when even the pitch `min_pitch` cannot reach `pos`.
+        UnreachableError: no pitch down to `min_pitch` reaches `pos`.
     """
     pitch = math.pi / 2
     while True:

@@ -39,6 +39,7 @@ class Layout:
 
     @property
     def lid_opening_goal(self) -> tuple[float, float]:
+        """The (x, y) goal spot of lid_opening: LID_OPENING_GOAL_OFFSET from the pot."""
         return (self.pot[0] + LID_OPENING_GOAL_OFFSET[0], self.pot[1] + LID_OPENING_GOAL_OFFSET[1])
 
 

@@ -39,7 +39,7 @@ class KitchenPhysics:
 
     # ----------------------------------------------------------------- reset and actuation
     def reset(self, layout: Layout) -> None:
-        """Home pose, objects placed by `layout`, everything at rest."""
+        """Home pose, objects placed by `layout`, the occluder hidden, everything at rest."""
         m, d, ix = self.model, self.data, self.index
         mujoco.mj_resetDataKeyframe(m, d, ix.home_key)
         place = {
@@ -63,8 +63,12 @@ class KitchenPhysics:
         mujoco.mj_forward(m, d)
 
     def step(self, action: np.ndarray) -> None:
-        """Run one control period: targets ramp linearly to `action`, as the real arm's
-        time-profiled position mode does, then hold; forearm_roll and wrist_rotate stay fixed."""
+        """Run one control period (`substeps` MuJoCo steps) toward the joint targets `action`.
+
+        The targets ramp linearly from the previous ones to `action` over the first TARGET_RAMP of
+        the period, as the real arm's time-profiled position mode does, then hold; forearm_roll
+        and wrist_rotate stay at FIXED_JOINTS.
+        """
         m, d, ix = self.model, self.data, self.index
         start = self._target
         ramp = max(1, int(self.substeps * C.TARGET_RAMP))
@@ -77,7 +81,11 @@ class KitchenPhysics:
         self._target = np.array(action, dtype=np.float64)
 
     def place_occluder(self, camera: str, distance: float = OCCLUDER_DISTANCE) -> None:
-        """Put the occluder panel `distance` in front of a fixed camera, facing it."""
+        """Put the occluder panel `distance` (m) in front of a fixed camera, facing it.
+
+        Raises:
+            ValueError: `camera` moves with a body (the hand camera).
+        """
         m, d = self.model, self.data
         cam = m.camera(camera)
         if cam.bodyid[0] != 0:
@@ -91,7 +99,8 @@ class KitchenPhysics:
         """True when the state holds NaN/inf or MuJoCo flagged a divergence.
 
         MuJoCo resets the data to qpos0 when it finds a bad qpos/qvel/qacc (the state then looks
-        finite again), so its three warning counters are checked, not only the state."""
+        finite again), so its three warning counters are checked, not only the state.
+        """
         d = self.data
         W = mujoco.mjtWarning
         bad = any(d.warning[w].number > 0
@@ -104,6 +113,7 @@ class KitchenPhysics:
         return self.data.qpos[self.index.arm_qpos].astype(np.float32)
 
     def tool_pos(self) -> np.ndarray:
+        """World position of the tool point (the `tool` site)."""
         return self.data.site_xpos[self.index.tool_site].copy()
 
     def pos(self, name: str) -> np.ndarray:
@@ -113,6 +123,7 @@ class KitchenPhysics:
         return self.data.site(name).xpos.copy()
 
     def yaw(self, name: str) -> float:
+        """Heading (rad) of object `name` about the world's vertical."""
         w, x, y, z = self.data.xquat[self.index.body[name]]
         return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
@@ -122,6 +133,7 @@ class KitchenPhysics:
         return math.acos(max(-1.0, min(1.0, zz)))
 
     def at_rest(self, name: str) -> bool:
+        """Whether object `name` moves slower than REST_LINEAR_SPEED and REST_ANGULAR_SPEED."""
         a = self.index.free_qvel[name]
         v = self.data.qvel[a:a + 6]
         return bool(np.linalg.norm(v[:3]) < REST_LINEAR_SPEED and np.linalg.norm(v[3:]) < REST_ANGULAR_SPEED)
@@ -140,7 +152,7 @@ class KitchenPhysics:
         return left, right
 
     def robot_touches(self, name: str) -> bool:
-        """Whether any geom of the robot (fingers, gripper, wrist, links, base) touches object `name`."""
+        """Whether any robot geom (fingers, gripper, wrist, links, base) touches object `name`."""
         geoms, robot = self._object_geoms[name], self._robot_geoms
         for c in self.data.contact[: self.data.ncon]:
             g1, g2 = int(c.geom1), int(c.geom2)

@@ -4,7 +4,8 @@ With `noise_std` > 0 the episode is a recovery demonstration (DART-style noise i
 env executes the expert's command plus Gaussian noise on the four arm joints (radians; never on
 the gripper), the file records the expert's clean command as the action label, and the expert's
 closed loop carries on from wherever the perturbed arm went. The noise is drawn from
-`noise_rng(seed)`, so the episode stays a pure function of (task, seed, noise_std)."""
+`noise_rng(seed)`, so the episode stays a pure function of (task, seed, noise_std).
+"""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ ARM_JOINTS = 4  # waist, shoulder, elbow, wrist_angle get noise; the gripper nev
 
 
 def noise_rng(seed: int) -> np.random.Generator:
+    """The generator of the recovery-demo noise of `seed` (a stream of its own, NOISE_STREAM)."""
     return np.random.default_rng([seed, NOISE_STREAM])
 
 
@@ -44,7 +46,11 @@ def record_episode(task: str, seed: int, render: bool = True,
 
     Returns:
         The episode; an expert that cannot plan a perturbed arm (inverse kinematics out of
-        reach) ends it there, unsuccessful, with the reason in `Episode.error`.
+        reach) ends it there, unsuccessful, with the reason in `Episode.error`. An episode the
+        env ends early (unstable physics) is unsuccessful too.
+
+    Raises:
+        ValueError: `noise_std` is negative or not finite.
     """
     if noise_std < 0 or not np.isfinite(noise_std):
         raise ValueError(f"noise_std must be a finite number >= 0 (radians), got {noise_std}")

@@ -1,4 +1,4 @@
-"""Headless rendering: choose EGL or OSMesa before MuJoCo loads, one renderer per process.
+"""Headless rendering: choose EGL or OSMesa before MuJoCo loads, then render named cameras.
 
 `MUJOCO_GL` is read once, when `mujoco` is first imported, so `select_backend()` runs when this
 module is imported (kitchen_sim imports it before mujoco). An explicit `MUJOCO_GL` wins;
@@ -41,7 +41,10 @@ def library_found(backend: str) -> bool:
 
 
 def probe(backend: str) -> bool:
-    """Whether `backend` can create a context, tried in a child process (a failed GL init can abort)."""
+    """Whether `backend` can create a GL context, tried in a child process.
+
+    A child, because a failed GL init can abort the process; it gets 60 s.
+    """
     code = "import mujoco; c = mujoco.GLContext(8, 8); c.make_current(); c.free()"
     env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
     try:
@@ -52,7 +55,14 @@ def probe(backend: str) -> bool:
 
 
 def select_backend() -> str:
-    """Set MUJOCO_GL (and PYOPENGL_PLATFORM): the first backend whose library loads, EGL first."""
+    """Set MUJOCO_GL (and PYOPENGL_PLATFORM) to the first backend whose library loads, EGL first.
+
+    An explicit MUJOCO_GL is kept; when no library loads, EGL is set and the first render fails
+    with the fix. Once `mujoco` is imported it is too late to choose, and nothing is set.
+
+    Returns:
+        The backend, or "" when `mujoco` was imported first without MUJOCO_GL.
+    """
     chosen = os.environ.get("MUJOCO_GL")
     if chosen:
         os.environ.setdefault("PYOPENGL_PLATFORM", chosen if chosen in BACKENDS else "")
@@ -76,7 +86,7 @@ class CameraRenderer:
     """Renders named cameras of one model to uint8 HWC images, optionally supersampled.
 
     The GL context is created lazily on the first render, so building an env costs nothing
-    until pixels are needed, and one renderer per process is reused for every camera.
+    until pixels are needed; one MuJoCo renderer per image size serves every camera of that size.
 
     Args:
         model: the compiled scene.
@@ -101,7 +111,11 @@ class CameraRenderer:
         return self._renderers[key]
 
     def render(self, data: mujoco.MjData, camera: str, height: int, width: int) -> np.ndarray:
-        """The view of `camera` as uint8 (height, width, 3)."""
+        """The view of `camera` as uint8 (height, width, 3).
+
+        Raises:
+            RenderBackendError: the backend cannot create a GL context (on a first render).
+        """
         renderer = self._renderer(height, width)
         renderer.update_scene(data, camera=camera)
         image = renderer.render()
@@ -126,7 +140,11 @@ def backend_error(exc: BaseException) -> RenderBackendError:
 
 
 def gl_info() -> dict[str, str]:
-    """GL vendor/renderer/version of the current backend (creates a throwaway context)."""
+    """GL vendor/renderer/version of the current backend (creates a throwaway context).
+
+    Raises:
+        RenderBackendError: the backend cannot create a GL context.
+    """
     try:
         ctx = mujoco.GLContext(8, 8)
         ctx.make_current()

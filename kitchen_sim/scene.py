@@ -12,7 +12,11 @@ from kitchen_sim import constants as C
 
 
 def load_model(path: Path = C.SCENE_XML) -> mujoco.MjModel:
-    """The compiled scene (robot + kitchen + cameras)."""
+    """The compiled scene (robot + kitchen + cameras).
+
+    Raises:
+        FileNotFoundError: the scene file `path` is missing.
+    """
     if not Path(path).exists():
         raise FileNotFoundError(f"scene file {path} is missing; reinstall the package (pip install -e .)")
     return mujoco.MjModel.from_xml_path(str(path))
@@ -35,6 +39,7 @@ class SceneIndex:
 
     @classmethod
     def build(cls, model: mujoco.MjModel) -> SceneIndex:
+        """Look every name the simulator code uses up in `model`."""
         act = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n)  # noqa: E731
         joint = lambda n: model.joint(n)  # noqa: E731
         objects = ("pot", "lid_a", "pan", "plate", "lid_b", "ball")

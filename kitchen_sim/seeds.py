@@ -4,12 +4,12 @@ Each range gives task k a block of `capacity` consecutive seeds starting at
 `start + k * task_stride + offset`. The blocks of all ranges and tasks are disjoint (tested),
 so a model is never tuned, selected or trained on the episodes it is scored on:
 
-| range      | seeds of task k                         | per task | for                              |
-|------------|-----------------------------------------|----------|----------------------------------|
-| demo       | 100,000 k + i                           | 100,000  | expert demonstrations            |
-| evaluation | 1,000,000 + 10,000 k + i                | 10,000   | reported results (paired)        |
-| selection  | 2,000,000 + 10,000 k + i                | 1,000    | choosing checkpoints in training |
-| tuning     | 2,000,000 + 10,000 k + 1,000 + i        | 9,000    | choosing hyperparameters         |
+| range      | seeds of task k                  | per task | for                              |
+|------------|----------------------------------|----------|----------------------------------|
+| demo       | 100,000 k + i                    | 100,000  | expert demonstrations            |
+| evaluation | 1,000,000 + 10,000 k + i         | 10,000   | reported results (paired)        |
+| selection  | 2,000,000 + 10,000 k + i         | 1,000    | choosing checkpoints in training |
+| tuning     | 2,000,000 + 10,000 k + 1,000 + i | 9,000    | choosing hyperparameters         |
 """
 
 from __future__ import annotations
@@ -21,7 +21,10 @@ from kitchen_sim.constants import TASK_NAMES
 
 @dataclass(frozen=True)
 class SeedRange:
-    """A block of `capacity` seeds per task: task k's i-th seed is start + k*task_stride + offset + i."""
+    """A block of `capacity` seeds per task; `help` says what the range is for.
+
+    Task k's i-th seed is `start + k * task_stride + offset + i`, k counted in TASK_NAMES order.
+    """
 
     name: str
     start: int
@@ -37,7 +40,12 @@ class SeedRange:
         return self.start + TASK_NAMES.index(task) * self.task_stride + self.offset
 
     def seeds(self, task: str, n: int, skip: int = 0) -> list[int]:
-        """Seeds `skip` .. `skip + n - 1` of `task`; asking past the range's end is an error."""
+        """Seeds `skip` .. `skip + n - 1` of `task` in this range.
+
+        Raises:
+            ValueError: `n` or `skip` is negative, the seeds run past the range's end, or `task`
+                is unknown.
+        """
         if n < 0 or skip < 0:
             raise ValueError(f"{self.name} seeds: n and skip must be >= 0, got n={n}, skip={skip}")
         if skip + n > self.capacity:
@@ -47,6 +55,7 @@ class SeedRange:
         return list(range(base, base + n))
 
     def contains(self, task: str, seed: int) -> bool:
+        """Whether `seed` is one of the seeds of `task` in this range."""
         return 0 <= seed - self.first(task) < self.capacity
 
 

@@ -44,8 +44,11 @@ class Task(ABC):
 
     @abstractmethod
     def goal_position(self, physics: KitchenPhysics, layout: Layout) -> np.ndarray:
-        """Where the expert aims the target's body origin; `placed` decides success, and may
-        accept a region around it (lid_opening aims at a free spot inside its goal circle)."""
+        """Where the expert aims the target's body origin.
+
+        `placed` decides success, and may accept a region around it (lid_opening aims at a free
+        spot inside its goal circle).
+        """
 
     @abstractmethod
     def placed(self, physics: KitchenPhysics, layout: Layout) -> bool:
@@ -56,10 +59,10 @@ class StageTracker:
     """Stage flags of one episode, updated once per control step.
 
     `reached`, `grasped` (both pads on the object), `lifted` (grasped and LIFT_HEIGHT above its
-    start) latch; `placed` (at the goal, and the goal's anchor where it started) and `released`
-    (no robot geom touches the object) are the current state. Success additionally needs the
-    object at rest at every one of the last REST_STEPS + 1 control steps, having drifted less
-    than REST_DRIFT over them.
+    start) latch; `placed` (at the goal, and the goal's anchor where it started and out of the
+    sink) and `released` (no robot geom touches the object) are the current state. Success
+    needs `lifted`, `placed` and `released`, and the object at rest at every one of the last
+    REST_STEPS + 1 control steps, having drifted less than REST_DRIFT over them.
     """
 
     def __init__(self, task: Task, physics: KitchenPhysics, layout: Layout):
@@ -88,14 +91,17 @@ class StageTracker:
         return stages, bool(success)
 
     def anchor_in_place(self) -> bool:
-        """Whether the object the goal rides on (if any) is still where it started, not in the sink."""
+        """Whether the goal's anchor (if any) is still where it started, and not in the sink."""
         if self.anchor_start is None:
             return True
         now = self.physics.pos(self.task.anchor)
         return bool(np.linalg.norm(now - self.anchor_start) <= ANCHOR_TOLERANCE and not inside_sink(now, 0.0))
 
     def rested(self) -> bool:
-        """Whether the object was at rest at each of the last REST_STEPS + 1 steps and barely moved."""
+        """Whether the object was at rest at each of the last REST_STEPS + 1 steps, barely moving.
+
+        Barely: every position of those steps within REST_DRIFT of the first.
+        """
         if len(self._recent) <= REST_STEPS:
             return False
         first = self._recent[0][1]

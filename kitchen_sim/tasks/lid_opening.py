@@ -22,12 +22,15 @@ class LidOpening(LidTask):
     target = "lid_a"
 
     def goal_position(self, physics: KitchenPhysics, layout: Layout) -> np.ndarray:
-        """Where the expert sets the lid down: the goal's centre, pulled in to REACH_LIMIT, then
-        pushed clear of the pot, lid B and the ball (clearance wins over reach), as far as
-        MAX_SHIFT allows. `placed` still judges against the goal circle itself.
+        """Where the expert sets the lid down: a free spot near the goal's centre.
 
-        The goal's centre lies 0.1389 m from the pot's, a hair under the 0.139 m that
-        clearance asks, so the pot's push (under 0.1 mm) acts in nearly every episode."""
+        The goal's centre, pulled in to REACH_LIMIT from the waist axis, then pushed clear of the
+        pot, lid B and the ball (clearance wins over reach), as far as MAX_SHIFT allows. `placed`
+        still judges against the goal circle itself.
+
+        The goal's centre lies 0.1389 m from the pot's, a hair under the 0.139 m that clearance
+        asks, so the pot's push (under 0.1 mm) acts in nearly every episode.
+        """
         goal = np.asarray(layout.lid_opening_goal)
         neighbours = [(physics.pos("pot")[:2], POT["radius"]), (physics.pos("lid_b")[:2], LID["radius"]),
                       (physics.pos("ball")[:2], BALL["radius"])]
