@@ -16,8 +16,6 @@ import signal
 from collections.abc import Iterable
 from pathlib import Path
 
-from tqdm import tqdm
-
 from kitchen_sim import constants as C
 from kitchen_sim.dataset import (
     MANIFEST,
@@ -31,6 +29,7 @@ from kitchen_sim.dataset import (
 )
 from kitchen_sim.env import EnvPool
 from kitchen_sim.lock import folder_lock
+from kitchen_sim.progress import progress_bar
 from kitchen_sim.seeds import DEMO
 
 FAILURES = "failures.json"
@@ -52,8 +51,11 @@ def _pool_run(job: tuple[str, str, int, float]) -> tuple[str, int, bool, dict, s
 
 
 def _run(job: tuple[str, str, int, float], envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
-    """Record (task, seed) with the job's noise; write the file if the expert succeeded
-    (a failure's stages, and the reason if it stopped early, go back instead)."""
+    """Record (task, seed) with the job's noise; write the episode file if the expert succeeded.
+
+    Returns (task, seed, success, stages, sha256 of the file); a failure has no file, and its
+    stages carry the reason under `error` when the episode stopped early.
+    """
     from kitchen_sim.recording import record_episode
 
     root, task, seed, noise_std = job
@@ -66,11 +68,26 @@ def _run(job: tuple[str, str, int, float], envs: EnvPool) -> tuple[str, int, boo
 
 def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterable[str] = C.TASK_NAMES,
              workers: int = 2, progress: bool = True, noise_std: float = 0.0) -> dict:
-    """Write (or complete) a dataset under `out`; returns a summary dict.
+    """Write (or complete) a dataset under `out`, holding its folder lock meanwhile.
 
-    `noise_std` > 0 records recovery demonstrations (`kitchen_sim.recording`): noise of that std
-    (rad) on the executed arm targets, the clean expert command as the label. A dataset holds
-    one noise level: completing one recorded with another is refused.
+    Args:
+        per_task: successful episodes per task.
+        val_per_task: how many of them (the highest seeds) form the validation split.
+        workers: processes recording episodes; below 2, this process records them.
+        progress: show a tqdm bar.
+        noise_std: > 0 records recovery demonstrations (`kitchen_sim.recording`): noise of that
+            std (rad) on the executed arm targets, the clean expert command as the label. A
+            dataset holds one noise level: completing one recorded with another is refused.
+
+    Returns:
+        The summary: `episodes`, `failures` (failed seeds per task, over all runs), `noise_std`
+        and `out`.
+
+    Raises:
+        ValueError: an unknown task, `val_per_task` outside [0, `per_task`), `noise_std` outside
+            [0, MAX_NOISE_STD], or a noise level other than the one already in `out`.
+        RuntimeError: the expert failed on so many seeds of a task that the demo range ran out.
+        LockedError: another live process is writing into `out`.
     """
     out = Path(out)
     tasks = list(tasks)
@@ -115,7 +132,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
     ctx = mp.get_context("spawn")
     pool = ctx.Pool(workers, initializer=_init_worker) if workers > 1 else None
     envs = EnvPool()  # the serial path's
-    bar = tqdm(total=per_task * len(tasks), desc="demos", unit="ep", disable=not progress)
+    bar = progress_bar(per_task * len(tasks), "demos", unit="ep", disable=not progress)
     bar.update(sum(min(per_task, len(g)) for g in good.values()))
     try:
         next_seed = {t: 0 for t in tasks}

@@ -1,0 +1,29 @@
+"""Progress bars: a plain line every 5 % in a log, never a carriage return."""
+
+from __future__ import annotations
+
+import io
+
+from kitchen_sim.progress import progress_bar
+
+
+def test_a_log_gets_about_one_plain_line_per_five_percent(monkeypatch):
+    log = io.StringIO()  # not a terminal
+    monkeypatch.setattr("sys.stderr", log)
+    bar = progress_bar(1000, "demos", unit="ep")
+    for _ in range(1000):
+        bar.update()
+    bar.close()
+    lines = log.getvalue().splitlines()
+    assert "\r" not in log.getvalue()
+    assert 20 <= len(lines) <= 23, lines
+    assert lines[-1].startswith("demos: 100%") and "1000/1000" in lines[-1]
+
+
+def test_a_disabled_bar_writes_nothing(monkeypatch):
+    log = io.StringIO()
+    monkeypatch.setattr("sys.stderr", log)
+    bar = progress_bar(10, "x", disable=True)
+    bar.update(10)
+    bar.close()
+    assert log.getvalue() == ""
