@@ -20,9 +20,9 @@ from benchmarks.conditions import condition_names
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
 from kitchen_sim.lock import LockedError, exclusive
-from mgu_policy.rows import VARIANT_NAMES
+from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES
 
-VARIANTS = VARIANT_NAMES  # the Table I rows, from the one registry
+VARIANTS = VARIANT_NAMES  # the Table I rows and the extra variants, from the one registry
 MAX_WORKERS = 64  # processes; more only queue up (each rollout worker holds a renderer and a policy)
 MAX_SEED = 2**31 - 1  # training seeds: numpy takes < 2**32, and seed + 1 seeds the augmentation
 
@@ -283,6 +283,15 @@ def cmd_plots(args) -> int:
     return run_plots(args)
 
 
+def cmd_report(args) -> int:
+    from benchmarks.report import run_report
+
+    out = args.out or Path(args.run) / "report.png"
+    code = run_report(Path(args.run), out)
+    _write_config(_beside(out, "config"), args)
+    return code
+
+
 def cmd_export(args) -> int:
     from benchmarks.agents import checkpoint_dir
     from mgu_policy.export import export
@@ -366,7 +375,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--data", type=Path, required=True)
     s.add_argument("--out", type=Path, default=Path("results/table1"), help="output prefix")
     s.add_argument("--runs", type=folder_arg, default=Path("runs/table1"), help="where the trained models live")
-    s.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    s.add_argument("--variants", nargs="+", default=list(TABLE_ROWS), choices=VARIANTS,
+                   help="default: the seven Table I rows")
     # upper bound: see kitchen_sim.seeds
     s.add_argument("--rollouts", type=positive_int, default=10, help="per task per model (default 10)")
     s.add_argument("--train-seeds", type=positive_int, default=1, help="models trained per row (default 1)")
@@ -386,7 +396,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("occlusion", help="evaluate trained rows under blanked/occluded/noisy cameras")
     s.add_argument("--runs", type=Path, default=Path("runs/table1"))
-    s.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=VARIANTS)
+    s.add_argument("--variants", nargs="+", default=list(TABLE_ROWS), choices=VARIANTS,
+                   help="default: the seven Table I rows")
     s.add_argument("--conditions", nargs="+", choices=condition_names(), metavar="NAME",
                    help=f"default: all of {', '.join(condition_names())}")
     # upper bound: see kitchen_sim.seeds
@@ -412,6 +423,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=nonneg_int, default=1_000_000, help="environment seed (default 1000000)")
     s.add_argument("--out", type=folder_arg, default=Path("results/figures"))
     s.set_defaults(func=cmd_plots)
+
+    s = sub.add_parser("report", help="training curves of one run (KL, gradient norms, view variance, joint RMSE)")
+    s.add_argument("--run", type=Path, required=True, help="run folder (holds metrics.jsonl)")
+    s.add_argument("--out", type=file_arg, help="figure file, .png or .pdf (default RUN/report.png)")
+    s.set_defaults(func=cmd_report)
 
     s = sub.add_parser("export", help="export a trained policy for the real robot (ONNX + deploy.json)")
     s.add_argument("--checkpoint", type=Path, required=True)

@@ -22,6 +22,7 @@ ROW_LABELS = {
     "mgu_recon": "MGU + Reconstruction",
     "mgu_kl_recon": "MGU + KL alignment + Reconstruction",
     "mgu_only": "MGU only",
+    "proposed_literal": "Proposed, Eq. (11) as written",
     "expert": "Scripted expert (privileged)",
     "random": "Random actions",
 }

@@ -14,7 +14,7 @@ One control step t, for N camera views (Section III of the paper)::
         |
     GRU([z_t, task one-hot], h_{t-1}) -> h_t                      model.py
         |--> MLP -> a_t          |--> MLP -> a_{t+F}
-    loss: l1 MSE(a_t) + l2 MSE(a_{t+F}) + l3 min(sum_n KL(fused || view n), alpha)   losses.py
+    loss: l1 MSE(a_t) + l2 MSE(a_{t+F}) + l3 [sum_n KL(fused || view n) bounded at alpha]   losses.py
 
 Table I rows are named config deltas in ``variants``; ``train.train`` trains any of them;
 ``checkpoint.save`` / ``checkpoint.load`` move a policy through ``config.json`` +

@@ -16,11 +16,14 @@ DEFAULT_TASKS = ("lid_opening", "pan_transport", "ball_transport", "lid_closing"
 Fusion = Literal["mgu", "uniform", "concat"]
 MissingView = Literal["blank", "renormalise"]
 KLReduction = Literal["sum", "mean"]
+KLReading = Literal["literal", "keep_direction", "per_entry", "free_bits"]
+LRSchedule = Literal["constant", "cosine"]
 
 
 @dataclass
 class MGUConfig:
-    """Every setting of one MGU-family model (the six non-ACT rows of Table I).
+    """Every setting of one MGU-family model (the six non-ACT rows of Table I, and the other
+    MGU variants of :mod:`mgu_policy.rows`).
 
     Values given by the paper (Sections III, IV-C, IV-D): latent_dim 16, gru_hidden 64,
     lambda1 = lambda2 = 3e3, lambda3 = 10, kl_clip (alpha) 1.0, future_offset (F) 4, AdamW with
@@ -43,9 +46,32 @@ class MGUConfig:
       zeroes that view's gate weight and renormalises the others (MGU and uniform fusion only).
     - Loss: Eq. (12) is averaged (not summed) over valid steps and the batch; with AdamW this
       is the same objective up to a constant. The KL of Eq. (11) is the true KL of the 16-D
-      diagonal Gaussians (summed over dimensions), clipped per step. Once the summed KL
-      passes alpha on a step its gradient there is zero; ``kl_reduction="mean"`` (KL divided
-      by D = 16 before clipping) is offered to test the reading that keeps the term active.
+      diagonal Gaussians, one entry per (view, dimension), summed over both and bounded per
+      step as ``kl_reading`` says (K = the summed KL, alpha = ``kl_clip``):
+
+      - ``literal``: min(K, alpha), Eq. (11) as written. Once K passes alpha on a step the
+        term is constant there and its gradient is zero.
+      - ``keep_direction``: K * min(1, alpha / K) with the factor held constant (detached):
+        the same value as ``literal``, but above alpha the gradient is (alpha / K) * dK, the
+        KL's direction scaled down, not removed.
+      - ``per_entry``: sum over (view, dimension) of min(KL_entry, alpha / (V * D)): the bound
+        spread evenly over the V * D entries, so the all-clipped total is alpha. An entry's
+        gradient is zero once it passes its share; the others still pull.
+      - ``free_bits``: max(K, alpha): no gradient while K is below alpha (the "free" budget),
+        dK above it; the reverse of the literal clip.
+
+      ``literal`` and ``keep_direction`` have the same value everywhere; ``per_entry`` is at
+      most that (equal while every entry is within its share); ``free_bits`` is at least
+      alpha. The default is ``literal`` for now: which reading the rows use is to be decided
+      by experiment, not settled here; the ``proposed_literal`` variant pins ``literal``
+      whatever the default becomes. ``kl_reduction="mean"`` divides every KL by D = 16 before
+      the bound (each entry, for ``per_entry``); an option, not the paper's KL.
+    - Bounded latents (issue #13's reading (e): the literal clip on latents that cannot drift
+      far), by config alone: ``min_variance`` floors every view variance (1e-4 by default;
+      a larger floor, e.g. 0.01, caps the (mean difference)^2 / variance part of the KL),
+      and ``latent_mean_bound`` B > 0 maps every view mean through B * tanh(mean / B), so
+      |mean| < B (0, the default, leaves the means free). Both are part of the model, applied
+      at inference and in the exported graph as well.
     - Reconstruction (``recon``): one decoder per view mirroring its encoder (FC to the last
       conv grid, three 4x4 stride-2 transposed convs, sigmoid) from the sampled z^n; loss
       ``recon_weight`` (1e3) x sum over views of the per-pixel MSE on [0, 1] images, chosen
@@ -57,7 +83,13 @@ class MGUConfig:
       budget (a run within 30 min on a 2-core laptop): a step of 20 x 60 frames x 3 views
       costs about 0.65 s of CPU time on one thread (augmentation included), so 300 epochs
       take about 27 min on one free core, less on two. ``weight_decay`` 0.01 (AdamW default),
-      constant lr, no gradient clipping; the loss is checked for NaN/inf at every step.
+      no gradient clipping; the loss is checked for NaN/inf at every step.
+    - Learning rate (:func:`mgu_policy.schedule.lr_at`, per optimiser step): a linear warm-up
+      over ``warmup_steps`` (0: none) from lr / warmup_steps to ``lr``, then ``lr_schedule``
+      ``constant`` (the default, the paper's single lr) or ``cosine``, a half cosine from
+      ``lr`` at the end of the warm-up to ``lr * lr_final_fraction`` (0.01) at the run's last
+      step (epochs x batches per epoch). Raising ``epochs`` on resume re-times the cosine from
+      that point on.
     - Augmentation (training batches only): symmetric crop of 0..``crop_max_px`` (3) px from
       each side (drawn per sequence and view, same for every frame) then bilinearly resized
       back; brightness factor uniform in ``brightness_range`` (0.8, 1.2) per sequence and view
@@ -86,6 +118,7 @@ class MGUConfig:
     encoder_fc: tuple[int, int] = (128, 64)
     head_hidden: int = 64
     min_variance: float = 1e-4
+    latent_mean_bound: float = 0.0
     recon: bool = False
     missing_view: MissingView = "blank"
 
@@ -96,12 +129,16 @@ class MGUConfig:
     kl_clip: float = 1.0
     use_kl: bool = True
     kl_reduction: KLReduction = "sum"
+    kl_reading: KLReading = "literal"
     recon_weight: float = 1e3
     recon_every: int = 4
     future_offset: int = 4
 
     # training
     lr: float = 2e-3
+    lr_schedule: LRSchedule = "constant"
+    warmup_steps: int = 0
+    lr_final_fraction: float = 0.01
     batch_size: int = 20
     epochs: int = 300
     weight_decay: float = 0.01
@@ -146,6 +183,9 @@ class MGUConfig:
                f"missing_view must be one of {get_args(MissingView)}, got {self.missing_view!r}")
         _check(self.kl_reduction in get_args(KLReduction),
                f"kl_reduction must be one of {get_args(KLReduction)}, got {self.kl_reduction!r}")
+        _check(self.kl_reading in get_args(KLReading),
+               f"kl_reading must be one of {get_args(KLReading)}, got {self.kl_reading!r}")
+        check_lr_schedule(self)
         _check(not (self.missing_view == "renormalise" and self.fusion == "concat"),
                "missing_view='renormalise' needs a gate (fusion 'mgu' or 'uniform'), got 'concat'")
         _check(len(self.encoder_channels) == 3 and min(self.encoder_channels) >= 1,
@@ -153,7 +193,7 @@ class MGUConfig:
         _check(len(self.encoder_fc) == 2 and min(self.encoder_fc) >= 1,
                f"encoder_fc must be 2 positive ints, got {self.encoder_fc}")
         for name in ("lambda1", "lambda2", "lambda3", "recon_weight", "weight_decay",
-                     "crop_max_px", "action_noise_std"):
+                     "crop_max_px", "action_noise_std", "latent_mean_bound"):
             _check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
         _check(self.kl_clip > 0, f"kl_clip (alpha) must be > 0, got {self.kl_clip}")
         _check(self.min_variance > 0, f"min_variance must be > 0, got {self.min_variance}")
@@ -172,6 +212,20 @@ class MGUConfig:
 def _check(ok: Any, message: str) -> None:
     if not ok:
         raise ValueError(message)
+
+
+def check_lr_schedule(config: Any) -> None:
+    """The learning-rate fields shared by every config: ``lr_schedule``, ``warmup_steps``,
+    ``lr_final_fraction``.
+
+    Raises:
+        ValueError: stating the rule and the value received.
+    """
+    _check(config.lr_schedule in get_args(LRSchedule),
+           f"lr_schedule must be one of {get_args(LRSchedule)}, got {config.lr_schedule!r}")
+    _check(config.warmup_steps >= 0, f"warmup_steps must be >= 0, got {config.warmup_steps}")
+    _check(0.0 <= config.lr_final_fraction <= 1.0,
+           f"lr_final_fraction must be in [0, 1], got {config.lr_final_fraction}")
 
 
 def config_to_dict(config: Any) -> dict[str, Any]:

@@ -25,6 +25,19 @@ def images_to_float(images: torch.Tensor) -> torch.Tensor:
     return images.movedim(-1, -3).float().div_(255.0)
 
 
+def view_gaussian(
+    mean: torch.Tensor, raw_var: torch.Tensor, min_variance: float, mean_bound: float = 0.0
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """A view's mean and variance from its last layer's two halves.
+
+    The variance is softplus(raw_var) + ``min_variance``; the mean is left as it is, or with
+    ``mean_bound`` B > 0 becomes B * tanh(mean / B), inside (-B, B).
+    """
+    if mean_bound > 0:
+        mean = mean_bound * torch.tanh(mean / mean_bound)
+    return mean, F.softplus(raw_var) + min_variance
+
+
 class ViewEncoder(nn.Module):
     """One camera's encoder: p(z^n_t | I^n_t, h_{t-1}) = N(mu, v) (Eq. 4).
 
@@ -32,7 +45,8 @@ class ViewEncoder(nn.Module):
     pass (:meth:`features`). The first FC layer takes [features, h_{t-1}]; it is stored as two
     linear maps, one of the features (with the bias, also batched over time) and one of
     h_{t-1} (inside the recurrence), whose sum equals one linear layer on the concatenation.
-    The variance is softplus(raw) + ``min_variance``. Convolutions run in channels-last
+    The Gaussian's parameters come from :func:`view_gaussian` (variance floor
+    ``min_variance``, optional mean bound ``mean_bound``). Convolutions run in channels-last
     memory layout (about 1.8x faster on CPU, same values).
     """
 
@@ -44,6 +58,7 @@ class ViewEncoder(nn.Module):
         hidden_dim: int,
         latent_dim: int,
         min_variance: float,
+        mean_bound: float = 0.0,
     ) -> None:
         super().__init__()
         c1, c2, c3 = channels
@@ -59,6 +74,7 @@ class ViewEncoder(nn.Module):
         self.fc3 = nn.Linear(fc[1], 2 * latent_dim)
         self.latent_dim = latent_dim
         self.min_variance = min_variance
+        self.mean_bound = mean_bound
 
     def features(self, images: torch.Tensor) -> torch.Tensor:
         """Image part of the first FC layer for every frame at once.
@@ -80,7 +96,7 @@ class ViewEncoder(nn.Module):
         x = F.relu(features + self.fc1_hidden(hidden))
         x = F.relu(self.fc2(x))
         mean, raw = self.fc3(x).chunk(2, dim=-1)
-        return mean, F.softplus(raw) + self.min_variance
+        return view_gaussian(mean, raw, self.min_variance, self.mean_bound)
 
 
 class ViewDecoder(nn.Module):

@@ -10,10 +10,17 @@ import torch.nn.functional as F
 from torch import nn
 
 from mgu_policy.config import MGUConfig
-from mgu_policy.encoders import ViewDecoder, ViewEncoder, images_to_float
+from mgu_policy.encoders import ViewDecoder, ViewEncoder, images_to_float, view_gaussian
 from mgu_policy.gating import fuse, make_gate, renormalise
-from mgu_policy.losses import alignment_kl, masked_mean, policy_loss, reconstruction_loss
-from mgu_policy.policy import Batch, Policy
+from mgu_policy.losses import (
+    bounded_kl,
+    kl_entries,
+    masked_mean,
+    policy_loss,
+    reconstruction_loss,
+    summed_kl,
+)
+from mgu_policy.policy import Batch, Objective, Policy
 
 
 class Step(NamedTuple):
@@ -67,7 +74,7 @@ class MGUPolicy(Policy):
         num_views = len(c.camera_names)
         self.encoders = nn.ModuleDict({
             cam: ViewEncoder(c.image_shapes[cam], c.encoder_channels, c.encoder_fc,
-                             c.gru_hidden, c.latent_dim, c.min_variance)
+                             c.gru_hidden, c.latent_dim, c.min_variance, c.latent_mean_bound)
             for cam in c.camera_names
         })
         self.gate = make_gate(c.fusion, num_views, c.latent_dim, c.gru_hidden, c.gate_hidden)
@@ -142,10 +149,24 @@ class MGUPolicy(Policy):
         x = torch.baddbmm(w.fc2_bias, F.relu(x), w.fc2)  # (V, B, F1)
         out = torch.baddbmm(w.fc3_bias, F.relu(x), w.fc3).transpose(0, 1)  # (B, V, 2D)
         mean, raw = out.contiguous().chunk(2, dim=-1)
-        return mean.contiguous(), F.softplus(raw) + self.config.min_variance  # randn_like keeps strides
+        c = self.config  # mean.contiguous(): randn_like keeps strides
+        return view_gaussian(mean.contiguous(), raw, c.min_variance, c.latent_mean_bound)
 
     def forward(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
         """Loss of Eq. (12) (plus reconstruction when configured) on a batch of sequences."""
+        objective = self.objective(batch)
+        return objective.loss, objective.metrics
+
+    def encoder_parameters(self) -> list[nn.Parameter]:
+        """The view encoders' parameters (convolutions and the three FC layers)."""
+        return list(self.encoders.parameters())
+
+    def objective(self, batch: Batch) -> Objective:
+        """:meth:`forward`, with the weighted loss terms (``action``, ``future``, ``kl`` when
+        ``use_kl``, ``recon`` when ``recon``) and, over the real steps, the samples
+        ``kl_raw`` (the summed KL before the bound, ``(N,)``), ``kl_below_alpha`` (1.0
+        where it is below ``kl_clip``), ``view_var`` (every view variance, ``(N * V * D,)``)
+        and ``action_sq_err`` (``(N, A)``, normalised units)."""
         c = self.config
         action, mask = batch["action"], batch["mask"]
         b, t_len = mask.shape
@@ -164,14 +185,24 @@ class MGUPolicy(Policy):
             hidden = steps[-1].hidden
         seq = Step(*(torch.stack(x, dim=1) for x in zip(*steps, strict=True)))  # (B, T, ...)
         hiddens = seq.hidden  # (B, T, H)
-        kl = alignment_kl(seq.fused_mean, seq.fused_var, seq.view_means, seq.view_vars,
-                          c.kl_clip, per_dim=c.kl_reduction == "mean")  # (B, T)
+        entries = kl_entries(seq.fused_mean, seq.fused_var, seq.view_means, seq.view_vars)
+        per_dim = c.kl_reduction == "mean"
+        kl = bounded_kl(entries, c.kl_clip, c.kl_reading, per_dim)  # (B, T)
+        pred_now = self.head_now(hiddens)
         loss, terms = policy_loss(
-            self.head_now(hiddens), self.head_future(hiddens), action, mask,
+            pred_now, self.head_future(hiddens), action, mask,
             kl if c.use_kl else None,
             lambda1=c.lambda1, lambda2=c.lambda2, lambda3=c.lambda3, future_offset=c.future_offset,
         )
+        parts = {"action": c.lambda1 * terms["action"], "future": c.lambda2 * terms["future"]}
+        if c.use_kl:
+            parts["kl"] = c.lambda3 * terms["kl"]
         terms.setdefault("kl", masked_mean(kl.detach(), mask))
+        kl_summed = summed_kl(entries.detach(), per_dim)[mask]  # (N,)
+        samples = {"kl_raw": kl_summed,
+                   "kl_below_alpha": (kl_summed < c.kl_clip).to(kl_summed.dtype),
+                   "view_var": seq.view_vars.detach()[mask].flatten(),
+                   "action_sq_err": (pred_now.detach() - action)[mask].square()}
         if self.decoders is not None:
             every = c.recon_every
             latents = seq.view_latents[:, ::every]  # (B, T', V, D), T' = ceil(T / every)
@@ -183,10 +214,11 @@ class MGUPolicy(Policy):
                 for i, (cam, dec) in enumerate(self.decoders.items())
             )
             terms["recon"] = recon
-            loss = loss + c.recon_weight * recon
+            parts["recon"] = c.recon_weight * recon
+            loss = loss + parts["recon"]
         metrics = {name: float(value.detach()) for name, value in terms.items()}
         metrics["loss"] = float(loss.detach())
-        return loss, metrics
+        return Objective(loss, metrics, parts, samples)
 
     def reset(self) -> None:
         """Forget h_t and the telemetry: the next ``act`` starts an episode."""

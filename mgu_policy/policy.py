@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -17,6 +17,25 @@ Batch = dict[str, Any]
 - ``action``: ``float32 (B, T, A)`` normalised actions;
 - ``mask``: ``bool (B, T)``, True where the step is real (False past an episode's end).
 """
+
+
+class Objective(NamedTuple):
+    """A forward pass on a batch as the training loop sees it.
+
+    - ``loss``: the scalar to minimise.
+    - ``metrics``: its named terms as floats (what ``forward`` returns).
+    - ``parts``: the weighted terms whose sum is ``loss``, still in the graph, e.g.
+      ``{"action": lambda1 * mse, "kl": lambda3 * kl}``, so that the gradient each puts on
+      the parameters can be measured; may be empty.
+    - ``samples``: detached per-entry values over the real steps of the batch, pooled over
+      an epoch by the loop, e.g. ``action_sq_err`` ``(N, A)`` (normalised units); may be
+      empty.
+    """
+
+    loss: torch.Tensor
+    metrics: dict[str, float]
+    parts: dict[str, torch.Tensor]
+    samples: dict[str, torch.Tensor]
 
 
 class Policy(nn.Module, ABC):
@@ -65,6 +84,15 @@ class Policy(nn.Module, ABC):
     @abstractmethod
     def forward(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
         """Training loss on a batch of sequences and a dict of named scalar terms."""
+
+    def objective(self, batch: Batch) -> Objective:
+        """:meth:`forward` with what the training loop logs besides: by default nothing."""
+        loss, metrics = self(batch)
+        return Objective(loss, metrics, {}, {})
+
+    def encoder_parameters(self) -> list[nn.Parameter]:
+        """The parameters whose gradient per loss term the training loop logs; may be empty."""
+        return []
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """What the last ``act`` step exposed for logging (gate weights, latents); may be empty."""

@@ -1,5 +1,5 @@
-"""The Table I rows by name: which model each builds and how its config differs (torch-free,
-so the command line can list them without loading torch)."""
+"""The Table I rows, and further named variants, by name: which model each builds and how its
+config differs (torch-free, so the command line can list them without loading torch)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from typing import Any
 
 @dataclass(frozen=True)
 class Variant:
-    """A Table I row: which model it builds and how its config differs from the default."""
+    """A named variant (a Table I row or another): which model it builds and how its config
+    differs from the default."""
 
     name: str
     model: str
@@ -33,9 +34,14 @@ VARIANTS: dict[str, Variant] = {
                 {"fusion": "mgu", "use_kl": True, "recon": True}),
         Variant("mgu_only", "mgu", "MGU alone, neither KL nor reconstruction",
                 {"fusion": "mgu", "use_kl": False, "recon": False}),
+        Variant("proposed_literal", "mgu",
+                "proposed with Eq. (11) as written, min(sum of KLs, alpha), whatever the default",
+                {"fusion": "mgu", "use_kl": True, "recon": False, "kl_reading": "literal"}),
     ]
 }
 VARIANT_NAMES = tuple(VARIANTS)
+# the paper's seven Table I rows, in its order: what `mgu table` and `mgu occlusion` run by default
+TABLE_ROWS = ("proposed", "act", "concat_kl", "uniform_kl", "mgu_recon", "mgu_kl_recon", "mgu_only")
 
 
 def get_variant(name: str) -> Variant:

@@ -9,7 +9,7 @@ import random
 import tempfile
 import time
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -20,7 +20,7 @@ from tqdm.auto import tqdm
 
 from mgu_policy import checkpoint
 from mgu_policy.augment import AugmentParams, augment_batch
-from mgu_policy.config import config_to_dict, save_config
+from mgu_policy.config import config_to_dict, load_config, save_config
 from mgu_policy.data import (
     EpisodeData,
     action_stats,
@@ -30,7 +30,9 @@ from mgu_policy.data import (
     load_split,
     read_meta,
 )
+from mgu_policy.diagnostics import SamplePool, joint_rmse, term_grad_norms
 from mgu_policy.policy import Policy
+from mgu_policy.schedule import make_scheduler
 from mgu_policy.variants import build_policy, make_config
 
 EvalFn = Callable[[Policy], float]
@@ -88,9 +90,20 @@ def train(
     ``eval_fn`` success with ties broken by val loss when given, else by val loss);
     ``metrics.jsonl`` (one line per epoch); ``summary.json``; ``training_state/``.
 
+    A line of ``metrics.jsonl`` holds ``epoch``, ``lr`` (of the epoch's last step), the mean
+    loss terms ``train_*`` and ``val_*``, ``val_rmse_<action name>`` (per joint, in the data's
+    units; the kitchen's are radians, metres for the gripper), and what the model's
+    :meth:`~mgu_policy.policy.Policy.objective` exposes (MGU rows): over the real
+    (sequence, step) pairs of the epoch's training batches ``kl_raw_median`` and
+    ``kl_raw_p10`` (the summed KL before the bound), ``kl_below_alpha_fraction`` and
+    ``view_var_median`` (over every view and dimension too); and, on the epoch's first
+    batch, ``grad_norm_encoder_<term>``: the norm of the gradient that each weighted loss
+    term (``action``, ``future``, ``kl``, ``recon``, those in the loss) puts on the view
+    encoders' parameters, measured on the same graph as the step (no extra forward pass).
+
     Args:
         data_dir: dataset folder (manifest.json + episode files).
-        variant: a Table I row, see :data:`mgu_policy.variants.VARIANT_NAMES`.
+        variant: a variant name, see :data:`mgu_policy.variants.VARIANT_NAMES`.
         out_dir: the run folder.
         epochs: total epochs (the config default when None); may be raised on resume.
         seed: seeds initialisation, batch order, augmentation and latent sampling.
@@ -105,7 +118,8 @@ def train(
         The summary (also written to ``summary.json``).
 
     Raises:
-        ValueError: ``eval_every`` or the config's ``epochs`` below 1, or bad data or config.
+        ValueError: ``eval_every`` or the config's ``epochs`` below 1, a warm-up as long as the
+            run, or bad data or config.
         RuntimeError: ``device`` is CUDA and torch sees none.
         TrainingDivergedError: the loss stopped being finite.
     """
@@ -133,12 +147,14 @@ def train(
     policy.set_action_stats(mean, std)
     policy.to(dev)
     optimizer = make_optimizer(policy, config)
+    steps_per_epoch = math.ceil(len(train_data) / config.batch_size)
+    scheduler = make_scheduler(optimizer, config.epochs * steps_per_epoch, config)
     generators = {"data": torch.Generator().manual_seed(seed),
                   "augment": torch.Generator().manual_seed(seed + 1)}
     data_print = dataset_fingerprint(data_dir)
     run = {"epoch": 0, "best_val": None, "best_success": None, "seconds": 0.0, "dataset": data_print}
     if (out / STATE_FILE).is_file():
-        run = _resume(out, config, policy, optimizer, generators)
+        run = _resume(out, config, policy, optimizer, scheduler, generators)
         if run.setdefault("dataset", data_print) != data_print:
             raise ValueError(f"{out} holds a run trained on another dataset (fingerprint {run['dataset']}, "
                              f"{data_dir} is {data_print}); resume on the same data, or use a new --out")
@@ -148,37 +164,44 @@ def train(
     save_config(config, out / "config.json")
     aug = AugmentParams.from_config(config)
 
-    steps_per_epoch = math.ceil(len(train_data) / config.batch_size)
     bar = tqdm(total=(config.epochs - run["epoch"]) * steps_per_epoch, disable=not progress,
                desc=f"train {variant}", unit="batch")
     for epoch in range(run["epoch"], config.epochs):
         started = time.perf_counter()
         policy.train()
         sums: dict[str, float] = defaultdict(float)
+        pool, grad_norms = SamplePool(), {}
         for step, batch in enumerate(batches(train_data, config.batch_size,
                                              generator=generators["data"], device=dev)):
-            loss, terms = policy(augment_batch(batch, aug, generators["augment"]))
+            objective = policy.objective(augment_batch(batch, aug, generators["augment"]))
+            loss, terms = objective.loss, objective.metrics
             if not torch.isfinite(loss):
                 _diverged(out, run, epoch, step, terms)
+            if step == 0 and objective.parts and policy.encoder_parameters():
+                grad_norms = term_grad_norms(objective.parts, policy.encoder_parameters())
+            pool.add(objective.samples)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
+            lr = optimizer.param_groups[0]["lr"]
             optimizer.step()
+            scheduler.step()
             for name, value in {"loss": float(loss.detach()), **terms}.items():
                 sums[name] += value / steps_per_epoch
             bar.update()
             bar.set_postfix({k: f"{v:.3g}" for k, v in terms.items()}, refresh=False)
         run["seconds"] += time.perf_counter() - started
 
-        record = {"epoch": epoch + 1, **{f"train_{k}": v for k, v in sums.items()}}
+        record = {"epoch": epoch + 1, "lr": lr, **{f"train_{k}": v for k, v in sums.items()},
+                  **pool.statistics(), **grad_norms}
         record.update({f"val_{k}": v for k, v in validate(policy, val_data, config.batch_size,
-                                                          dev).items()})
+                                                          dev, meta.action_names).items()})
         if eval_fn is not None and ((epoch + 1) % eval_every == 0 or epoch + 1 == config.epochs):
             record["success_rate"] = _evaluate(eval_fn, policy)
         _append_jsonl(out / "metrics.jsonl", record)
         checkpoint.save(policy, out / "last")
         _update_best(out, run, record, policy, selecting_by_success=eval_fn is not None)
         run["epoch"] = epoch + 1
-        _save_state(out, policy, optimizer, generators, run)
+        _save_state(out, policy, optimizer, scheduler, generators, run)
         bar.set_description(f"train {variant} epoch {epoch + 1}/{config.epochs}")
     bar.close()
 
@@ -188,18 +211,24 @@ def train(
 
 
 @torch.no_grad()
-def validate(policy: Policy, data: EpisodeData, batch_size: int,
-             device: torch.device) -> dict[str, float]:
-    """Mean loss terms over a split in eval mode (latent means, no augmentation)."""
+def validate(policy: Policy, data: EpisodeData, batch_size: int, device: torch.device,
+             action_names: Sequence[str] = ()) -> dict[str, float]:
+    """Mean loss terms over a split in eval mode (latent means, no augmentation), and
+    ``rmse_<action name>`` per joint in physical units where the model gives its errors."""
     if len(data) == 0:
         return {}
     policy.eval()
     sums: dict[str, float] = defaultdict(float)
+    pool = SamplePool()
     for batch in batches(data, batch_size, device=device):
-        loss, terms = policy(batch)
+        objective = policy.objective(batch)
         weight = len(batch["task"]) / len(data)
-        for name, value in {"loss": float(loss.detach()), **terms}.items():
+        for name, value in {"loss": float(objective.loss.detach()), **objective.metrics}.items():
             sums[name] += value * weight
+        pool.add(objective.samples)
+    sq_err = pool.pooled("action_sq_err")
+    if sq_err is not None and len(sq_err):
+        sums.update(joint_rmse(sq_err, policy.action_std.tolist(), action_names))
     return dict(sums)
 
 
@@ -297,8 +326,10 @@ def _preserved_rng():
 
 
 def _save_state(out: Path, policy: Policy, optimizer: torch.optim.Optimizer,
+                scheduler: torch.optim.lr_scheduler.LRScheduler,
                 generators: dict[str, torch.Generator], run: dict) -> None:
     state = {"model": policy.state_dict(), "optimizer": optimizer.state_dict(),
+             "scheduler": scheduler.state_dict(),
              "generators": {k: g.get_state() for k, g in generators.items()},
              "rng": _rng_states(), "run": json.dumps(run)}
     path = out / STATE_FILE
@@ -310,8 +341,10 @@ def _save_state(out: Path, policy: Policy, optimizer: torch.optim.Optimizer,
 
 
 def _resume(out: Path, config: Any, policy: Policy, optimizer: torch.optim.Optimizer,
+            scheduler: torch.optim.lr_scheduler.LRScheduler,
             generators: dict[str, torch.Generator]) -> dict:
-    saved = json.loads((out / "config.json").read_text())
+    # rebuilt, so that a field added since the run began compares as its default
+    saved = config_to_dict(load_config(out / "config.json"))
     now = config_to_dict(config)
     changed = sorted(k for k in set(saved) | set(now)
                      if k != "epochs" and saved.get(k) != now.get(k))
@@ -325,6 +358,8 @@ def _resume(out: Path, config: Any, policy: Policy, optimizer: torch.optim.Optim
                          "training_state folder to start over") from err
     policy.load_state_dict(state["model"])
     optimizer.load_state_dict(state["optimizer"])
+    if "scheduler" in state:  # absent in states saved before the schedule existed (constant lr)
+        scheduler.load_state_dict(state["scheduler"])
     for name, g in generators.items():
         g.set_state(state["generators"][name])
     _set_rng_states(state["rng"])

@@ -1,4 +1,4 @@
-"""A Table I row's config from its name (`mgu_policy.rows`), and the one model factory."""
+"""A variant's config from its name (`mgu_policy.rows`), and the one model factory."""
 
 from __future__ import annotations
 
@@ -8,9 +8,10 @@ from typing import Any
 from mgu_policy.config import check_field_types, config_class
 from mgu_policy.data import DatasetMeta
 from mgu_policy.policy import Policy
-from mgu_policy.rows import VARIANT_NAMES, VARIANTS, Variant, get_variant
+from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES, VARIANTS, Variant, get_variant
 
-__all__ = ["VARIANTS", "VARIANT_NAMES", "Variant", "build_policy", "get_variant", "make_config"]
+__all__ = ["TABLE_ROWS", "VARIANTS", "VARIANT_NAMES", "Variant", "build_policy", "get_variant",
+           "make_config"]
 
 
 def make_config(variant: str, dataset_meta: DatasetMeta | None = None, **overrides: Any) -> Any:

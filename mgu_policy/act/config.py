@@ -10,6 +10,8 @@ from mgu_policy.config import (
     DEFAULT_CAMERAS,
     DEFAULT_IMAGE_SHAPES,
     DEFAULT_TASKS,
+    LRSchedule,
+    check_lr_schedule,
     checked_config,
     config_to_dict,
 )
@@ -53,8 +55,8 @@ class ACTConfig:
       7 (act#25, act#52) and LeRobot sets 1; 2 costs little with 15 queries.
     - Transformer layers: torch's pre-norm layers (GELU, dropout 0.1, final LayerNorm) with
       positional embeddings added once at the input; ACT adds them to queries and keys in
-      every post-norm layer (DETR style). Pre-norm trains stably without warm-up, which the
-      shared training loop does not have.
+      every post-norm layer (DETR style). Pre-norm trains stably without warm-up (the
+      shared training loop offers one, ``warmup_steps``, off by default).
     - Style encoder: ``n_vae_encoder_layers`` 4 over [CLS, a_t .. a_t+k-1] (padded steps
       masked from attention), 32-D latent, ``kl_weight`` (beta) 10, all as ACT.
     - Chunk size: ACT uses k = 100 for 400-step episodes (a quarter of the episode); ours have
@@ -79,7 +81,10 @@ class ACTConfig:
       m = ``ensemble_decay`` = 0.01 and i = 0 for the oldest prediction (ACT's choice);
       ``temporal_ensemble=False`` executes each chunk open loop, querying every k steps.
     - Optimiser: AdamW, ``weight_decay`` 1e-4 as ACT; ``lr`` 1e-4 rather than ACT's 1e-5
-      since nothing is pretrained here; batch 20 sequences as the paper; constant lr.
+      since nothing is pretrained here; batch 20 sequences as the paper; constant lr by
+      default. ``lr_schedule``, ``warmup_steps`` and ``lr_final_fraction`` are the MGU
+      config's (warm-up, then constant or cosine decay; see
+      :func:`mgu_policy.schedule.lr_at`), since the training loop is shared.
       ``epochs`` 400 by default: 3200 steps of 40 samples (128 k samples, 13 visits per
       training frame; ACT's sim runs drew ~80 k), about 24 min on 2 idle cores (3.6 s per
       epoch with validation and checkpoints). Table I ran 200 (``--act-epochs 200``).
@@ -129,6 +134,9 @@ class ACTConfig:
 
     # training
     lr: float = 1e-4
+    lr_schedule: LRSchedule = "constant"
+    warmup_steps: int = 0
+    lr_final_fraction: float = 0.01
     batch_size: int = 20
     epochs: int = 400
     weight_decay: float = 1e-4
@@ -175,6 +183,7 @@ class ACTConfig:
                f"got {self.task_conditioning!r}")
         _check(0.0 <= self.dropout < 1.0, f"dropout must be in [0, 1), got {self.dropout}")
         _check(self.lr > 0, f"lr must be > 0, got {self.lr}")
+        check_lr_schedule(self)
         _check(0.0 <= self.aug_occlusion_prob <= 1.0,
                f"aug_occlusion_prob must be in [0, 1], got {self.aug_occlusion_prob}")
         lo, hi = self.aug_brightness_range

@@ -27,7 +27,7 @@ from mgu_policy.act.tokens import ObservationTokens
 from mgu_policy.act.transformer import ChunkTransformer
 from mgu_policy.augment import AugmentParams, augment_batch
 from mgu_policy.ensemble import TemporalEnsembler
-from mgu_policy.policy import Batch, Policy
+from mgu_policy.policy import Batch, Objective, Policy
 
 
 class ACTPolicy(Policy):
@@ -72,6 +72,12 @@ class ACTPolicy(Policy):
         ``eval_stride``, ... and z = 0 as at test time, so a validation loss is deterministic
         and measures the deployed policy (its ``kl`` term is still the posterior's).
         """
+        objective = self.objective(batch)
+        return objective.loss, objective.metrics
+
+    def objective(self, batch: Batch) -> Objective:
+        """:meth:`forward`, with the sample ``action_sq_err`` ``(N, A)``: the squared error of
+        every valid entry of the predicted chunks (normalised units)."""
         cfg = self.config
         if self.training:
             seq, start = random_steps(batch["mask"], cfg.samples_per_sequence)
@@ -88,7 +94,9 @@ class ACTPolicy(Policy):
         l1 = masked_l1(pred, s.action, s.valid)
         kl = kl_to_standard_normal(mu, logvar)
         loss = l1 + cfg.kl_weight * kl
-        return loss, {"loss": loss.item(), "l1": l1.item(), "kl": kl.item()}
+        metrics = {"loss": loss.item(), "l1": l1.item(), "kl": kl.item()}
+        sq_err = (pred.detach() - s.action)[s.valid].square()  # (N, A)
+        return Objective(loss, metrics, {}, {"action_sq_err": sq_err})
 
     def _augmented(self, s: ChunkSamples) -> ChunkSamples:
         """The shared augmentations, each sample treated as a one-frame sequence."""

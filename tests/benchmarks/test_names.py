@@ -4,11 +4,19 @@ from __future__ import annotations
 
 from benchmarks import cli
 from kitchen_sim import constants, tasks
-from mgu_policy.rows import VARIANT_NAMES
+from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES
 
 
 def test_cli_variants_are_the_registry_in_order():
     assert tuple(cli.VARIANTS) == VARIANT_NAMES
+
+
+def test_table_and_occlusion_run_the_seven_table_rows_by_default():
+    table = cli.build_parser().parse_args(["table", "--data", "data"])
+    occlusion = cli.build_parser().parse_args(["occlusion"])
+    assert tuple(table.variants) == tuple(occlusion.variants) == TABLE_ROWS
+    extra = cli.build_parser().parse_args(["table", "--data", "data", "--variants", "proposed_literal"])
+    assert extra.variants == ["proposed_literal"]
 
 
 def test_task_names_agree_in_order():

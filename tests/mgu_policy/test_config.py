@@ -16,6 +16,9 @@ def test_defaults_are_the_papers_values():
     assert (c.lr, c.batch_size) == (0.002, 20)
     assert c.camera_names == ("top", "side", "hand")
     assert c.image_shapes == {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
+    # Eq. (11) as written, free latents and a constant lr until experiments choose otherwise
+    assert (c.kl_reading, c.latent_mean_bound, c.min_variance) == ("literal", 0.0, 1e-4)
+    assert (c.lr_schedule, c.warmup_steps) == ("constant", 0)
 
 
 @pytest.mark.parametrize("field, value, match", [
@@ -28,6 +31,9 @@ def test_defaults_are_the_papers_values():
     ("model", "act", "model must be 'mgu'"),
     ("brightness_range", (1.2, 0.8), "brightness_range must be"),
     ("kl_reduction", "max", "kl_reduction must be one of .* got 'max'"),
+    ("kl_reading", "softclip", "kl_reading must be one of .*'free_bits'.* got 'softclip'"),
+    ("latent_mean_bound", -1.0, "latent_mean_bound must be >= 0, got -1.0"),
+    ("lr_schedule", "linear", "lr_schedule must be one of .* got 'linear'"),
 ])
 def test_invalid_values_raise_with_rule_and_value(field, value, match):
     with pytest.raises(ValueError, match=match):

@@ -104,6 +104,17 @@ def test_graph_has_no_recurrent_or_control_flow_nodes(exported, variant):
     assert "Conv" in ops and "Cast" in ops  # uint8 -> float inside the graph
 
 
+def test_bounded_latents_export_with_parity(exported):
+    ckpt, out = exported("proposed", latent_mean_bound=0.5, min_variance=0.01)
+    policy = checkpoint.load(ckpt)
+    assert (policy.config.latent_mean_bound, policy.config.min_variance) == (0.5, 0.01)
+    def tanh_nodes(folder):
+        return sum(n.op_type == "Tanh" for n in onnx.load(str(folder / "policy.onnx")).graph.node)
+
+    assert tanh_nodes(out) > tanh_nodes(exported("proposed")[1])  # the GRU has its own
+    assert export_module.verify_parity(policy, out / "policy.onnx") <= export_module.PARITY_TOL
+
+
 def test_matmul_gru_cell_is_pytorchs_gru_cell():
     torch.manual_seed(0)
     cell = torch.nn.GRUCell(7, 5)

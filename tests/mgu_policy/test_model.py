@@ -157,3 +157,50 @@ def test_model_overfits_a_tiny_dataset(tiny_dataset, tiny_meta):
         optimizer.step()
         losses.append(terms["action"])
     assert losses[-1] < losses[0] / 15, (losses[0], losses[-1])
+
+
+def test_objective_parts_sum_to_the_loss_and_samples_cover_the_real_steps(tiny_meta, train_batch):
+    batch, mean, std = train_batch
+    batch = {**batch, "mask": batch["mask"].clone()}
+    batch["mask"][:2, -3:] = False  # two sequences end early
+    real = int(batch["mask"].sum())
+    policy = _policy("mgu_kl_recon", tiny_meta, mean, std)
+    objective = policy.objective(batch)
+    assert set(objective.parts) == {"action", "future", "kl", "recon"}
+    torch.testing.assert_close(sum(objective.parts.values()), objective.loss)
+    c = policy.config
+    torch.testing.assert_close(objective.parts["kl"], c.lambda3 * torch.tensor(objective.metrics["kl"]))
+    s = objective.samples
+    views = len(c.camera_names)
+    assert s["kl_raw"].shape == s["kl_below_alpha"].shape == (real,)
+    assert s["view_var"].shape == (real * views * c.latent_dim,)
+    assert s["action_sq_err"].shape == (real, c.action_dim)
+    assert torch.equal(s["kl_below_alpha"], (s["kl_raw"] < c.kl_clip).float())
+    assert bool((s["kl_raw"] >= 0).all()) and not any(v.requires_grad for v in s.values())
+    # the training term is the bounded KL averaged over the real steps: literal, min(K, alpha)
+    torch.testing.assert_close(torch.tensor(objective.metrics["kl"]),
+                               s["kl_raw"].clamp(max=c.kl_clip).mean())
+    loss, metrics = policy(batch)
+    assert set(metrics) == set(objective.metrics)
+
+
+def test_bounded_latents_stay_inside_the_bounds_on_both_encoder_paths(tiny_meta, train_batch):
+    batch, mean, std = train_batch
+    torch.manual_seed(0)
+    policy = build_policy(small_config("proposed", tiny_meta, latent_mean_bound=0.05,
+                                       min_variance=0.01))
+    policy.set_action_stats(mean, std)
+    policy.eval()
+    with torch.no_grad():
+        fast_loss, _ = policy(batch)
+        policy.batched_views = False
+        plain_loss, _ = policy(batch)
+    torch.testing.assert_close(fast_loss, plain_loss)
+    for path in (True, False):
+        policy.batched_views = path
+        policy.reset()
+        for t in range(3):
+            policy.act(_frames(batch, t), 1)
+            telemetry = policy.telemetry()
+            assert np.abs(telemetry["view_latents"]).max() < 0.05
+            assert telemetry["view_variances"].min() >= 0.01

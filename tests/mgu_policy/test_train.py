@@ -1,6 +1,8 @@
-"""The one training loop: run folder, selection, exact resume, divergence, devices."""
+"""The one training loop: run folder, selection, exact resume, divergence, devices, and the
+diagnostics every epoch records."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -14,7 +16,7 @@ from mgu_policy import checkpoint
 from mgu_policy.model import MGUPolicy
 from mgu_policy.train import TrainingDivergedError, resolve_device, train
 from mgu_policy.variants import VARIANT_NAMES, VARIANTS
-from tests.mgu_policy.synthetic import SMALL_ARCH
+from tests.mgu_policy.synthetic import ACTION_NAMES, SMALL_ARCH
 from tests.mgu_policy.test_model import ACT_PRESENT
 
 
@@ -45,10 +47,14 @@ def test_run_folder_holds_checkpoints_metrics_and_summary(tiny_dataset, tmp_path
     assert isinstance(checkpoint.load(run / "best"), MGUPolicy)
 
 
-def test_resume_after_a_crash_gives_the_same_parameters(tiny_dataset, tmp_path, monkeypatch):
-    _train(tiny_dataset, tmp_path / "straight", epochs=3)
+@pytest.mark.parametrize("schedule", [{}, {"lr_schedule": "cosine", "warmup_steps": 3}],
+                         ids=["constant", "warmup_cosine"])
+def test_resume_after_a_crash_gives_the_same_parameters(tiny_dataset, tmp_path, monkeypatch,
+                                                        schedule):
+    _train(tiny_dataset, tmp_path / "straight", epochs=3, overrides=schedule)
 
-    _train(tiny_dataset, tmp_path / "crashed", epochs=1)
+    if not schedule:  # a finished run, then more epochs (a cosine would be re-timed by them)
+        _train(tiny_dataset, tmp_path / "crashed", epochs=1)
     calls = {"n": 0}
     real_augment = train_module.augment_batch
 
@@ -60,9 +66,9 @@ def test_resume_after_a_crash_gives_the_same_parameters(tiny_dataset, tmp_path, 
 
     monkeypatch.setattr(train_module, "augment_batch", crash_in_second_epoch)
     with pytest.raises(KeyboardInterrupt):
-        _train(tiny_dataset, tmp_path / "crashed", epochs=3)
+        _train(tiny_dataset, tmp_path / "crashed", epochs=3, overrides=schedule)
     monkeypatch.setattr(train_module, "augment_batch", real_augment)
-    _train(tiny_dataset, tmp_path / "crashed", epochs=3)
+    _train(tiny_dataset, tmp_path / "crashed", epochs=3, overrides=schedule)
 
     straight, resumed = _params(tmp_path / "straight/last"), _params(tmp_path / "crashed/last")
     assert straight.keys() == resumed.keys()
@@ -70,6 +76,8 @@ def test_resume_after_a_crash_gives_the_same_parameters(tiny_dataset, tmp_path, 
         assert torch.equal(straight[name], resumed[name]), name
     metrics = (tmp_path / "crashed/metrics.jsonl").read_text().splitlines()
     assert [json.loads(x)["epoch"] for x in metrics] == [1, 2, 3]
+    straight_lines = (tmp_path / "straight/metrics.jsonl").read_text().splitlines()
+    assert [json.loads(x)["lr"] for x in metrics] == [json.loads(x)["lr"] for x in straight_lines]
 
 
 def test_resume_with_another_config_is_refused(tiny_dataset, tmp_path):
@@ -79,14 +87,14 @@ def test_resume_with_another_config_is_refused(tiny_dataset, tmp_path):
 
 
 def test_nan_loss_stops_and_keeps_the_last_good_checkpoint(tiny_dataset, tmp_path, monkeypatch):
-    real_forward, calls = MGUPolicy.forward, {"n": 0}
+    real_objective, calls = MGUPolicy.objective, {"n": 0}
 
     def nan_in_epoch_two(self, batch):
-        loss, terms = real_forward(self, batch)
+        objective = real_objective(self, batch)
         calls["n"] += self.training
-        return (loss * float("nan") if calls["n"] > 5 else loss), terms
+        return objective._replace(loss=objective.loss * float("nan")) if calls["n"] > 5 else objective
 
-    monkeypatch.setattr(MGUPolicy, "forward", nan_in_epoch_two)
+    monkeypatch.setattr(MGUPolicy, "objective", nan_in_epoch_two)
     with pytest.raises(TrainingDivergedError, match="not finite at epoch 2, batch 2.*epoch 1"):
         _train(tiny_dataset, tmp_path / "run", epochs=4)
     run = tmp_path / "run"
@@ -149,3 +157,71 @@ def test_training_never_imports_the_simulator():
             "bad = {'mujoco', 'kitchen_sim'} & set(sys.modules); "
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).parents[2])
+
+
+# --- the diagnostics of metrics.jsonl --------------------------------------------------------
+
+KL_DIAGNOSTICS = ("kl_raw_median", "kl_raw_p10", "kl_below_alpha_fraction", "view_var_median")
+RMSE_KEYS = tuple(f"val_rmse_{name}" for name in ACTION_NAMES)
+
+
+def _records(run):
+    return [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
+
+
+def test_every_epoch_records_the_mgu_diagnostics_and_they_are_finite(tiny_dataset, tmp_path):
+    _train(tiny_dataset, tmp_path / "run", "mgu_kl_recon", epochs=2)
+    grads = tuple(f"grad_norm_encoder_{t}" for t in ("action", "future", "kl", "recon"))
+    records = _records(tmp_path / "run")
+    assert [r["epoch"] for r in records] == [1, 2]
+    for r in records:
+        for key in ("lr", *KL_DIAGNOSTICS, *grads, *RMSE_KEYS):
+            assert math.isfinite(r[key]), (r["epoch"], key, r.get(key))
+        assert 0.0 <= r["kl_below_alpha_fraction"] <= 1.0
+        assert 0.0 <= r["kl_raw_p10"] <= r["kl_raw_median"]
+        assert r["view_var_median"] > 0 and min(r[k] for k in grads) > 0
+    # the RMSE is in physical units: squared and divided by the std it is the normalised MSE,
+    # whose mean over joints is val_action (every tiny episode has all its steps)
+    std = checkpoint.load(tmp_path / "run" / "last").action_std.tolist()
+    normalised = [(r_j / s) ** 2 for r_j, s in zip((records[-1][k] for k in RMSE_KEYS), std,
+                                                    strict=True)]
+    assert sum(normalised) / len(normalised) == pytest.approx(records[-1]["val_action"], rel=1e-4)
+
+
+def test_rows_write_the_gradient_of_the_terms_in_their_loss_only(tiny_dataset, tmp_path):
+    _train(tiny_dataset, tmp_path / "run", "mgu_only", epochs=1)
+    (record,) = _records(tmp_path / "run")
+    assert {k for k in record if k.startswith("grad_norm_encoder_")} == {
+        "grad_norm_encoder_action", "grad_norm_encoder_future"}
+    assert set(KL_DIAGNOSTICS) <= set(record)  # the KL is measured, not trained
+
+
+@pytest.mark.skipif(not ACT_PRESENT, reason="mgu_policy.act.model absent")
+def test_act_records_the_joint_rmse_and_no_kl_or_gate_diagnostics(tiny_dataset, tmp_path):
+    overrides = {"chunk_size": 4, "dim_model": 32, "n_heads": 2, "dim_feedforward": 64,
+                 "backbone_channels": (8, 8, 16, 16)}
+    _train(tiny_dataset, tmp_path / "run", "act", epochs=1, overrides=overrides)
+    (record,) = _records(tmp_path / "run")
+    assert all(math.isfinite(record[k]) for k in RMSE_KEYS)
+    assert not {k for k in record if k.startswith(("kl_raw", "kl_below", "view_var", "grad_norm"))}
+
+
+@pytest.mark.parametrize("reading, zero", [("literal", True), ("keep_direction", False)])
+def test_above_alpha_only_the_literal_clip_puts_no_gradient_on_the_encoders(
+        tiny_dataset, tmp_path, reading, zero):
+    _train(tiny_dataset, tmp_path / "run", epochs=1,
+           overrides={"kl_clip": 1e-3, "kl_reading": reading})
+    (record,) = _records(tmp_path / "run")
+    assert record["kl_below_alpha_fraction"] == 0.0 and record["kl_raw_p10"] > 1e-3
+    assert (record["grad_norm_encoder_kl"] == 0.0) is zero
+    assert record["grad_norm_encoder_action"] > 0
+
+
+def test_the_diagnostics_do_not_change_what_is_trained(tiny_dataset, tmp_path, monkeypatch):
+    _train(tiny_dataset, tmp_path / "measured", "mgu_kl_recon", epochs=2)
+    monkeypatch.setattr(train_module, "term_grad_norms", lambda parts, params: {})
+    _train(tiny_dataset, tmp_path / "plain", "mgu_kl_recon", epochs=2)
+    measured, plain = _params(tmp_path / "measured/last"), _params(tmp_path / "plain/last")
+    for name, value in measured.items():
+        assert torch.equal(value, plain[name]), name
+    assert "grad_norm_encoder_kl" not in _records(tmp_path / "plain")[0]

@@ -3,14 +3,31 @@
 import pytest
 
 from mgu_policy.config import MGUConfig
-from mgu_policy.variants import VARIANT_NAMES, VARIANTS, build_policy, get_variant, make_config
+from mgu_policy.variants import (
+    TABLE_ROWS,
+    VARIANT_NAMES,
+    VARIANTS,
+    build_policy,
+    get_variant,
+    make_config,
+)
 
 DESIGN_NAMES = ("proposed", "act", "concat_kl", "uniform_kl", "mgu_recon", "mgu_kl_recon",
                 "mgu_only")
 
 
-def test_registry_holds_the_seven_table_rows():
-    assert VARIANT_NAMES == DESIGN_NAMES
+def test_registry_holds_the_seven_table_rows_then_the_extra_variants():
+    assert TABLE_ROWS == DESIGN_NAMES
+    assert VARIANT_NAMES == (*DESIGN_NAMES, "proposed_literal")
+
+
+def test_proposed_literal_is_proposed_with_eq_11_as_written():
+    literal, proposed = make_config("proposed_literal"), make_config("proposed")
+    assert VARIANTS["proposed_literal"].delta["kl_reading"] == "literal"
+    assert literal.kl_reading == "literal"
+    differ = {k for k, v in vars(literal).items() if getattr(proposed, k) != v}
+    assert differ <= {"kl_reading"}  # empty while proposed's reading is the default, literal
+    assert make_config("proposed_literal", kl_reading="free_bits").kl_reading == "free_bits"
 
 
 @pytest.mark.parametrize("name, fusion, use_kl, recon", [
