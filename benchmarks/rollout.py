@@ -114,10 +114,12 @@ def _pool_job(job: tuple[str, str, int, str, str]) -> dict:
     return _WORKER.run(job)
 
 
-def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterable[str] = ("none",),
-             workers: int = 1, cache: Path = DEFAULT_CACHE, progress: bool = True,
-             on_result: Callable[[dict], None] | None = None, seed_range: str = "evaluation") -> list[dict]:
-    """Rollouts of agent `spec` on every (task, seed, condition); cached results are reused.
+def plan_rollouts(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterable[str] = ("none",),
+                  cache: Path = DEFAULT_CACHE, seed_range: str = "evaluation"
+                  ) -> tuple[list[tuple[str, str, int, str, str]], dict[tuple[str, str, int], dict]]:
+    """The rollouts of agent `spec` on every (task, seed, condition), split into the jobs still to
+    run, `(spec, task, seed, condition, path)`, and the results found in the cache, keyed
+    `(condition, task, seed)`. An unreadable cache file is deleted and its rollout planned again.
 
     `seed_range` is "evaluation" (reported results) or "tuning" (choosing hyperparameters).
     """
@@ -127,7 +129,6 @@ def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterabl
     if seed_range not in seeds.ROLLOUT_RANGES:
         raise ValueError(f"unknown seed range {seed_range!r}; valid: {', '.join(seeds.ROLLOUT_RANGES)}")
     seed_list = seeds.seed_range(seed_range).seeds
-
     tasks, conditions = list(tasks), list(conditions)
     for t in tasks:
         if t not in C.TASK_NAMES:
@@ -148,6 +149,19 @@ def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterabl
                     except json.JSONDecodeError:
                         path.unlink()
                 jobs.append((spec, task, seed, cond, str(path)))
+    return jobs, results
+
+
+def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterable[str] = ("none",),
+             workers: int = 1, cache: Path = DEFAULT_CACHE, progress: bool = True,
+             on_result: Callable[[dict], None] | None = None, seed_range: str = "evaluation") -> list[dict]:
+    """Rollouts of agent `spec` on every (task, seed, condition); cached results are reused.
+
+    `seed_range` is "evaluation" (reported results) or "tuning" (choosing hyperparameters).
+    """
+    tasks, conditions = list(tasks), list(conditions)
+    jobs, results = plan_rollouts(spec, tasks, rollouts, conditions, cache, seed_range)
+    seed_list = seeds.seed_range(seed_range).seeds
     bar = tqdm(total=len(jobs) + len(results), initial=len(results), desc=f"eval {spec}", unit="rollout",
                disable=not progress)
     if workers > 1 and len(jobs) > 1:

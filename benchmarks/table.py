@@ -13,8 +13,13 @@ from kitchen_sim.lock import folder_lock
 
 
 def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int, device: str,
-              selection_rollouts: int, eval_every: int, overrides: dict | None = None) -> Path:
-    """Train one variant into `run` unless a finished run is there (resumes an unfinished one)."""
+              selection_rollouts: int, eval_every: int, overrides: dict | None = None, progress: bool = True,
+              attempt_of: str | None = None) -> Path:
+    """Train one variant into `run` unless a finished run is there (resumes an unfinished one).
+
+    `attempt_of` names the piece of work this training is an attempt of (a Dask task's key): a
+    lock on `run` left by an earlier attempt is taken over, on any host (`kitchen_sim.lock`).
+    """
     from benchmarks.selection import make_eval_fn
     from mgu_policy.train import train
 
@@ -24,9 +29,9 @@ def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int
         if epochs is None or done.get("epochs") == epochs:
             return run
     eval_fn = make_eval_fn(selection_rollouts) if selection_rollouts > 0 else None
-    with folder_lock(run, f"training {variant} into {run}"):
+    with folder_lock(run, f"training {variant} into {run}", attempt_of):
         train(data, variant, run, epochs=epochs, seed=seed, device=device, eval_fn=eval_fn,
-              eval_every=eval_every, overrides=overrides)
+              eval_every=eval_every, overrides=overrides, progress=progress)
     return run
 
 

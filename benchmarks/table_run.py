@@ -1,15 +1,18 @@
-"""The orchestration behind `mgu table`: train every row (K seeds), evaluate, write the table."""
+"""The orchestration behind `mgu table`: train every row (K seeds), evaluate, write the table.
+
+The work runs on an engine (`benchmarks.engine`): this machine's process pool, or a Dask cluster
+with `--dask`; either way the table is assembled from the same run folders and rollout cache.
+"""
 
 from __future__ import annotations
 
 import time
 from pathlib import Path
 
+from benchmarks.engine import Study, Training, open_engine
 from benchmarks.perf_env import machine
-from benchmarks.rollout import evaluate
 from benchmarks.stats import summarise
-from benchmarks.table import row_summary, train_row, write_table
-from kitchen_sim import constants as C
+from benchmarks.table import row_summary, write_table
 from kitchen_sim.lock import folder_lock
 
 
@@ -18,32 +21,34 @@ def run_dir(runs: Path, variant: str, seed: int) -> Path:
 
 
 def run_table(args, command: str) -> int:
-    with folder_lock(args.runs, f"mgu table --runs {args.runs}"):
-        return _run_table(args, command)
+    with open_engine(args.dask, args.workers) as engine, folder_lock(args.runs, f"mgu table --runs {args.runs}"):
+        return _run_table(args, command, engine)
 
 
-def _run_table(args, command: str) -> int:
+def _run_table(args, command: str, engine) -> int:
     started = time.perf_counter()
-    rows, timings = {}, {}
-    for variant in args.variants:
-        per_seed = []
-        for seed in range(args.train_seeds):
-            run = run_dir(args.runs, variant, seed)
-            t = time.perf_counter()
-            epochs = args.act_epochs or args.epochs if variant == "act" else args.epochs
-            train_row(args.data, variant, run, epochs, seed, args.device, args.selection_rollouts,
-                      args.eval_every)
-            t_train = time.perf_counter() - t
-            t = time.perf_counter()
-            results = evaluate(f"run:{run}", C.TASK_NAMES, args.rollouts, workers=args.workers, cache=args.cache)
-            timings[f"{variant}_seed{seed}"] = {"train_s": round(t_train), "eval_s": round(time.perf_counter() - t)}
-            per_seed.append(summarise(results))
-        rows[variant] = row_summary(per_seed)
+    study = Study(args.data, args.device, args.selection_rollouts, args.eval_every, args.rollouts, args.cache)
+    variants = list(dict.fromkeys(args.variants))  # a row named twice is one row
+    trainings = [Training(variant, seed, run_dir(args.runs, variant, seed), _epochs(args, variant))
+                 for variant in variants for seed in range(args.train_seeds)]
+    per_seed, timings = {}, {}
+    for done, results, timing in engine.run(study, trainings):
+        per_seed[done], timings[done.name] = summarise(results), timing
+        if any(t not in per_seed for t in trainings if t.variant == done.variant):
+            continue
+        rows = {v: row_summary([per_seed[t] for t in trainings if t.variant == v]) for v in variants
+                if all(t in per_seed for t in trainings if t.variant == v)}
         meta = {"rollouts_per_task": args.rollouts, "train_seeds": args.train_seeds,
                 "epochs": args.epochs or "variant default",
                 "act_epochs": args.act_epochs or args.epochs or "variant default",
                 "machine": machine().get("cpu_model", "?"),
-                "wall_clock_s": round(time.perf_counter() - started), "timings_s": timings}
+                "wall_clock_s": round(time.perf_counter() - started),
+                "timings_s": {t.name: timings[t.name] for t in trainings if t.name in timings}}
         write_table(rows, Path(args.out), command, meta)  # after every row: partial results survive
     print(Path(args.out).with_suffix(".md").read_text())
     return 0
+
+
+def _epochs(args, variant: str) -> int | None:
+    """The epochs of `variant`'s row: --act-epochs (else --epochs) for act, --epochs for the rest."""
+    return (args.act_epochs or args.epochs) if variant == "act" else args.epochs

@@ -57,6 +57,12 @@ class KitchenEnv(gym.Env):
     goal at the last step). They terminate when the physics becomes unstable, with
     `info["physics_unstable"] = True`.
 
+    ## Vector envs
+    `gymnasium.make_vec(id, num_envs=N, vectorization_mode="async")` runs each env in a process
+    of its own; its renderer (a GL context) is made there, lazily, on its first render. After
+    this process has rendered, pass `vector_kwargs={"context": "spawn"}`: a forked child cannot
+    use EGL again (it raises `RenderBackendError`).
+
     ## Reset options
     `{"occluder": "top" | "side"}` stands an opaque panel in the scene in front of that camera.
 

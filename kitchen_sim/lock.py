@@ -35,34 +35,56 @@ def _holder(path: Path) -> dict | None:
         return None
 
 
-def folder_lock(folder: Path, what: str):
-    """`exclusive(folder / .mgu.lock)`: one writer per dataset, run or results folder."""
-    return exclusive(Path(folder) / LOCK_NAME, what)
+def folder_lock(folder: Path, what: str, attempt_of: str | None = None):
+    """The lock of `folder` (its `.mgu.lock`): one writer per dataset, run or results folder.
+
+    Returns `exclusive(folder / LOCK_NAME, what, attempt_of)`, a context manager: calling this
+    takes no lock; the lock is taken when its `with` block is entered and released when the block
+    exits. `what` and `attempt_of` are as in `exclusive`.
+    """
+    return exclusive(Path(folder) / LOCK_NAME, what, attempt_of)
 
 
 @contextmanager
-def exclusive(path: Path, what: str) -> Iterator[Path]:
+def exclusive(path: Path, what: str, attempt_of: str | None = None) -> Iterator[Path]:
     """Hold the lock file `path` while the block runs; refuse if a live process holds it.
 
-    A lock left by a process that no longer exists (killed with SIGKILL) is taken over. `what`
-    names this run in the lock, for the other process's error message.
+    A lock left by a process that no longer exists (killed with SIGKILL), or one that cannot be
+    read, is taken over. Whether a process lives can only be seen on its own host, so a lock
+    held from another host is refused. A lock that names the same `attempt_of` is taken over
+    from any host, whether its process lives or not: it is an earlier attempt of this same work.
+    On exit the lock is removed only if it still holds this process's pid. The folder of `path`
+    is created if need be.
+
+    Args:
+        what: names this run in the lock, for the other process's error message.
+        attempt_of: the id of one piece of work that a scheduler runs again after the machine of
+            its first attempt was lost (a Dask task's key); None for work that is not retried.
+
+    Yields:
+        `path`.
+
+    Raises:
+        LockedError: on entering the block, when a live process (or one on another host) holds
+            the lock, or other runs kept taking it while this one tried.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     me = {"pid": os.getpid(), "host": socket.gethostname(), "what": what,
-          "command": " ".join(sys.argv), "since": time.strftime("%Y-%m-%dT%H:%M:%S")}
+          "command": " ".join(sys.argv), "since": time.strftime("%Y-%m-%dT%H:%M:%S"), "attempt_of": attempt_of}
     for _ in range(2):
         try:
             fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         except FileExistsError:
             other = _holder(path)
             same_host = other is not None and other.get("host") == me["host"]
-            if other is not None and (not same_host or _alive(int(other.get("pid", -1)))):
+            retried = attempt_of is not None and other is not None and other.get("attempt_of") == attempt_of
+            if other is not None and not retried and (not same_host or _alive(int(other.get("pid", -1)))):
                 raise LockedError(
                     f"{path.parent} is in use by {other.get('what', 'another run')} (pid {other.get('pid')} on "
                     f"{other.get('host')}, since {other.get('since')}: {other.get('command')}); wait for it to "
                     f"finish, or delete {path} if that process is gone") from None
-            path.unlink(missing_ok=True)  # stale: its process is gone
+            path.unlink(missing_ok=True)  # stale: its process is gone, or it was an earlier attempt
             continue
         with os.fdopen(fd, "w") as f:
             json.dump(me, f)

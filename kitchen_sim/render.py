@@ -25,8 +25,22 @@ INSTALL_HINT = (
 )
 
 
+FORKED_HINT = (
+    "this process was forked from one that had already rendered with EGL, which cannot be used "
+    "again after a fork (the new context would hang); start the process with spawn or forkserver, "
+    "e.g. gymnasium.make_vec(..., vectorization_mode=\"async\", vector_kwargs={\"context\": \"spawn\"}), "
+    "or make the vector env before anything renders")
+
+
 class RenderBackendError(RuntimeError):
     """Neither EGL nor OSMesa can create an offscreen OpenGL context."""
+
+
+class _Process:
+    """What the GL library knows about this process: the pid that made its first context (a
+    forked child inherits the value, and with it its parent's EGL state)."""
+
+    gl_pid: int | None = None
 
 
 def library_found(backend: str) -> bool:
@@ -104,10 +118,13 @@ class CameraRenderer:
     def _renderer(self, height: int, width: int) -> mujoco.Renderer:
         key = (height * self.supersample, width * self.supersample)
         if key not in self._renderers:
+            if BACKEND == "egl" and _Process.gl_pid not in (None, os.getpid()):
+                raise RenderBackendError(f"MUJOCO_GL='egl': {FORKED_HINT}")
             try:
                 self._renderers[key] = mujoco.Renderer(self.model, *key)
             except Exception as exc:  # mujoco raises several types for a missing GL
                 raise backend_error(exc) from exc
+            _Process.gl_pid = _Process.gl_pid or os.getpid()
         return self._renderers[key]
 
     def render(self, data: mujoco.MjData, camera: str, height: int, width: int) -> np.ndarray:

@@ -64,3 +64,17 @@ def test_a_lock_left_by_a_dead_process_is_taken_over(tmp_path):
     (tmp_path / ".mgu.lock").write_text(json.dumps({"pid": int(dead.stdout), "host": socket.gethostname()}))
     with folder_lock(tmp_path, "me") as path:
         assert json.loads(path.read_text())["pid"] == os.getpid()
+
+
+def test_a_lock_from_another_host_is_taken_over_only_by_a_later_attempt_of_the_same_work(tmp_path):
+    import json
+
+    lost = {"pid": 1, "host": "a-node-that-was-lost", "what": "training", "attempt_of": "mgu-train-x-1234"}
+    (tmp_path / ".mgu.lock").write_text(json.dumps(lost))
+    for other_work in (None, "mgu-train-x-5678"):  # pid 1 lives there, for all this host can tell
+        with pytest.raises(LockedError, match="a-node-that-was-lost"):
+            with folder_lock(tmp_path, "me", attempt_of=other_work):
+                pass
+    with folder_lock(tmp_path, "me", attempt_of="mgu-train-x-1234") as path:
+        assert json.loads(path.read_text())["pid"] == os.getpid()
+    assert not path.exists()

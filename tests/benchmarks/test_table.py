@@ -11,7 +11,7 @@ def _args(tmp_path, data):
     return argparse.Namespace(
         data=data, out=tmp_path / "results" / "table1", runs=tmp_path / "runs", variants=["mgu_only"],
         rollouts=1, train_seeds=1, epochs=1, act_epochs=None, selection_rollouts=0, eval_every=1,
-        workers=1, device="cpu", cache=tmp_path / "cache")
+        workers=1, device="cpu", cache=tmp_path / "cache", dask=None)
 
 
 def test_table_rerun_redoes_no_training_and_no_rollout(tmp_path, small_dataset, monkeypatch):

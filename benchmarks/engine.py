@@ -1,0 +1,265 @@
+"""Where `mgu table` does its work: in this process and its rollout pool, or on a Dask cluster.
+
+Both engines run the same two steps on the same files, and the table is read from those files
+the same way, so it is the same table:
+
+    (row, seed) --train_row--> RUN/best --rollouts--> CACHE/<agent fingerprint>/none/<task>/<seed>.json
+                                                          |
+                                        evaluate() <------+  (everything cached: it only reads)
+
+On Dask every training is one task, and every shard of its rollouts (the seeds of one task, at
+most `SHARD_ROLLOUTS` of them) one more task that waits for it. When a worker dies mid-task the
+task runs again on another (up to the scheduler's `distributed.scheduler.allowed-failures` times,
+3 by default): a training resumes from `RUN/training_state` and takes over the run's lock (the
+lock names the task), a shard skips the rollouts already cached. An exception raised by a task
+(a refused run, a diverged loss) is not retried: it would only recur; it ends `mgu table`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+import time
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from kitchen_sim import render  # noqa: F401  (a worker unpickling a task chooses MUJOCO_GL first)
+
+# isort: split
+
+from benchmarks.rollout import RolloutWorker, evaluate, plan_rollouts
+from benchmarks.table import finished_run, train_row
+from kitchen_sim import constants as C
+from kitchen_sim.seeds import EVALUATION
+
+SHARD_ROLLOUTS = 10  # rollouts per Dask task, at most
+CONNECT_TIMEOUT_S = 6  # how long a scheduler may take to answer
+INSTALL_HINT = 'pip install -e ".[cluster]"'
+
+
+class ClusterError(RuntimeError):
+    """Dask is not installed, its scheduler does not answer, or its workers cannot do the work."""
+
+
+@dataclass(frozen=True)
+class Training:
+    """One (row, seed) of the table: the variant, its training seed, its run folder, its epochs."""
+
+    variant: str
+    seed: int
+    run: Path
+    epochs: int | None
+
+    @property
+    def name(self) -> str:
+        return f"{self.variant}_seed{self.seed}"
+
+    @property
+    def spec(self) -> str:
+        return f"run:{self.run}"
+
+
+@dataclass(frozen=True)
+class Study:
+    """What every training and evaluation of one `mgu table` shares."""
+
+    data: Path
+    device: str
+    selection_rollouts: int
+    eval_every: int
+    rollouts: int
+    cache: Path
+    tasks: tuple[str, ...] = C.TASK_NAMES
+
+    def train(self, t: Training, progress: bool = True, attempt_of: str | None = None) -> float:
+        """Train (or reuse) `t`'s run; the seconds it took."""
+        started = time.perf_counter()
+        train_row(self.data, t.variant, t.run, t.epochs, t.seed, self.device, self.selection_rollouts,
+                  self.eval_every, progress=progress, attempt_of=attempt_of)
+        return time.perf_counter() - started
+
+
+class LocalEngine:
+    """The runs one after the other: each trained in this process, then rolled out in this
+    machine's process pool (`workers` processes)."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+
+    def run(self, study: Study, trainings: list[Training]) -> Iterator[tuple[Training, list[dict], dict]]:
+        """Each training with its rollouts (in `evaluate`'s order) and its timings, as it finishes."""
+        for t in trainings:
+            t_train = study.train(t)
+            started = time.perf_counter()
+            results = evaluate(t.spec, study.tasks, study.rollouts, workers=self.workers, cache=study.cache)
+            yield t, results, {"train_s": round(t_train), "eval_s": round(time.perf_counter() - started)}
+
+
+class DaskEngine:
+    """Every training and every shard of rollouts a task for the cluster of `client`.
+
+    Paths go to the workers made absolute: every worker must see the same files at the same
+    place (one shared file system for the data, the runs and the cache). Timings are the seconds
+    the tasks ran on their workers, the shards' added up.
+    """
+
+    def __init__(self, client):
+        self.client = client
+
+    def run(self, study: Study, trainings: list[Training]) -> Iterator[tuple[Training, list[dict], dict]]:
+        from distributed import KilledWorker, as_completed
+        from tqdm import tqdm
+
+        study = dataclasses.replace(study, data=Path(study.data).absolute(), cache=Path(study.cache).absolute())
+        tag = uuid.uuid4().hex[:8]  # one `mgu table`: its task keys differ from any other's
+        there = {t: dataclasses.replace(t, run=Path(t.run).absolute()) for t in trainings}
+        trained, shards = {}, {}
+        for t, at in there.items():
+            key = f"mgu-train-{t.name}-{tag}"
+            trained[t] = self.client.submit(train_task, study, at, key, key=key)
+            shards[t] = [self.client.submit(shard_task, study, at, task, seeds, trained[t],
+                                            key=f"mgu-eval-{t.name}-{task}-{i}-{tag}")
+                         for task, i, seeds in _shards(study)]
+        owner = {f.key: t for t, fs in shards.items() for f in fs}
+        left = {t: len(fs) for t, fs in shards.items()}
+        bar = tqdm(total=len(owner), desc=f"{len(trainings)} trainings on Dask", unit="shard")
+        try:
+            for future in as_completed([f for fs in shards.values() for f in fs]):
+                future.result()  # a task's exception is raised here
+                bar.update()
+                t = owner[future.key]
+                left[t] -= 1
+                if left[t] == 0:
+                    timings = {"train_s": round(trained[t].result()),
+                               "eval_s": round(sum(f.result() for f in shards[t]))}
+                    yield t, _read_results(study, there[t]), timings
+        except KilledWorker as err:
+            raise ClusterError(f"Dask task {err.task} lost all {err.allowed_failures + 1} workers it ran on (they "
+                               "died under it); see their logs (out of memory?), then run the same command "
+                               "again to resume") from err
+        finally:
+            bar.close()
+
+
+def train_task(study: Study, t: Training, attempt_of: str) -> float:
+    """A Dask task: train `t` single-threaded, no progress bar; the seconds it took."""
+    _single_threaded()
+    return study.train(t, progress=False, attempt_of=attempt_of)
+
+
+def shard_task(study: Study, t: Training, task: str, seeds: list[int], _trained: float) -> float:
+    """A Dask task, after `t`'s training (`_trained`): the rollouts of `task`'s `seeds` not yet
+    in the cache, each written to its own file there; the seconds it took."""
+    _single_threaded()
+    started = time.perf_counter()
+    jobs, _ = plan_rollouts(t.spec, [task], study.rollouts, cache=study.cache)
+    worker = RolloutWorker()
+    try:
+        for job in jobs:
+            if job[2] in seeds:
+                worker.run(job)
+    finally:
+        worker.close()
+    return time.perf_counter() - started
+
+
+def _single_threaded() -> None:
+    """One thread for torch and for Mesa's renderer: a worker is one core's share of a machine."""
+    import torch
+
+    os.environ.setdefault("LP_NUM_THREADS", "1")  # read when this process makes its first GL context
+    torch.set_num_threads(1)
+
+
+def _shards(study: Study) -> Iterator[tuple[str, int, list[int]]]:
+    """(task, index, seeds): each task's evaluation seeds in pieces of at most SHARD_ROLLOUTS."""
+    for task in study.tasks:
+        seeds = EVALUATION.seeds(task, study.rollouts)
+        for i in range(0, len(seeds), SHARD_ROLLOUTS):
+            yield task, i // SHARD_ROLLOUTS, seeds[i:i + SHARD_ROLLOUTS]
+
+
+def _read_results(study: Study, t: Training) -> list[dict]:
+    """`t`'s rollouts, read from the cache as `evaluate` reads them; an error if the workers'
+    files are not to be seen here (no shared file system)."""
+    if finished_run(t.run) is None:
+        raise ClusterError(f"the workers trained {t.name}, but {t.run} holds no finished run here: --runs "
+                           "must be on a file system that this machine and every worker share")
+    missing, _ = plan_rollouts(t.spec, study.tasks, study.rollouts, cache=study.cache)
+    if missing:
+        raise ClusterError(f"the workers rolled out {t.name}, but {len(missing)} rollout(s) are missing from "
+                           f"{study.cache} here: --cache must be on a file system that this machine and every "
+                           "worker share")
+    return evaluate(t.spec, study.tasks, study.rollouts, cache=study.cache, progress=False)
+
+
+@contextmanager
+def open_engine(dask: str | None, workers: int) -> Iterator[LocalEngine | DaskEngine]:
+    """The engine of `mgu table --dask` (None: this machine's process pool of `workers`).
+
+    "local" starts a `LocalCluster` on 127.0.0.1, one single-threaded worker process per core,
+    its HTTP servers (the dashboard, where bokeh is installed) on 127.0.0.1 too;
+    `tcp://HOST:PORT` connects to a running scheduler (`ClusterError` if none answers within
+    CONNECT_TIMEOUT_S seconds).
+    """
+    if dask is None:
+        yield LocalEngine(workers)
+        return
+    distributed = _import_distributed()
+    if dask == "local":
+        with distributed.LocalCluster(n_workers=local_workers(), threads_per_worker=1, processes=True,
+                                      host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster, \
+                distributed.Client(cluster) as client:
+            _check_workers(client, "the local cluster")
+            yield DaskEngine(client)
+        return
+    with connect(dask) as client:
+        _check_workers(client, dask)
+        yield DaskEngine(client)
+
+
+def local_workers() -> int:
+    """How many workers `--dask local` starts: one per core."""
+    return os.cpu_count() or 1
+
+
+def connect(address: str):
+    """A `distributed.Client` of the scheduler at `address`, or a `ClusterError` in seconds."""
+    distributed = _import_distributed()
+    try:
+        return distributed.Client(address, timeout=CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError) as err:
+        raise ClusterError(f"no Dask scheduler answers at {address} (waited {CONNECT_TIMEOUT_S} s); start one "
+                           "with `dask scheduler --host HOST` and workers with `dask worker tcp://HOST:8786 "
+                           "--nthreads 1`, or use --dask local") from err
+
+
+def _check_workers(client, where: str) -> None:
+    """Every worker runs this project's code (the code the rollout cache keys hash)."""
+    from benchmarks.agents import code_fingerprint
+
+    try:
+        theirs = client.run(code_fingerprint)
+    except ImportError as err:
+        raise ClusterError(f"the workers of {where} cannot import this project ({err}); start them from "
+                           f"this checkout's venv (`{INSTALL_HINT}`)") from err
+    if not theirs:
+        print(f"mgu table: no Dask worker has joined {where} yet; the tasks wait for one", file=sys.stderr)
+    mine = code_fingerprint()
+    other = sorted(worker for worker, fingerprint in theirs.items() if fingerprint != mine)
+    if other:
+        raise ClusterError(f"worker(s) {', '.join(other)} of {where} run other code than this checkout "
+                           "(kitchen_sim/, assets/, mgu_policy/ or the runner differ); start every worker "
+                           "from the same checkout")
+
+
+def _import_distributed():
+    try:
+        import distributed
+    except ImportError as err:
+        raise ClusterError(f"--dask needs Dask, which is not installed: {INSTALL_HINT}") from err
+    return distributed

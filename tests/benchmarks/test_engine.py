@@ -1,0 +1,131 @@
+"""`mgu table --dask`: a cluster on 127.0.0.1 writes the local path's table, a killed worker's
+training resumes where it stopped, and a scheduler that does not answer is a quick, clear error."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import threading
+import time
+
+import pytest
+
+distributed = pytest.importorskip("distributed", reason='the Dask engine needs `pip install -e ".[cluster]"`')
+
+import torch  # noqa: E402
+
+from benchmarks import engine  # noqa: E402
+from benchmarks.cli import main  # noqa: E402
+from benchmarks.table_run import run_table  # noqa: E402
+from mgu_policy.train import STATE_FILE  # noqa: E402
+
+VARIANTS = ["mgu_only", "uniform_kl"]
+TIMES = ("command", "wall_clock_s", "timings_s")  # what may differ between two runs of one table
+
+
+def _table_argv(tmp_path, data, where: str, *extra: str) -> list[str]:
+    return ["table", "--data", str(data), "--out", str(tmp_path / where / "table1"), "--runs", str(tmp_path / where / "runs"),
+            "--cache", str(tmp_path / where / "cache"), "--variants", *VARIANTS, "--epochs", "1", "--rollouts", "1",
+            "--selection-rollouts", "0", "--eval-every", "1", *extra]
+
+
+def _cache_keys(cache) -> list[str]:
+    return sorted(p.relative_to(cache).as_posix() for p in cache.rglob("*.json"))
+
+
+@pytest.mark.slow
+def test_dask_local_writes_the_same_table_and_cache_keys_as_the_local_path(tmp_path, small_dataset, monkeypatch):
+    from benchmarks.cli import parse_args
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # as on a Dask worker: float sums in the same order, the same weights
+    try:
+        assert run_table(parse_args(_table_argv(tmp_path, small_dataset, "local", "--workers", "1")), "local") == 0
+    finally:
+        torch.set_num_threads(threads)
+    monkeypatch.setattr(engine, "local_workers", lambda: 2)
+    assert main(_table_argv(tmp_path, small_dataset, "dask", "--dask", "local")) == 0
+
+    local, dask = (json.loads((tmp_path / w / "table1.json").read_text()) for w in ("local", "dask"))
+    assert list(dask["rows"]) == VARIANTS
+    assert dask["rows"] == local["rows"]
+    assert {k: v for k, v in dask.items() if k not in TIMES} == {k: v for k, v in local.items() if k not in TIMES}
+    assert set(dask["timings_s"]) == set(local["timings_s"]) == {"mgu_only_seed0", "uniform_kl_seed0"}
+    keys = _cache_keys(tmp_path / "dask" / "cache")
+    assert len(keys) == 2 * 5 and keys == _cache_keys(tmp_path / "local" / "cache")
+
+
+@pytest.fixture(scope="module")
+def client():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address="127.0.0.1:0") as cluster, distributed.Client(cluster) as c:
+        yield c
+
+
+def _dies_once(marker, study, t, key):
+    """`engine.train_task`, whose first attempt kills its own worker process as soon as the first
+    epoch's training state is on disk; a later attempt notes the epoch it found saved."""
+    state = t.run / STATE_FILE
+    if not marker.exists():
+        marker.write_text(str(os.getpid()))
+
+        def die_when_saved():
+            while not state.is_file():
+                time.sleep(0.002)
+            os._exit(1)
+
+        threading.Thread(target=die_when_saved, daemon=True).start()
+    else:
+        saved = json.loads(torch.load(state, map_location="cpu", weights_only=True)["run"])["epoch"]
+        (marker.parent / "resumed").write_text(json.dumps({"pid": os.getpid(), "epoch": saved}))
+    return engine.train_task(study, t, key)
+
+
+@pytest.mark.slow
+def test_a_killed_workers_training_runs_again_and_resumes_from_its_state(tmp_path, small_dataset, client):
+    study = engine.Study(small_dataset, "cpu", 0, 1, 1, tmp_path / "cache")
+    t = engine.Training("mgu_only", 0, tmp_path / "runs" / "mgu_only_seed0", 3)
+    marker = tmp_path / "first_attempt"
+    future = client.submit(_dies_once, marker, study, t, "train-once", key="train-once")
+    assert future.result(timeout=300) >= 0
+
+    resumed = json.loads((tmp_path / "resumed").read_text())
+    assert resumed["pid"] != int(marker.read_text()), "a second worker process ran it"
+    assert 1 <= resumed["epoch"] < 3, "it found the dead attempt's training state"
+    epochs = [json.loads(line)["epoch"] for line in (t.run / "metrics.jsonl").read_text().splitlines()]
+    assert epochs == [1, 2, 3]
+    assert json.loads((t.run / "summary.json").read_text())["epochs"] == 3
+    assert not (t.run / ".mgu.lock").exists(), "the dead attempt's lock was taken over, then released"
+
+
+def test_an_unreachable_scheduler_is_one_error_line_within_seconds(tmp_path, capsys):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # free once closed: nobody answers there
+    started = time.perf_counter()
+    code = main(_table_argv(tmp_path, tmp_path / "data", "x", "--dask", f"tcp://127.0.0.1:{port}"))
+    elapsed = time.perf_counter() - started
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and elapsed < 10
+    assert err.startswith(f"mgu table: error: no Dask scheduler answers at tcp://127.0.0.1:{port}")
+    assert "dask scheduler" in err and "--dask local" in err and "\n" not in err
+    assert not (tmp_path / "x" / "runs").exists(), "nothing was started"
+
+
+@pytest.mark.parametrize("value", ["tcp://127.0.0.1", "127.0.0.1:8786", "http://host:8786", "locally"])
+def test_a_dask_value_that_is_neither_local_nor_an_address_is_refused(value, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["table", "--data", "d", "--dask", value])
+    assert exit_.value.code == 2
+    assert "must be local or a scheduler address tcp://HOST:PORT" in capsys.readouterr().err
+
+
+def test_dask_local_binds_its_workers_to_127_0_0_1(monkeypatch):
+    monkeypatch.setattr(engine, "local_workers", lambda: 1)
+    with engine.open_engine("local", workers=1) as dask:
+        addresses = [dask.client.scheduler.address, *dask.client.scheduler_info()["workers"]]
+        dashboard = dask.client.dashboard_link
+    assert len(addresses) == 2 and all(a.startswith("tcp://127.0.0.1:") for a in addresses)
+    assert dashboard.startswith("http://127.0.0.1:")
+
