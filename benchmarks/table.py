@@ -46,7 +46,7 @@ def _check_same_run(run: Path, done: dict, data: Path, variant: str, epochs: int
                     overrides: dict) -> None:
     """A finished run in `run` is only reused if it is the variant asked for, with the whole
     config that would be trained now (epochs may grow: training resumes) and the same dataset."""
-    from mgu_policy.config import config_to_dict
+    from mgu_policy.config import config_from_dict, config_to_dict
     from mgu_policy.data import dataset_fingerprint, read_meta
     from mgu_policy.variants import make_config
 
@@ -57,6 +57,10 @@ def _check_same_run(run: Path, done: dict, data: Path, variant: str, epochs: int
         fields = dict(overrides, **({"epochs": epochs} if epochs is not None else {}))
         wanted = json.loads(json.dumps(config_to_dict(make_config(variant, read_meta(data), **fields))))
         saved = done.get("config", {})
+        try:  # fields added since the run was saved take their defaults, as on resume
+            saved = json.loads(json.dumps(config_to_dict(config_from_dict(saved))))
+        except (ValueError, TypeError, KeyError):
+            pass  # compared as recorded: any difference is reported below
         differ += [f"{k}={saved.get(k)!r} (asked {wanted.get(k)!r})" for k in sorted(set(saved) | set(wanted))
                    if k != "epochs" and saved.get(k) != wanted.get(k)]
     fingerprint = dataset_fingerprint(data)
