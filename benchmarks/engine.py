@@ -76,7 +76,16 @@ class Study:
     tasks: tuple[str, ...] = C.TASK_NAMES
 
     def train(self, t: Training, progress: bool = True, attempt_of: str | None = None) -> float:
-        """Train (or reuse) `t`'s run; the seconds it took."""
+        """Train `t` into its run folder, or reuse the finished run there (`train_row`).
+
+        Args:
+            t: the training.
+            progress: show training's progress bar.
+            attempt_of: the Dask task this is an attempt of (`train_row`); None here.
+
+        Returns:
+            The seconds it took.
+        """
         started = time.perf_counter()
         train_row(self.data, t.variant, t.run, t.epochs, t.seed, self.device, self.selection_rollouts,
                   self.eval_every, progress=progress, attempt_of=attempt_of)
@@ -91,7 +100,11 @@ class LocalEngine:
         self.workers = workers
 
     def run(self, study: Study, trainings: list[Training]) -> Iterator[tuple[Training, list[dict], dict]]:
-        """Each training with its rollouts (in `evaluate`'s order) and its timings, as it finishes."""
+        """Train and evaluate every training, in their order.
+
+        Yields:
+            (training, its rollouts in `evaluate`'s order, {"train_s", "eval_s"}) as each finishes.
+        """
         for t in trainings:
             t_train = study.train(t)
             started = time.perf_counter()
@@ -111,6 +124,15 @@ class DaskEngine:
         self.client = client
 
     def run(self, study: Study, trainings: list[Training]) -> Iterator[tuple[Training, list[dict], dict]]:
+        """Submit every training and its shards at once; the scheduler runs them as workers free up.
+
+        Yields:
+            As `LocalEngine.run`, in the order the trainings' last shards finish.
+
+        Raises:
+            ClusterError: a task lost every worker it ran on, or the workers' files are not to
+                be seen here. A task's own exception is raised as it is.
+        """
         from distributed import KilledWorker, as_completed
         from tqdm import tqdm
 
@@ -146,14 +168,34 @@ class DaskEngine:
 
 
 def train_task(study: Study, t: Training, attempt_of: str) -> float:
-    """A Dask task: train `t` single-threaded, no progress bar; the seconds it took."""
+    """A Dask task: `study.train(t)` single-threaded, without a progress bar.
+
+    Args:
+        study: what the trainings share (absolute paths).
+        t: the training (absolute run folder).
+        attempt_of: the task's key, written into the run's lock: a later attempt takes it over.
+
+    Returns:
+        The seconds it took.
+    """
     _single_threaded()
     return study.train(t, progress=False, attempt_of=attempt_of)
 
 
 def shard_task(study: Study, t: Training, task: str, seeds: list[int], _trained: float) -> float:
-    """A Dask task, after `t`'s training (`_trained`): the rollouts of `task`'s `seeds` not yet
-    in the cache, each written to its own file there; the seconds it took."""
+    """A Dask task: the rollouts of `task`'s `seeds` not yet in the cache, each written to its
+    own file there, as `evaluate` would.
+
+    Args:
+        study: what the trainings share (absolute paths).
+        t: the training whose checkpoint is rolled out.
+        task: the kitchen task.
+        seeds: evaluation seeds of `task`.
+        _trained: the result of `t`'s training task, which makes this task wait for it.
+
+    Returns:
+        The seconds it took.
+    """
     _single_threaded()
     started = time.perf_counter()
     jobs, _ = plan_rollouts(t.spec, [task], study.rollouts, cache=study.cache)
@@ -199,12 +241,21 @@ def _read_results(study: Study, t: Training) -> list[dict]:
 
 @contextmanager
 def open_engine(dask: str | None, workers: int) -> Iterator[LocalEngine | DaskEngine]:
-    """The engine of `mgu table --dask` (None: this machine's process pool of `workers`).
+    """The engine of `mgu table`, open while the block runs.
 
-    "local" starts a `LocalCluster` on 127.0.0.1, one single-threaded worker process per core,
-    its HTTP servers (the dashboard, where bokeh is installed) on 127.0.0.1 too;
-    `tcp://HOST:PORT` connects to a running scheduler (`ClusterError` if none answers within
-    CONNECT_TIMEOUT_S seconds).
+    Args:
+        dask: None for this machine's process pool; "local" starts a `LocalCluster` on
+            127.0.0.1, one single-threaded worker process per core (`local_workers`), its HTTP
+            servers (the dashboard, where bokeh is installed) on 127.0.0.1 too; tcp://HOST:PORT
+            connects to a running scheduler.
+        workers: rollout processes of the local engine.
+
+    Yields:
+        A `LocalEngine` or a `DaskEngine`.
+
+    Raises:
+        ClusterError: Dask is not installed, no scheduler answers within CONNECT_TIMEOUT_S
+            seconds, or a worker cannot import this project or runs other code.
     """
     if dask is None:
         yield LocalEngine(workers)
@@ -228,7 +279,11 @@ def local_workers() -> int:
 
 
 def connect(address: str):
-    """A `distributed.Client` of the scheduler at `address`, or a `ClusterError` in seconds."""
+    """A `distributed.Client` of the scheduler at `address` (tcp://HOST:PORT).
+
+    Raises:
+        ClusterError: no scheduler answers there within CONNECT_TIMEOUT_S seconds.
+    """
     distributed = _import_distributed()
     try:
         return distributed.Client(address, timeout=CONNECT_TIMEOUT_S)

@@ -117,11 +117,25 @@ def _pool_job(job: tuple[str, str, int, str, str]) -> dict:
 def plan_rollouts(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterable[str] = ("none",),
                   cache: Path = DEFAULT_CACHE, seed_range: str = "evaluation"
                   ) -> tuple[list[tuple[str, str, int, str, str]], dict[tuple[str, str, int], dict]]:
-    """The rollouts of agent `spec` on every (task, seed, condition), split into the jobs still to
-    run, `(spec, task, seed, condition, path)`, and the results found in the cache, keyed
-    `(condition, task, seed)`. An unreadable cache file is deleted and its rollout planned again.
+    """The rollouts of agent `spec` on every (task, seed, condition): those to run, those cached.
 
-    `seed_range` is "evaluation" (reported results) or "tuning" (choosing hyperparameters).
+    An unreadable cache file is deleted and its rollout planned again. `evaluate` runs the plan
+    in this machine's pool; `benchmarks.engine` runs it in Dask tasks.
+
+    Args:
+        spec: the agent (`benchmarks.agents.make_agent`).
+        tasks: task names.
+        rollouts: seeds per task, the first of the range.
+        conditions: observation conditions (`benchmarks.conditions`).
+        cache: the cache folder; results lie in `cache/<agent fingerprint>/<condition>/<task>/<seed>.json`.
+        seed_range: "evaluation" (reported results) or "tuning" (choosing hyperparameters).
+
+    Returns:
+        (jobs, cached): the jobs still to run, `(spec, task, seed, condition, path)`, and the
+        cached results keyed `(condition, task, seed)`.
+
+    Raises:
+        ValueError: an unknown seed range, task or condition.
     """
     from benchmarks.agents import agent_fingerprint
     from benchmarks.conditions import check_condition
