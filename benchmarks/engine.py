@@ -134,7 +134,8 @@ class DaskEngine:
                 be seen here. A task's own exception is raised as it is.
         """
         from distributed import KilledWorker, as_completed
-        from tqdm import tqdm
+
+        from kitchen_sim.progress import progress_bar
 
         study = dataclasses.replace(study, data=Path(study.data).absolute(), cache=Path(study.cache).absolute())
         tag = uuid.uuid4().hex[:8]  # one `mgu table`: its task keys differ from any other's
@@ -148,7 +149,7 @@ class DaskEngine:
                          for task, i, seeds in _shards(study)]
         owner = {f.key: t for t, fs in shards.items() for f in fs}
         left = {t: len(fs) for t, fs in shards.items()}
-        bar = tqdm(total=len(owner), desc=f"{len(trainings)} trainings on Dask", unit="shard")
+        bar = progress_bar(len(owner), f"{len(trainings)} trainings on Dask", unit="shard")
         try:
             for future in as_completed([f for fs in shards.values() for f in fs]):
                 future.result()  # a task's exception is raised here

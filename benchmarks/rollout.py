@@ -16,12 +16,12 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from benchmarks.agents import Agent, make_agent
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
 from kitchen_sim.env import EnvPool, KitchenEnv
+from kitchen_sim.progress import progress_bar
 
 DEFAULT_CACHE = Path("runs/rollout_cache")
 
@@ -176,8 +176,8 @@ def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterabl
     tasks, conditions = list(tasks), list(conditions)
     jobs, results = plan_rollouts(spec, tasks, rollouts, conditions, cache, seed_range)
     seed_list = seeds.seed_range(seed_range).seeds
-    bar = tqdm(total=len(jobs) + len(results), initial=len(results), desc=f"eval {spec}", unit="rollout",
-               disable=not progress)
+    bar = progress_bar(len(jobs) + len(results), f"eval {spec}", unit="rollout", initial=len(results),
+                       disable=not progress)
     if workers > 1 and len(jobs) > 1:
         with mp.get_context("spawn").Pool(workers, initializer=_worker_init) as pool:
             for res in pool.imap_unordered(_pool_job, jobs):

@@ -10,6 +10,7 @@ from pathlib import Path
 from benchmarks.paper import PAPER_TABLE1, ROW_LABELS, TASK_ORDER
 from benchmarks.stats import summarise, wilson
 from kitchen_sim.lock import folder_lock
+from kitchen_sim.progress import progress_bar
 
 
 def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int, device: str,
@@ -31,7 +32,7 @@ def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int
     eval_fn = make_eval_fn(selection_rollouts) if selection_rollouts > 0 else None
     with folder_lock(run, f"training {variant} into {run}", attempt_of):
         train(data, variant, run, epochs=epochs, seed=seed, device=device, eval_fn=eval_fn,
-              eval_every=eval_every, overrides=overrides, progress=progress)
+              eval_every=eval_every, overrides=overrides, progress=progress_bar if progress else False)
     return run
 
 

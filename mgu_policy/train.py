@@ -82,7 +82,7 @@ def train(
     eval_fn: EvalFn | None = None,
     eval_every: int = 25,
     overrides: dict[str, Any] | None = None,
-    progress: bool = True,
+    progress: bool | Callable[[int, str, str], Any] = True,
 ) -> dict[str, Any]:
     """Train one variant on a dataset, resuming from ``out_dir/training_state`` if present.
 
@@ -112,7 +112,8 @@ def train(
             every ``eval_every`` epochs and after the last, with the RNGs left untouched.
         eval_every: epochs between evaluations.
         overrides: config fields to change (e.g. ``{"lr": 1e-3}``).
-        progress: show a tqdm bar.
+        progress: show a tqdm bar; or a callable ``(total, desc, unit) -> tqdm`` that makes
+            the bar (the command line passes one that writes plain lines into a log).
 
     Returns:
         The summary (also written to ``summary.json``).
@@ -164,8 +165,11 @@ def train(
     save_config(config, out / "config.json")
     aug = AugmentParams.from_config(config)
 
-    bar = tqdm(total=(config.epochs - run["epoch"]) * steps_per_epoch, disable=not progress,
-               desc=f"train {variant}", unit="batch")
+    total = (config.epochs - run["epoch"]) * steps_per_epoch
+    if callable(progress):
+        bar = progress(total, f"train {variant}", "batch")
+    else:
+        bar = tqdm(total=total, disable=not progress, desc=f"train {variant}", unit="batch")
     for epoch in range(run["epoch"], config.epochs):
         started = time.perf_counter()
         policy.train()
@@ -202,7 +206,7 @@ def train(
         _update_best(out, run, record, policy, selecting_by_success=eval_fn is not None)
         run["epoch"] = epoch + 1
         _save_state(out, policy, optimizer, scheduler, generators, run)
-        bar.set_description(f"train {variant} epoch {epoch + 1}/{config.epochs}")
+        bar.set_description(f"train {variant} epoch {epoch + 1}/{config.epochs}", refresh=False)
     bar.close()
 
     summary = _summary(run, config, variant, seed, dev, eval_fn is not None, len(train_data))
