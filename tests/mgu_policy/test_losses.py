@@ -130,6 +130,15 @@ def test_every_reading_is_the_summed_kl_where_nothing_is_clipped(reading):
     torch.testing.assert_close(value, total)
 
 
+def _assert_is_the_plain_sum(reading: str, kl: float) -> None:
+    """Where the bound is idle, a reading's value and gradients are the summed KL's."""
+    value, gf, gv = _value_and_grads(reading, kl)
+    total, tf, tv = _summed_and_grads(kl)
+    torch.testing.assert_close(value, total)
+    torch.testing.assert_close(gf, tf)
+    torch.testing.assert_close(gv, tv)
+
+
 def test_summed_kl_is_the_sum_over_views_and_dimensions():
     total, gf, gv = _summed_and_grads(ABOVE)
     torch.testing.assert_close(total, torch.tensor(6 * 0.5 * ABOVE**2))
@@ -141,11 +150,7 @@ def test_literal_reading_is_min_with_zero_gradient_above_alpha():
     value, gf, gv = _value_and_grads("literal", ABOVE)
     assert float(value) == ALPHA
     assert torch.equal(gf, torch.zeros_like(gf)) and torch.equal(gv, torch.zeros_like(gv))
-    value, gf, gv = _value_and_grads("literal", BELOW)
-    total, tf, tv = _summed_and_grads(BELOW)
-    torch.testing.assert_close(value, total)
-    torch.testing.assert_close(gf, tf)
-    torch.testing.assert_close(gv, tv)
+    _assert_is_the_plain_sum("literal", BELOW)
 
 
 def test_keep_direction_scales_the_gradient_by_alpha_over_kl_above_alpha():
@@ -156,11 +161,7 @@ def test_keep_direction_scales_the_gradient_by_alpha_over_kl_above_alpha():
     torch.testing.assert_close(gf, ALPHA / total * tf)
     torch.testing.assert_close(gv, ALPHA / total * tv)
     assert float(gf.abs().min()) > 0
-    value, gf, gv = _value_and_grads("keep_direction", BELOW)
-    total, tf, tv = _summed_and_grads(BELOW)
-    torch.testing.assert_close(value, total)
-    torch.testing.assert_close(gf, tf)
-    torch.testing.assert_close(gv, tv)
+    _assert_is_the_plain_sum("keep_direction", BELOW)
 
 
 def test_keep_direction_at_zero_kl_is_zero_and_finite():
@@ -173,11 +174,7 @@ def test_free_bits_is_max_with_zero_gradient_below_alpha():
     value, gf, gv = _value_and_grads("free_bits", BELOW)
     assert float(value) == ALPHA
     assert torch.equal(gf, torch.zeros_like(gf)) and torch.equal(gv, torch.zeros_like(gv))
-    value, gf, gv = _value_and_grads("free_bits", ABOVE)
-    total, tf, tv = _summed_and_grads(ABOVE)
-    torch.testing.assert_close(value, total)
-    torch.testing.assert_close(gf, tf)
-    torch.testing.assert_close(gv, tv)
+    _assert_is_the_plain_sum("free_bits", ABOVE)
 
 
 def test_per_entry_clips_each_entry_at_an_even_share_of_alpha():
@@ -185,11 +182,7 @@ def test_per_entry_clips_each_entry_at_an_even_share_of_alpha():
     value, gf, gv = _value_and_grads("per_entry", ABOVE)  # every entry 0.32 > 1/6
     torch.testing.assert_close(value, torch.tensor(ALPHA))
     assert torch.equal(gf, torch.zeros_like(gf)) and torch.equal(gv, torch.zeros_like(gv))
-    value, gf, gv = _value_and_grads("per_entry", BELOW)  # every entry 0.02 < 1/6
-    total, tf, tv = _summed_and_grads(BELOW)
-    torch.testing.assert_close(value, total)
-    torch.testing.assert_close(gf, tf)
-    torch.testing.assert_close(gv, tv)
+    _assert_is_the_plain_sum("per_entry", BELOW)  # every entry 0.02 < 1/6
     # mixed: view 0 far (clipped entries), view 1 close; the sum is above alpha, yet the
     # close view still gets the gradient of its own entries, the far one none
     fm, fv, _, vv = _kl_inputs(0.0)
