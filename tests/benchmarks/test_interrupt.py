@@ -21,11 +21,18 @@ def _demos(out: Path, *extra: str) -> list[str]:
             "--val-per-task", "1", "--workers", "2", "--tasks", "ball_transport", "lid_transport", *extra]
 
 
+def _as_in_a_terminal() -> None:
+    """Ctrl-C's default action in the child: a shell without job control (CI, `cmd &`) starts
+    background commands with SIGINT ignored, and Python then never raises KeyboardInterrupt."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.slow
 def test_sigint_to_demos_with_two_workers_stops_within_10_s_and_a_rerun_completes(tmp_path):
     out = tmp_path / "data"
     env = dict(os.environ, LP_NUM_THREADS="1")
-    proc = subprocess.Popen(_demos(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
+    proc = subprocess.Popen(_demos(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True,
+                            preexec_fn=_as_in_a_terminal)
     deadline = time.monotonic() + 120
     while not list(out.glob("*/episode_*.hdf5")) and time.monotonic() < deadline:
         time.sleep(0.2)
