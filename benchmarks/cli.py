@@ -4,27 +4,38 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import shlex
 import sys
 import time
 import traceback
-from collections.abc import Callable
 from pathlib import Path
 
-from kitchen_sim import render  # chooses MUJOCO_GL before anything imports mujoco
+from kitchen_sim import render  # noqa: F401  (chooses MUJOCO_GL before anything imports mujoco)
 
 # isort: split
 
+from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
+    MAX_SEED,
+    MAX_WORKERS,
+    dask_arg,
+    device_arg,
+    file_arg,
+    folder_arg,
+    int_in,
+    noise_std,
+    nonneg_int,
+    positive_int,
+    seed_int,
+    workers_int,
+)
+from benchmarks.cli_errors import close_progress_bars, expected_errors, problem
 from benchmarks.conditions import condition_names
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
-from kitchen_sim.lock import LockedError, exclusive
+from kitchen_sim.lock import exclusive
 from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES
 
 VARIANTS = VARIANT_NAMES  # the Table I rows and the extra variants, from the one registry
-MAX_WORKERS = 64  # processes; more only queue up (each rollout worker holds a renderer and a policy)
-MAX_SEED = 2**31 - 1  # training seeds: numpy takes < 2**32, and seed + 1 seeds the augmentation
 
 
 NOT_OPTIONS = ("func", "command_line")  # on the parsed arguments: the subcommand, the invocation
@@ -73,82 +84,6 @@ def _check_overrides(variant: str, fields: dict) -> None:
         check_field_types(config_class(get_variant(variant).model), fields)
     except ValueError as err:
         raise ValueError(f'--set {err}; values are JSON: 20, 0.5, true, "text", [1, 2]') from err
-
-
-# ---------------------------------------------------------------------------- argument types
-def int_in(low: int, high: int | None = None) -> Callable[[str], int]:
-    """An argparse ``type=``: an integer in [low, high] (no upper bound when high is None)."""
-    rule = f"an integer >= {low}" if high is None else f"an integer from {low} to {high}"
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"must be {rule}, got {text!r}") from None
-        if value < low or (high is not None and value > high):
-            raise argparse.ArgumentTypeError(f"must be {rule}, got {value}")
-        return value
-
-    return parse
-
-
-positive_int, nonneg_int = int_in(1), int_in(0)
-workers_int, seed_int = int_in(1, MAX_WORKERS), int_in(0, MAX_SEED)
-
-
-def noise_std(text: str) -> float:
-    """An argparse ``type=``: a recovery-demo noise std in radians, 0 to MAX_NOISE_STD."""
-    from kitchen_sim.generate import MAX_NOISE_STD
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number of radians, got {text!r}") from None
-    if not 0.0 <= value <= MAX_NOISE_STD:  # also refuses nan
-        raise argparse.ArgumentTypeError(f"must be from 0 to {MAX_NOISE_STD} rad, got {text}")
-    return value
-
-
-def device_arg(text: str) -> str:
-    """An argparse ``type=``: "cpu", or a CUDA device that torch sees ("cuda", "cuda:N")."""
-    match = re.fullmatch(r"cpu|cuda(?::(\d+))?", text)
-    if match is None:
-        raise argparse.ArgumentTypeError(f"unknown device {text!r}; use cpu, cuda or cuda:N")
-    if text != "cpu":
-        import torch
-
-        if not torch.cuda.is_available():
-            raise argparse.ArgumentTypeError(f"{text} asked for, but torch {torch.__version__} sees no CUDA "
-                                             "device; use --device cpu")
-        count = torch.cuda.device_count()
-        if int(match.group(1) or 0) >= count:
-            raise argparse.ArgumentTypeError(f"{text} does not exist: torch sees {count} CUDA device(s); "
-                                             f"use cuda:0 .. cuda:{count - 1}, or --device cpu")
-    return text
-
-
-def dask_arg(text: str) -> str:
-    """An argparse ``type=``: "local" (a cluster on this machine) or a scheduler's tcp://HOST:PORT."""
-    if text != "local" and re.fullmatch(r"(tcp|tls)://[^\s/:]+:\d{1,5}", text) is None:
-        raise argparse.ArgumentTypeError(f"must be local or a scheduler address tcp://HOST:PORT "
-                                         f"(e.g. tcp://127.0.0.1:8786), got {text!r}")
-    return text
-
-
-def folder_arg(text: str) -> Path:
-    """An argparse ``type=``: a folder to write into; it may not exist yet, but it may not be a file."""
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise argparse.ArgumentTypeError(f"{path} is an existing file; give a folder (an existing or a new one)")
-    return path
-
-
-def file_arg(text: str) -> Path:
-    """An argparse ``type=``: a file to write; it may not be an existing folder."""
-    path = Path(text)
-    if path.is_dir():
-        raise argparse.ArgumentTypeError(f"{path} is a folder; give a file path (e.g. {path / 'results.json'})")
-    return path
 
 
 # ---------------------------------------------------------------------------- subcommands
@@ -459,57 +394,15 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:
         if args.debug:
             raise
-        _close_progress_bars()
-        if not isinstance(exc, _expected_errors()):
+        close_progress_bars()
+        if not isinstance(exc, expected_errors()):
             traceback.print_exc()
             print(f"mgu {args.command}: internal error ({type(exc).__name__}): a bug, not a problem with "
                   "the input; please report it with the traceback above (`mgu --debug ...` re-raises it)",
                   file=sys.stderr)
             return 1
-        print(f"mgu {args.command}: error: {_problem(exc)}", file=sys.stderr)
+        print(f"mgu {args.command}: error: {problem(exc)}", file=sys.stderr)
         return 2
-
-
-def _close_progress_bars() -> None:
-    """End the progress bars the failure left open, so that the message starts a line of its own."""
-    tqdm = getattr(sys.modules.get("tqdm"), "tqdm", None)
-    for bar in list(getattr(tqdm, "_instances", ())):
-        bar.close()
-
-
-def _expected_errors() -> tuple[type[BaseException], ...]:
-    """What bad input, files or the machine cause, as opposed to bugs (which keep their traceback).
-
-    A module's own errors are listed once it is imported: before that, nothing raised them.
-    """
-    kinds: list[type[BaseException]] = [ValueError, OSError, render.RenderBackendError, LockedError]
-    train = sys.modules.get("mgu_policy.train")
-    if train is not None:
-        kinds.append(train.TrainingDivergedError)
-    engine = sys.modules.get("benchmarks.engine")
-    if engine is not None:
-        kinds.append(engine.ClusterError)
-    return tuple(kinds)
-
-
-# a file system error's kind -> how to fix it (its message says what happened)
-_OS_FIXES = ((FileExistsError, "give a folder there, or a path that does not exist yet"),
-             (NotADirectoryError, "a part of the path is a file: give a path through folders"),
-             (IsADirectoryError, "that is a folder: give a file path"),
-             (PermissionError, "choose a place you may write to, or change its permissions"),
-             (FileNotFoundError, "check the path"))
-
-
-def _problem(exc: Exception) -> str:
-    """One line: what went wrong and what to do (the project's messages say both)."""
-    if isinstance(exc, OSError) and exc.errno is not None and exc.strerror:
-        where = " -> ".join(str(f) for f in (exc.filename, exc.filename2) if f is not None)
-        fix = next((fix for kind, fix in _OS_FIXES if isinstance(exc, kind)),
-                   "check the path, its permissions and the free disk space")
-        text = f"{where + ': ' if where else ''}{exc.strerror}; {fix}"
-    else:
-        text = str(exc) or type(exc).__name__
-    return " ".join(text.split())
 
 
 if __name__ == "__main__":

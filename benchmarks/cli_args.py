@@ -1,0 +1,86 @@
+"""Argument types of the `mgu` command: each checks one kind of value at parse time."""
+
+from __future__ import annotations
+
+import argparse
+import re
+from collections.abc import Callable
+from pathlib import Path
+
+MAX_WORKERS = 64  # processes; more only queue up (each rollout worker holds a renderer and a policy)
+MAX_SEED = 2**31 - 1  # training seeds: numpy takes < 2**32, and seed + 1 seeds the augmentation
+
+
+def int_in(low: int, high: int | None = None) -> Callable[[str], int]:
+    """An argparse ``type=``: an integer in [low, high] (no upper bound when high is None)."""
+    rule = f"an integer >= {low}" if high is None else f"an integer from {low} to {high}"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {rule}, got {text!r}") from None
+        if value < low or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"must be {rule}, got {value}")
+        return value
+
+    return parse
+
+
+positive_int, nonneg_int = int_in(1), int_in(0)
+workers_int, seed_int = int_in(1, MAX_WORKERS), int_in(0, MAX_SEED)
+
+
+def noise_std(text: str) -> float:
+    """An argparse ``type=``: a recovery-demo noise std in radians, 0 to MAX_NOISE_STD."""
+    from kitchen_sim.generate import MAX_NOISE_STD
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of radians, got {text!r}") from None
+    if not 0.0 <= value <= MAX_NOISE_STD:  # also refuses nan
+        raise argparse.ArgumentTypeError(f"must be from 0 to {MAX_NOISE_STD} rad, got {text}")
+    return value
+
+
+def device_arg(text: str) -> str:
+    """An argparse ``type=``: "cpu", or a CUDA device that torch sees ("cuda", "cuda:N")."""
+    match = re.fullmatch(r"cpu|cuda(?::(\d+))?", text)
+    if match is None:
+        raise argparse.ArgumentTypeError(f"unknown device {text!r}; use cpu, cuda or cuda:N")
+    if text != "cpu":
+        import torch
+
+        if not torch.cuda.is_available():
+            raise argparse.ArgumentTypeError(f"{text} asked for, but torch {torch.__version__} sees no CUDA "
+                                             "device; use --device cpu")
+        count = torch.cuda.device_count()
+        if int(match.group(1) or 0) >= count:
+            raise argparse.ArgumentTypeError(f"{text} does not exist: torch sees {count} CUDA device(s); "
+                                             f"use cuda:0 .. cuda:{count - 1}, or --device cpu")
+    return text
+
+
+def dask_arg(text: str) -> str:
+    """An argparse ``type=``: "local" (a cluster on this machine) or a scheduler's tcp://HOST:PORT."""
+    if text != "local" and re.fullmatch(r"(tcp|tls)://[^\s/:]+:\d{1,5}", text) is None:
+        raise argparse.ArgumentTypeError(f"must be local or a scheduler address tcp://HOST:PORT "
+                                         f"(e.g. tcp://127.0.0.1:8786), got {text!r}")
+    return text
+
+
+def folder_arg(text: str) -> Path:
+    """An argparse ``type=``: a folder to write into; it may not exist yet, but it may not be a file."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path} is an existing file; give a folder (an existing or a new one)")
+    return path
+
+
+def file_arg(text: str) -> Path:
+    """An argparse ``type=``: a file to write; it may not be an existing folder."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{path} is a folder; give a file path (e.g. {path / 'results.json'})")
+    return path
