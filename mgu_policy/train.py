@@ -63,7 +63,8 @@ def resolve_device(device: str | torch.device) -> torch.device:
 
 def make_optimizer(policy: Policy, config: Any) -> torch.optim.Optimizer:
     """AdamW with the config's lr and weight decay; the fused kernel (one pass over all
-    parameters, several times faster than a Python loop over them on CPU) where torch has it."""
+    parameters instead of a Python loop over them; most of ACT's 1.22x in
+    benchmarks/results/train_speed.md) where torch has it."""
     params = list(policy.parameters())
     try:
         return torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay, fused=True)
