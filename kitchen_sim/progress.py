@@ -31,5 +31,7 @@ def progress_bar(total: int, desc: str, unit: str = "it", disable: bool = False,
     stream = sys.stderr
     if disable or stream.isatty():
         return tqdm(total=total, desc=desc, unit=unit, disable=disable, file=stream, **kwargs)
+    # maxinterval=inf: else tqdm's monitor thread, seeing no line for 10 s (one slow training
+    # epoch), sets miniters to 1 and every update after that becomes a line of the log.
     return tqdm(total=total, desc=desc, unit=unit, file=_Lines(stream), mininterval=0,
-                miniters=max(1, total // LOG_STEPS), ascii=True, **kwargs)
+                maxinterval=float("inf"), miniters=max(1, total // LOG_STEPS), ascii=True, **kwargs)

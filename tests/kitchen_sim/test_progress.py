@@ -27,3 +27,24 @@ def test_a_disabled_bar_writes_nothing(monkeypatch):
     bar.update(10)
     bar.close()
     assert log.getvalue() == ""
+
+
+def test_a_slow_bar_keeps_its_five_percent_lines(monkeypatch):
+    """tqdm's monitor thread, seeing no line for `maxinterval` s, drops miniters to 1, after
+    which every update is a line; a log's bar must not let it (a training epoch takes > 10 s)."""
+    import time
+
+    from tqdm import tqdm
+    from tqdm._monitor import TMonitor
+
+    monkeypatch.setattr("sys.stderr", io.StringIO())
+    bar = progress_bar(1000, "train", unit="batch")
+    bar.update()
+    bar.last_print_t -= 3600  # an hour without a line
+    monitor = TMonitor(tqdm, 0.01)  # checks every 10 ms
+    try:
+        time.sleep(0.2)
+    finally:
+        monitor.exit()
+    assert bar.miniters == 50
+    bar.close()
