@@ -33,7 +33,7 @@ from benchmarks.conditions import condition_names
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
 from kitchen_sim.lock import exclusive
-from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES
+from mgu_policy.rows import KEEP_RULES, TABLE_ROWS, VARIANT_NAMES
 
 VARIANTS = VARIANT_NAMES  # the Table I rows and the extra variants, from the one registry
 
@@ -130,7 +130,7 @@ def cmd_train(args) -> int:
     if done is None or (args.epochs is not None and done.get("epochs") != args.epochs):
         _write_config(Path(args.out) / "train_command.json", args)  # a reused run keeps its record
     run = train_row(args.data, args.variant, Path(args.out), args.epochs, args.seed, args.device,
-                    args.selection_rollouts, args.eval_every, overrides=overrides)
+                    args.selection_rollouts, args.eval_every, overrides=overrides, keep=args.keep)
     print((run / "summary.json").read_text())
     return 0
 
@@ -283,6 +283,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--selection-rollouts", type=nonneg_int, default=2,
                    help="closed-loop rollouts per task (selection seeds) to pick the best checkpoint; 0 = by val loss")
     s.add_argument("--eval-every", type=positive_int, default=25, help="epochs between closed-loop checks")
+    s.add_argument("--keep", choices=KEEP_RULES, default="best",
+                   help="the checkpoint evaluated later (RUN/best): best = selected by success on the "
+                        "selection rollouts (by val loss with --selection-rollouts 0; default), final = "
+                        "the last epoch's weights (selection rollouts then only record the curve)")
     s.add_argument("--set", action="append", metavar="FIELD=VALUE",
                    help="change a config field, e.g. --set chunk_size=20 (repeatable; JSON values)")
     s.set_defaults(func=cmd_train)
@@ -320,6 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     # upper bound: see kitchen_sim.seeds
     s.add_argument("--selection-rollouts", type=nonneg_int, default=2, help="as in `mgu train` (default 2)")
     s.add_argument("--eval-every", type=positive_int, default=25, help="as in `mgu train` (default 25)")
+    s.add_argument("--keep", choices=KEEP_RULES, default="best", help="as in `mgu train` (default best)")
     s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
     s.add_argument("--device", type=device_arg, default="cpu", help="cpu (default), cuda or cuda:N")
     s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))

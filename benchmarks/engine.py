@@ -74,6 +74,7 @@ class Study:
     rollouts: int
     cache: Path
     tasks: tuple[str, ...] = C.TASK_NAMES
+    keep: str = "best"  # the checkpoint evaluated: "best" (selected) or "final" (`train_row`)
 
     def train(self, t: Training, progress: bool = True, attempt_of: str | None = None) -> float:
         """Train `t` into its run folder, or reuse the finished run there (`train_row`).
@@ -88,7 +89,7 @@ class Study:
         """
         started = time.perf_counter()
         train_row(self.data, t.variant, t.run, t.epochs, t.seed, self.device, self.selection_rollouts,
-                  self.eval_every, progress=progress, attempt_of=attempt_of)
+                  self.eval_every, progress=progress, attempt_of=attempt_of, keep=self.keep)
         return time.perf_counter() - started
 
 

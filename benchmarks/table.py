@@ -15,8 +15,10 @@ from kitchen_sim.progress import progress_bar
 
 def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int, device: str,
               selection_rollouts: int, eval_every: int, overrides: dict | None = None, progress: bool = True,
-              attempt_of: str | None = None) -> Path:
+              attempt_of: str | None = None, keep: str = "best") -> Path:
     """Train one variant into `run` unless a finished run is there (resumes an unfinished one).
+
+    `keep` is `mgu_policy.train.train`'s: "best" (selected) or "final" (the last epoch's weights).
 
     `attempt_of` names the piece of work this training is an attempt of (a Dask task's key): a
     lock on `run` left by an earlier attempt is taken over, on any host (`kitchen_sim.lock`).
@@ -26,13 +28,14 @@ def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int
 
     done = finished_run(run)
     if done is not None:
-        _check_same_run(run, done, data, variant, epochs, overrides or {})
+        _check_same_run(run, done, data, variant, epochs, overrides or {}, keep)
         if epochs is None or done.get("epochs") == epochs:
             return run
     eval_fn = make_eval_fn(selection_rollouts) if selection_rollouts > 0 else None
     with folder_lock(run, f"training {variant} into {run}", attempt_of):
         train(data, variant, run, epochs=epochs, seed=seed, device=device, eval_fn=eval_fn,
-              eval_every=eval_every, overrides=overrides, progress=progress_bar if progress else False)
+              eval_every=eval_every, overrides=overrides, progress=progress_bar if progress else False,
+              keep=keep)
     return run
 
 
@@ -44,7 +47,7 @@ def finished_run(run: Path) -> dict | None:
 
 
 def _check_same_run(run: Path, done: dict, data: Path, variant: str, epochs: int | None,
-                    overrides: dict) -> None:
+                    overrides: dict, keep: str = "best") -> None:
     """A finished run in `run` is only reused if it is the variant asked for, with the whole
     config that would be trained now (epochs may grow: training resumes) and the same dataset."""
     from mgu_policy.config import config_from_dict, config_to_dict
@@ -64,6 +67,9 @@ def _check_same_run(run: Path, done: dict, data: Path, variant: str, epochs: int
             pass  # compared as recorded: any difference is reported below
         differ += [f"{k}={saved.get(k)!r} (asked {wanted.get(k)!r})" for k in sorted(set(saved) | set(wanted))
                    if k != "epochs" and saved.get(k) != wanted.get(k)]
+    kept = "final" if done.get("selected_by") == "final" else "best"
+    if kept != keep:
+        differ.append(f"checkpoint kept by {kept!r} (asked {keep!r})")
     fingerprint = dataset_fingerprint(data)
     if done.get("dataset_fingerprint") != fingerprint:
         differ.append(f"dataset {done.get('dataset_fingerprint') or 'unrecorded'} "

@@ -27,7 +27,8 @@ def run_table(args, command: str) -> int:
 
 def _run_table(args, command: str, engine) -> int:
     started = time.perf_counter()
-    study = Study(args.data, args.device, args.selection_rollouts, args.eval_every, args.rollouts, args.cache)
+    study = Study(args.data, args.device, args.selection_rollouts, args.eval_every, args.rollouts, args.cache,
+                  keep=args.keep)
     variants = list(dict.fromkeys(args.variants))  # a row named twice is one row
     trainings = [Training(variant, seed, run_dir(args.runs, variant, seed), _epochs(args, variant))
                  for variant in variants for seed in range(args.train_seeds)]

@@ -49,3 +49,8 @@ def get_variant(name: str) -> Variant:
     if name not in VARIANTS:
         raise ValueError(f"unknown variant {name!r}; valid variants: {', '.join(VARIANT_NAMES)}")
     return VARIANTS[name]
+
+
+# Which checkpoint of a run is the one evaluated (`mgu train --keep`): "best" = selected (by
+# success on the selection rollouts, else by val loss), "final" = the last epoch's weights.
+KEEP_RULES = ("best", "final")

@@ -32,6 +32,7 @@ from mgu_policy.data import (
 )
 from mgu_policy.diagnostics import SamplePool, joint_rmse, term_grad_norms
 from mgu_policy.policy import Policy
+from mgu_policy.rows import KEEP_RULES
 from mgu_policy.schedule import make_scheduler
 from mgu_policy.variants import build_policy, make_config
 
@@ -84,11 +85,14 @@ def train(
     eval_every: int = 25,
     overrides: dict[str, Any] | None = None,
     progress: bool | Callable[[int, str, str], Any] = True,
+    keep: str = "best",
 ) -> dict[str, Any]:
     """Train one variant on a dataset, resuming from ``out_dir/training_state`` if present.
 
-    Writes into ``out_dir``: ``config.json``; ``last/`` and ``best/`` checkpoints (selected by
-    ``eval_fn`` success with ties broken by val loss when given, else by val loss);
+    Writes into ``out_dir``: ``config.json``; ``last/`` and ``best/`` checkpoints (``best`` is
+    the one evaluated later: with ``keep="best"`` selected by ``eval_fn`` success with ties
+    broken by val loss when given, else by val loss; with ``keep="final"`` the last epoch's
+    weights, written when training ends, ``eval_fn`` then only recording the success curve);
     ``metrics.jsonl`` (one line per epoch); ``summary.json``; ``training_state/``.
 
     A line of ``metrics.jsonl`` holds ``epoch``, ``lr`` (of the epoch's last step), the mean
@@ -115,6 +119,7 @@ def train(
         overrides: config fields to change (e.g. ``{"lr": 1e-3}``).
         progress: show a tqdm bar; or a callable ``(total, desc, unit) -> tqdm`` that makes
             the bar (the command line passes one that writes plain lines into a log).
+        keep: which checkpoint becomes ``best``: "best" (selected, see above) or "final".
 
     Returns:
         The summary (also written to ``summary.json``).
@@ -127,6 +132,8 @@ def train(
     """
     if eval_every < 1:
         raise ValueError(f"eval_every must be >= 1 (epochs between closed-loop checks), got {eval_every}")
+    if keep not in KEEP_RULES:
+        raise ValueError(f"keep must be one of {KEEP_RULES}, got {keep!r}")
     dev = resolve_device(device)
     out = Path(out_dir)
     fields = dict(overrides or {})
@@ -204,13 +211,17 @@ def train(
             record["success_rate"] = _evaluate(eval_fn, policy)
         _append_jsonl(out / "metrics.jsonl", record)
         checkpoint.save(policy, out / "last")
-        _update_best(out, run, record, policy, selecting_by_success=eval_fn is not None)
+        _update_best(out, run, record, policy, selecting=None if keep == "final" else
+                     ("success" if eval_fn is not None else "val_loss"))
         run["epoch"] = epoch + 1
         _save_state(out, policy, optimizer, scheduler, generators, run)
         bar.set_description(f"train {variant} epoch {epoch + 1}/{config.epochs}", refresh=False)
     bar.close()
+    if keep == "final":
+        checkpoint.save(policy, out / "best")
 
-    summary = _summary(run, config, variant, seed, dev, eval_fn is not None, len(train_data))
+    selected_by = "final" if keep == "final" else ("success_rate" if eval_fn is not None else "val_loss")
+    summary = _summary(run, config, variant, seed, dev, selected_by, len(train_data))
     _write_json(out / "summary.json", summary)
     return summary
 
@@ -245,12 +256,13 @@ def _evaluate(eval_fn: EvalFn, policy: Policy) -> float:
     return rate
 
 
-def _update_best(out: Path, run: dict, record: dict, policy: Policy,
-                 selecting_by_success: bool) -> None:
+def _update_best(out: Path, run: dict, record: dict, policy: Policy, selecting: str | None) -> None:
+    """Track the best epoch by val loss and by success; save it as ``best`` when ``selecting``
+    by that ("val_loss" or "success"; None: the final checkpoint is kept instead)."""
     val = record.get("val_loss", record["train_loss"])
     if run["best_val"] is None or val < run["best_val"]["loss"]:
         run["best_val"] = {"epoch": record["epoch"], "loss": val}
-        if not selecting_by_success:
+        if selecting == "val_loss":
             checkpoint.save(policy, out / "best")
     if "success_rate" in record:
         key = (record["success_rate"], -val)
@@ -258,11 +270,12 @@ def _update_best(out: Path, run: dict, record: dict, policy: Policy,
         if best is None or key > (best["success_rate"], -best["val_loss"]):
             run["best_success"] = {"epoch": record["epoch"],
                                    "success_rate": record["success_rate"], "val_loss": val}
-            checkpoint.save(policy, out / "best")
+            if selecting == "success":
+                checkpoint.save(policy, out / "best")
 
 
 def _summary(run: dict, config: Any, variant: str, seed: int, device: torch.device,
-             by_success: bool, num_train: int) -> dict[str, Any]:
+             selected_by: str, num_train: int) -> dict[str, Any]:
     epochs_done = run["epoch"]
     best_val, best_success = run["best_val"] or {}, run["best_success"] or {}
     return {
@@ -272,7 +285,7 @@ def _summary(run: dict, config: Any, variant: str, seed: int, device: torch.devi
         "epochs": epochs_done,
         "seed": seed,
         "device": str(device),
-        "selected_by": "success_rate" if by_success else "val_loss",
+        "selected_by": selected_by,
         "best_val_epoch": best_val.get("epoch"),
         "best_val_loss": best_val.get("loss"),
         "best_success_epoch": best_success.get("epoch"),

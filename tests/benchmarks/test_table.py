@@ -11,7 +11,7 @@ def _args(tmp_path, data):
     return argparse.Namespace(
         data=data, out=tmp_path / "results" / "table1", runs=tmp_path / "runs", variants=["mgu_only"],
         rollouts=1, train_seeds=1, epochs=1, act_epochs=None, selection_rollouts=0, eval_every=1,
-        workers=1, device="cpu", cache=tmp_path / "cache", dask=None)
+        workers=1, device="cpu", cache=tmp_path / "cache", dask=None, keep="best")
 
 
 def test_table_rerun_redoes_no_training_and_no_rollout(tmp_path, small_dataset, monkeypatch):
@@ -56,3 +56,5 @@ def test_a_finished_run_is_refused_for_other_data_or_another_config(tmp_path, sm
         train_row(small_dataset, "mgu_only", run, 1, 0, "cpu", 0, 1, overrides={"latent_dim": 8})
     with pytest.raises(ValueError, match="variant='mgu_only' \\(asked 'proposed'\\)"):
         train_row(small_dataset, "proposed", run, 1, 0, "cpu", 0, 1)
+    with pytest.raises(ValueError, match="checkpoint kept by 'best' \\(asked 'final'\\)"):
+        train_row(small_dataset, "mgu_only", run, 1, 0, "cpu", 0, 1, keep="final")

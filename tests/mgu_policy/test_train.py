@@ -127,6 +127,19 @@ def test_eval_success_selects_best_with_ties_broken_by_val_loss(tiny_dataset, tm
         assert torch.equal(value, plain[name]), name
 
 
+def test_keep_final_evaluates_the_last_epoch_while_success_is_only_recorded(tiny_dataset, tmp_path):
+    rates = iter([0.9, 0.1, 0.2])  # epoch 1 would be selected by success
+    summary = _train(tiny_dataset, tmp_path / "run", epochs=3, eval_fn=lambda p: next(rates),
+                     eval_every=1, keep="final")
+    run = tmp_path / "run"
+    assert summary["selected_by"] == "final"
+    assert summary["best_success_epoch"] == 1  # recorded, not used
+    last, best = _params(run / "last"), _params(run / "best")
+    assert all(torch.equal(value, best[name]) for name, value in last.items())
+    with pytest.raises(ValueError, match="keep must be one of"):
+        _train(tiny_dataset, tmp_path / "other", epochs=1, keep="latest")
+
+
 def test_data_that_does_not_fit_the_config_is_refused(tiny_dataset, tmp_path):
     shapes = {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
     with pytest.raises(ValueError, match="dataset does not match the model config.*image_shapes"):
