@@ -1,6 +1,7 @@
 """`mgu report`: the training curves of one run from its metrics.jsonl (losses, lr, the KL
-before its bound, the gradient each loss term puts on the encoders, view variances, per-joint
-validation RMSE) as one figure, and its last epoch as a table."""
+before its bound, the gradient each loss term puts on the encoders, view variances, the gap
+between view and fused latents, per-joint validation RMSE) as one figure, and its last epoch
+as a table."""
 
 from __future__ import annotations
 
@@ -16,11 +17,13 @@ PANELS = (
     ("steps with summed KL < alpha", ("fraction", False, ("kl_below_alpha_fraction",), None)),
     ("gradient norm on the encoders", ("L2 norm", True, (), "grad_norm_encoder_")),
     ("view variance", ("median", True, ("view_var_median",), None)),
+    ("view latent mean - fused mean", ("median distance", True,
+                                        ("view_gap_median", "view_gap_relative_median"), None)),
     ("validation RMSE per joint", ("rad (gripper: m)", True, (), "val_rmse_")),
     ("closed-loop success", ("rate", False, ("success_rate",), None)),
 )
 TABLE_KEYS = ("lr", "train_loss", "val_loss", "kl_raw_median", "kl_raw_p10",
-              "kl_below_alpha_fraction", "view_var_median")
+              "kl_below_alpha_fraction", "view_var_median", "view_gap_median", "view_gap_relative_median")
 TABLE_PREFIXES = ("grad_norm_encoder_", "val_rmse_")
 
 
@@ -61,7 +64,7 @@ def plot_metrics(records: list[dict], path: Path, title: str, alpha: float | Non
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 4, figsize=(18, 7.5))
+    fig, axes = plt.subplots(3, 3, figsize=(15, 11))
     for ax, (name, (ylabel, log, keys, prefix)) in zip(axes.flat, PANELS, strict=True):
         ax.set_title(name)
         ax.set_xlabel("epoch")

@@ -14,6 +14,8 @@ EPOCH_STATISTICS: dict[str, dict[str, Callable[[np.ndarray], float]]] = {
     "kl_raw": {"kl_raw_median": np.median, "kl_raw_p10": lambda x: np.quantile(x, 0.1)},
     "kl_below_alpha": {"kl_below_alpha_fraction": np.mean},
     "view_var": {"view_var_median": np.median},
+    "view_gap": {"view_gap_median": np.median},
+    "view_gap_relative": {"view_gap_relative_median": np.median},
 }
 
 

@@ -165,8 +165,10 @@ class MGUPolicy(Policy):
         """:meth:`forward`, with the weighted loss terms (``action``, ``future``, ``kl`` when
         ``use_kl``, ``recon`` when ``recon``) and, over the real steps, the samples
         ``kl_raw`` (the summed KL before the bound, ``(N,)``), ``kl_below_alpha`` (1.0
-        where it is below ``kl_clip``), ``view_var`` (every view variance, ``(N * V * D,)``)
-        and ``action_sq_err`` (``(N, A)``, normalised units)."""
+        where it is below ``kl_clip``), ``view_var`` (every view variance, ``(N * V * D,)``),
+        ``view_gap`` (the mean over views of the distance between a view's latent mean and the
+        fused mean, ``(N,)``), ``view_gap_relative`` (that over the mean norm of the view
+        means) and ``action_sq_err`` (``(N, A)``, normalised units)."""
         c = self.config
         action, mask = batch["action"], batch["mask"]
         b, t_len = mask.shape
@@ -199,9 +201,13 @@ class MGUPolicy(Policy):
             parts["kl"] = c.lambda3 * terms["kl"]
         terms.setdefault("kl", masked_mean(kl.detach(), mask))
         kl_summed = summed_kl(entries.detach(), per_dim)[mask]  # (N,)
+        view_means, fused_mean = seq.view_means.detach()[mask], seq.fused_mean.detach()[mask]
+        gap = (view_means - fused_mean.unsqueeze(1)).norm(dim=-1).mean(dim=1)  # (N,)
         samples = {"kl_raw": kl_summed,
                    "kl_below_alpha": (kl_summed < c.kl_clip).to(kl_summed.dtype),
                    "view_var": seq.view_vars.detach()[mask].flatten(),
+                   "view_gap": gap,
+                   "view_gap_relative": gap / view_means.norm(dim=-1).mean(dim=1).clamp_min(1e-8),
                    "action_sq_err": (pred_now.detach() - action)[mask].square()}
         if self.decoders is not None:
             every = c.recon_every

@@ -229,8 +229,9 @@ def train(
 @torch.no_grad()
 def validate(policy: Policy, data: EpisodeData, batch_size: int, device: torch.device,
              action_names: Sequence[str] = ()) -> dict[str, float]:
-    """Mean loss terms over a split in eval mode (latent means, no augmentation), and
-    ``rmse_<action name>`` per joint in physical units where the model gives its errors."""
+    """Mean loss terms over a split in eval mode (latent means, no augmentation),
+    ``rmse_<action name>`` per joint in physical units where the model gives its errors, and
+    the model's sample statistics (:data:`mgu_policy.diagnostics.EPOCH_STATISTICS`)."""
     if len(data) == 0:
         return {}
     policy.eval()
@@ -245,7 +246,7 @@ def validate(policy: Policy, data: EpisodeData, batch_size: int, device: torch.d
     sq_err = pool.pooled("action_sq_err")
     if sq_err is not None and len(sq_err):
         sums.update(joint_rmse(sq_err, policy.action_std.tolist(), action_names))
-    return dict(sums)
+    return {**sums, **pool.statistics()}
 
 
 def _evaluate(eval_fn: EvalFn, policy: Policy) -> float:

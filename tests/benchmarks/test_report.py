@@ -53,3 +53,17 @@ def test_a_folder_without_metrics_is_one_error_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "no metrics.jsonl in" in err and "mgu train --out RUN" in err
     assert not (tmp_path / "nothing").exists()
+
+
+def test_checkpoint_diagnostics_repeat_the_last_epochs_validation(tiny_run, tmp_path):
+    from benchmarks.checkpoint_diagnostics import main as diagnostics_main
+
+    out = tmp_path / "diag.json"
+    diagnostics_main([str(tiny_run), "--data", str(tiny_run.parent / "data"), "--which", "last",
+                      "--out", str(out)])
+    values = json.loads(out.read_text())
+    last = read_metrics(tiny_run)[-1]
+    for key in ("loss", "action", "view_gap_median", "view_gap_relative_median", "rmse_waist"):
+        assert values[key] == pytest.approx(last[f"val_{key}"], rel=1e-5), key
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        diagnostics_main([str(tmp_path), "--data", str(tiny_run.parent / "data"), "--out", str(out)])

@@ -174,7 +174,8 @@ def test_training_never_imports_the_simulator():
 
 # --- the diagnostics of metrics.jsonl --------------------------------------------------------
 
-KL_DIAGNOSTICS = ("kl_raw_median", "kl_raw_p10", "kl_below_alpha_fraction", "view_var_median")
+KL_DIAGNOSTICS = ("kl_raw_median", "kl_raw_p10", "kl_below_alpha_fraction", "view_var_median",
+                  "view_gap_median", "view_gap_relative_median")
 RMSE_KEYS = tuple(f"val_rmse_{name}" for name in ACTION_NAMES)
 
 
@@ -193,6 +194,7 @@ def test_every_epoch_records_the_mgu_diagnostics_and_they_are_finite(tiny_datase
         assert 0.0 <= r["kl_below_alpha_fraction"] <= 1.0
         assert 0.0 <= r["kl_raw_p10"] <= r["kl_raw_median"]
         assert r["view_var_median"] > 0 and min(r[k] for k in grads) > 0
+        assert r["view_gap_median"] > 0 and r["val_view_gap_median"] > 0  # views differ, a little
     # the RMSE is in physical units: squared and divided by the std it is the normalised MSE,
     # whose mean over joints is val_action (every tiny episode has all its steps)
     std = checkpoint.load(tmp_path / "run" / "last").action_std.tolist()
