@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# The recipe study (issue #13), in resumable cells: each cell trains one run with `mgu train`
+# (resumes its training_state), keeps its final checkpoint, scores it on the tuning seeds
+# (`mgu eval --seed-range tuning`, never the evaluation seeds) and copies its small results
+# (summary, metrics, tuning score, commands) to results/recipe/<cell>/, to be committed.
+# A finished cell is skipped; rerun the script to resume. The decision rule is written in
+# results/recipe.md before the runs. Usage:
+#   scripts/recipe_study.sh [CELL ...]      # default: every cell below, in order
+# Needs data/noisy (`mgu demos --noise 0.02 --out data/noisy`); data/kitchen for *_clean cells.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+mgu=.venv/bin/mgu
+# One thread per training: with two, any other busy process on a 2-core machine stalls torch's
+# parallel regions (measured: 1 s per batch became 10 s while pip ran); one also matches the
+# Dask workers' single thread.
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
+EPOCHS=${EPOCHS:-150}
+ROLLOUTS=${ROLLOUTS:-10}  # tuning rollouts per task
+ROOT=${ROOT:-runs/recipe}
+RESULTS=${RESULTS:-results/recipe}
+# The recipe every cell shares: warm-up + cosine decay to 1 % of lr, the final checkpoint
+# evaluated (selection rollouts only record the success curve).
+COMMON=(--epochs "$EPOCHS" --keep final --selection-rollouts 2 --eval-every 25
+        --set lr_schedule=cosine --set warmup_steps=50)
+declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
+  [proposed_keepdir]="data/noisy|proposed|--set kl_reading=keep_direction"
+  [mgu_only]="data/noisy|mgu_only|"
+  [proposed_literal]="data/noisy|proposed|--set kl_reading=literal"
+  [proposed_perentry]="data/noisy|proposed|--set kl_reading=per_entry"
+  [proposed_freebits]="data/noisy|proposed|--set kl_reading=free_bits"
+  [proposed_bounded]="data/noisy|proposed|--set kl_reading=literal --set min_variance=0.01 --set latent_mean_bound=3"
+  [proposed_keepdir_clean]="data/kitchen|proposed|--set kl_reading=keep_direction"
+  [act]="data/noisy|act|"
+)
+ORDER=(proposed_keepdir mgu_only proposed_literal proposed_perentry proposed_freebits proposed_bounded
+       proposed_keepdir_clean act)
+for cell in "${@:-${ORDER[@]}}"; do
+  spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
+  IFS='|' read -r data variant extra <<<"$spec"
+  run=$ROOT/$cell
+  if [ -f "$RESULTS/$cell/tuning.json" ]; then echo "cell $cell: done (in $RESULTS/$cell)"; continue; fi
+  echo "cell $cell: training $variant on $data ($(date -u +%H:%M))"
+  # shellcheck disable=SC2086  # the extra arguments are separate words on purpose
+  $mgu train --data "$data" --variant "$variant" --out "$run" "${COMMON[@]}" $extra
+  echo "cell $cell: scoring on the tuning seeds ($(date -u +%H:%M))"
+  $mgu eval --checkpoint "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
+  .venv/bin/python -m benchmarks.checkpoint_diagnostics "$run" --data "$data" --out "$run/val_diagnostics.json" \
+      > /dev/null
+  mkdir -p "$RESULTS/$cell.tmp"
+  cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,tuning.json,tuning_config.json} \
+     "$run/val_diagnostics.json" "$RESULTS/$cell.tmp/"
+  rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
+  echo "cell $cell: finished ($(date -u +%H:%M))"
+done
