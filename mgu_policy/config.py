@@ -18,6 +18,7 @@ MissingView = Literal["blank", "renormalise"]
 KLReduction = Literal["sum", "mean"]
 KLReading = Literal["literal", "keep_direction", "per_entry", "free_bits"]
 LRSchedule = Literal["constant", "cosine"]
+ActionNormalisation = Literal["global", "within_task", "raw"]
 
 
 @dataclass
@@ -90,6 +91,10 @@ class MGUConfig:
       ``lr`` at the end of the warm-up to ``lr * lr_final_fraction`` (0.01) at the run's last
       step (epochs x batches per epoch). Raising ``epochs`` on resume re-times the cosine from
       that point on.
+    - Action targets (``action_normalisation``, :func:`mgu_policy.data.action_stats`):
+      ``global`` z-scores each joint over every training step of every task (the default);
+      ``within_task`` divides by the pooled within-task std instead (the waist's global std is
+      mostly the difference between tasks); ``raw`` keeps radians (metres for the gripper).
     - Augmentation (training batches only): symmetric crop of 0..``crop_max_px`` (3) px from
       each side (drawn per sequence and view, same for every frame) then bilinearly resized
       back; brightness factor uniform in ``brightness_range`` (0.8, 1.2) per sequence and view
@@ -139,6 +144,7 @@ class MGUConfig:
     lr_schedule: LRSchedule = "constant"
     warmup_steps: int = 0
     lr_final_fraction: float = 0.01
+    action_normalisation: ActionNormalisation = "global"
     batch_size: int = 20
     epochs: int = 300
     weight_decay: float = 0.01
@@ -186,6 +192,7 @@ class MGUConfig:
         _check(self.kl_reading in get_args(KLReading),
                f"kl_reading must be one of {get_args(KLReading)}, got {self.kl_reading!r}")
         check_lr_schedule(self)
+        check_action_normalisation(self)
         _check(not (self.missing_view == "renormalise" and self.fusion == "concat"),
                "missing_view='renormalise' needs a gate (fusion 'mgu' or 'uniform'), got 'concat'")
         _check(len(self.encoder_channels) == 3 and min(self.encoder_channels) >= 1,
@@ -226,6 +233,17 @@ def check_lr_schedule(config: Any) -> None:
     _check(config.warmup_steps >= 0, f"warmup_steps must be >= 0, got {config.warmup_steps}")
     _check(0.0 <= config.lr_final_fraction <= 1.0,
            f"lr_final_fraction must be in [0, 1], got {config.lr_final_fraction}")
+
+
+def check_action_normalisation(config: Any) -> None:
+    """``action_normalisation``, shared by every config (see :func:`mgu_policy.data.action_stats`).
+
+    Raises:
+        ValueError: stating the values allowed and the value received.
+    """
+    _check(config.action_normalisation in get_args(ActionNormalisation),
+           f"action_normalisation must be one of {get_args(ActionNormalisation)}, "
+           f"got {config.action_normalisation!r}")
 
 
 def config_to_dict(config: Any) -> dict[str, Any]:

@@ -197,12 +197,29 @@ def load_split(data_dir: str | os.PathLike, split: str, *, verify: bool = True) 
     return data
 
 
-def action_stats(data: EpisodeData) -> tuple[torch.Tensor, torch.Tensor]:
-    """Per-dimension mean and std ``(A,)`` of the real steps (std floored at 1e-4)."""
+def action_stats(data: EpisodeData, mode: str = "global") -> tuple[torch.Tensor, torch.Tensor]:
+    """The normaliser ``(mean, std)``, each ``(A,)``, of the real steps (std floored at 1e-4).
+
+    ``mode`` (a config's ``action_normalisation``): ``global``: the mean and std of every step;
+    ``within_task``: the same mean, and the pooled within-task std (the root of the step-weighted
+    mean of each task's variance about its own mean); ``raw``: mean 0, std 1 (physical units).
+
+    Raises:
+        ValueError: no real steps, or an unknown ``mode``.
+    """
     if not bool(data.mask.any()):
         raise ValueError("cannot compute action statistics: the training split has no steps")
     actions = data.action[data.mask]  # (steps, A)
-    return actions.mean(dim=0), actions.std(dim=0, correction=0).clamp_min(MIN_STD)
+    if mode == "raw":
+        return torch.zeros(actions.shape[1]), torch.ones(actions.shape[1])
+    if mode == "global":
+        return actions.mean(dim=0), actions.std(dim=0, correction=0).clamp_min(MIN_STD)
+    if mode != "within_task":
+        raise ValueError(f"action normalisation must be 'global', 'within_task' or 'raw', got {mode!r}")
+    step_task = data.task.unsqueeze(1).expand_as(data.mask)[data.mask]  # (steps,)
+    within = sum(((actions[step_task == t] - actions[step_task == t].mean(dim=0)) ** 2).sum(dim=0)
+                 for t in step_task.unique())
+    return actions.mean(dim=0), (within / len(actions)).sqrt().clamp_min(MIN_STD)
 
 
 def batches(

@@ -148,7 +148,7 @@ def train(
     train_data, val_data = load_split(data_dir, "train"), load_split(data_dir, "val")
     if len(train_data) == 0:
         raise ValueError(f"{data_dir} has no episodes with split 'train'")
-    mean, std = action_stats(train_data)
+    mean, std = action_stats(train_data, config.action_normalisation)
     train_data, val_data = train_data.normalised(mean, std), val_data.normalised(mean, std)
 
     _seed_everything(seed)

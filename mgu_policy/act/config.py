@@ -10,7 +10,9 @@ from mgu_policy.config import (
     DEFAULT_CAMERAS,
     DEFAULT_IMAGE_SHAPES,
     DEFAULT_TASKS,
+    ActionNormalisation,
     LRSchedule,
+    check_action_normalisation,
     check_lr_schedule,
     checked_config,
     config_to_dict,
@@ -137,6 +139,7 @@ class ACTConfig:
     lr_schedule: LRSchedule = "constant"
     warmup_steps: int = 0
     lr_final_fraction: float = 0.01
+    action_normalisation: ActionNormalisation = "global"  # as MGUConfig's
     batch_size: int = 20
     epochs: int = 400
     weight_decay: float = 1e-4
@@ -184,6 +187,7 @@ class ACTConfig:
         _check(0.0 <= self.dropout < 1.0, f"dropout must be in [0, 1), got {self.dropout}")
         _check(self.lr > 0, f"lr must be > 0, got {self.lr}")
         check_lr_schedule(self)
+        check_action_normalisation(self)
         _check(0.0 <= self.aug_occlusion_prob <= 1.0,
                f"aug_occlusion_prob must be in [0, 1], got {self.aug_occlusion_prob}")
         lo, hi = self.aug_brightness_range

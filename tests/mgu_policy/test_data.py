@@ -50,6 +50,25 @@ def test_shorter_episodes_are_padded_and_masked(tmp_path):
     assert torch.equal(normalised.action[i, 7:], torch.zeros(5, 5))
 
 
+def test_within_task_and_raw_normalisers():
+    from mgu_policy.data import EpisodeData
+
+    # two tasks far apart on joint 0: the global std is mostly the gap, the within-task one not
+    action = torch.tensor([[[0.0, 1.0], [2.0, 3.0]], [[10.0, 1.0], [12.0, 5.0]]])  # (N=2, T=2, A=2)
+    mask = torch.tensor([[True, True], [True, False]])
+    data = EpisodeData({}, torch.tensor([0, 1]), action, mask, ["a", "b"])
+    steps = action[mask]  # task 0: (0, 1), (2, 3); task 1: (10, 1)
+    mean, std = action_stats(data, "within_task")
+    torch.testing.assert_close(mean, steps.mean(0))
+    # joint 0: deviations +-1 in task 0, 0 in task 1 -> sqrt(2 / 3); joint 1: +-1, 0 -> the same
+    torch.testing.assert_close(std, torch.full((2,), (2 / 3) ** 0.5))
+    assert float(action_stats(data, "global")[1][0]) > 4.0
+    raw_mean, raw_std = action_stats(data, "raw")
+    assert torch.equal(raw_mean, torch.zeros(2)) and torch.equal(raw_std, torch.ones(2))
+    with pytest.raises(ValueError, match="action normalisation must be"):
+        action_stats(data, "per_joint")
+
+
 def test_normalised_train_actions_have_zero_mean_unit_std(tiny_dataset):
     train = load_split(tiny_dataset, "train")
     mean, std = action_stats(train)
@@ -78,3 +97,22 @@ def test_corrupt_file_or_manifest_is_a_clear_error(tiny_dataset, tmp_path):
     (root / "manifest.json").unlink()
     with pytest.raises(FileNotFoundError, match="no manifest at"):
         read_meta(root)
+
+
+@pytest.mark.parametrize("model", ["mgu", "act"])
+def test_both_configs_take_the_normalisation_and_training_uses_it(model, tiny_dataset, tmp_path):
+    from mgu_policy.act.config import ACTConfig
+    from mgu_policy.train import train
+    from tests.mgu_policy.synthetic import SMALL_ARCH
+
+    cls = MGUConfig if model == "mgu" else ACTConfig
+    with pytest.raises(ValueError, match="action_normalisation must be one of .* got 'minmax'"):
+        cls(action_normalisation="minmax")
+    if model == "act":
+        return  # training ACT on the tiny data is covered elsewhere; its field is the same one
+    train(tiny_dataset, "proposed", tmp_path / "run", epochs=1, progress=False,
+          overrides={**SMALL_ARCH, "action_normalisation": "raw"})
+    from mgu_policy import checkpoint
+
+    policy = checkpoint.load(tmp_path / "run" / "last")
+    assert torch.equal(policy.action_std, torch.ones(5)) and torch.equal(policy.action_mean, torch.zeros(5))
