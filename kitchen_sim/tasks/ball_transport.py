@@ -14,6 +14,7 @@ from kitchen_sim.tasks.geometry import planar_distance
 class BallTransport(Task):
     name = "ball_transport"
     target = "ball"
+    prompt = "put the ball into the frying pan"
     anchor = "pan"  # the goal follows the pan: it must stay where it started
     release_drop = 0.01
     carry_clearance = 0.08

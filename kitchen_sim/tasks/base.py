@@ -24,16 +24,17 @@ ANCHOR_TOLERANCE = 0.03  # m: a goal that rides on a movable object holds only i
 class Task(ABC):
     """One manipulation task on the shared kitchen layout.
 
-    Subclasses set `name` and `target` (the body that moves) and define where the tool grasps
-    it, where the object must come to rest, and the `placed` predicate. A task whose goal sits
-    on a movable object names it as `anchor` (the pan): that goal only counts while the anchor
-    stays within ANCHOR_TOLERANCE of where it started and out of the sink. Success is strict
-    (`StageTracker`): the object was lifted, is placed, has been at rest for REST_TIME, and
-    touches no geom of the robot, at the step asked.
+    Subclasses set `name`, `target` (the body that moves) and `prompt` (the task in words) and
+    define where the tool grasps it, where the object must come to rest, and the `placed`
+    predicate. A task whose goal sits on a movable object names it as `anchor` (the pan): that
+    goal only counts while the anchor stays within ANCHOR_TOLERANCE of where it started and out
+    of the sink. Success is strict (`StageTracker`): the object was lifted, is placed, has been
+    at rest for REST_TIME, and touches no geom of the robot, at the step asked.
     """
 
     name: str
     target: str
+    prompt: str  # the task in words, for language-conditioned policies (LeRobot's tasks.parquet)
     anchor: str | None = None  # movable object the goal rides on, if any
     carry_clearance: float = 0.12  # m: height of the object's lowest point while carried (clears the pot)
     release_drop: float = 0.008  # m above its resting height at which the object is let go

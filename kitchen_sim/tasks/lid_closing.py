@@ -17,6 +17,7 @@ HEIGHT_TOLERANCE = 0.006  # m around resting on the rim
 class LidClosing(LidTask):
     name = "lid_closing"
     target = "lid_b"
+    prompt = "move the lid from the plate onto the frying pan"
     anchor = "pan"  # the goal follows the pan: it must stay where it started
 
     def goal_position(self, physics: KitchenPhysics, layout: Layout) -> np.ndarray:

@@ -20,6 +20,7 @@ MAX_SHIFT = 0.04  # m: the set-down spot stays within this of the goal's centre 
 class LidOpening(LidTask):
     name = "lid_opening"
     target = "lid_a"
+    prompt = "open the lid of the pot"
 
     def goal_position(self, physics: KitchenPhysics, layout: Layout) -> np.ndarray:
         """Where the expert sets the lid down: a free spot near the goal's centre.

@@ -16,6 +16,7 @@ BELOW_COUNTER = -0.05  # m: the lid's centre must be this far below the counter 
 class LidTransport(LidTask):
     name = "lid_transport"
     target = "lid_b"
+    prompt = "move the lid from the plate into the sink"
 
     def goal_position(self, physics: KitchenPhysics, layout: Layout) -> np.ndarray:
         return np.array([*SINK_CENTER, SINK_FLOOR_Z + LID["half_thick"]])

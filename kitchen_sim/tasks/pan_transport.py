@@ -17,6 +17,7 @@ UPRIGHT_TILT = 0.35  # rad
 class PanTransport(Task):
     name = "pan_transport"
     target = "pan"
+    prompt = "put the frying pan into the sink"
 
     def grasp_point(self, physics: KitchenPhysics) -> np.ndarray:
         return physics.pos("pan_handle_grip")
