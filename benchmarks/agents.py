@@ -1,7 +1,8 @@
 """What the rollout runner can drive, each named by a spec string that workers rebuild it from.
 
 A trained checkpoint (`run:PATH`), an exported policy (`export:PATH`), the scripted expert
-(`expert`, privileged) or uniformly random actions (`random`).
+(`expert`, privileged), uniformly random actions (`random`) or a plug-in policy (`policy:{...}`,
+`benchmarks.plugin`).
 """
 
 from __future__ import annotations
@@ -28,6 +29,11 @@ class Agent:
 
     def telemetry(self) -> dict:
         return {}
+
+
+class PolicyError(RuntimeError):
+    """A plug-in policy failed during a rollout (it raised, or returned a bad action): the rollout
+    is recorded as an error (`benchmarks.rollout.run_rollout`) and the evaluation goes on."""
 
 
 class ExpertAgent(Agent):
@@ -115,12 +121,16 @@ class ExportedAgent(Agent):
 
 
 def make_agent(spec: str) -> Agent:
-    """The agent a spec string names: `run:DIR`, `export:DIR`, `expert` or `random`.
+    """The agent a spec string names: `run:DIR`, `export:DIR`, `expert`, `random` or `policy:{...}`.
 
     Raises:
-        ValueError: an unknown spec.
+        ValueError: an unknown spec, or a plug-in that cannot be loaded (`benchmarks.plugin.PluginError`).
     """
+    from benchmarks.plugin import PLUGIN_KIND, PluginAgent
+
     kind, _, path = spec.partition(":")
+    if kind == PLUGIN_KIND:
+        return PluginAgent(spec)
     if kind == "expert":
         return ExpertAgent()
     if kind == "random":
@@ -129,7 +139,8 @@ def make_agent(spec: str) -> Agent:
         return PolicyAgent(checkpoint_dir(Path(path)))
     if kind == "export":
         return ExportedAgent(Path(path))
-    raise ValueError(f"unknown agent spec {spec!r}; use run:DIR, export:DIR, expert or random")
+    raise ValueError(f"unknown agent spec {spec!r}; use run:DIR, export:DIR, expert, random or a plug-in "
+                     "(`mgu eval --policy MODULE:CLASS`)")
 
 
 def checkpoint_dir(run: Path) -> Path:
@@ -141,7 +152,7 @@ def checkpoint_dir(run: Path) -> Path:
                             "and model.safetensors (train one with `mgu train`)")
 
 
-ROLLOUT_CODE = ("agents.py", "conditions.py", "rollout.py")  # the benchmarks files a rollout runs
+ROLLOUT_CODE = ("agents.py", "conditions.py", "plugin.py", "protocol.py", "rollout.py")  # the files a rollout runs
 
 
 def code_fingerprint() -> str:
@@ -170,15 +181,21 @@ def agent_fingerprint(spec: str) -> str:
     """A short hash of what the agent is and of the code it runs with, for caching rollouts.
 
     For `run:` and `export:` specs, what it is means its files (.json, .safetensors, .onnx; for a
-    run, those of the checkpoint `checkpoint_dir` picks); the code is `code_fingerprint`.
+    run, those of the checkpoint `checkpoint_dir` picks); for a plug-in, its class, arguments,
+    track, source and the files its arguments name (`benchmarks.plugin.plugin_identity`); the code
+    is `code_fingerprint`.
 
     Raises:
         FileNotFoundError: a run holds no checkpoint, or an export folder none of those files.
     """
+    from benchmarks.plugin import PLUGIN_KIND, plugin_identity
+
     kind, _, path = spec.partition(":")
     digest = hashlib.sha256(kind.encode())
     digest.update(code_fingerprint().encode())
-    if path:
+    if kind == PLUGIN_KIND:
+        digest.update(plugin_identity(spec))
+    elif path:
         root = checkpoint_dir(Path(path)) if kind == "run" else Path(path)
         files = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in (".json", ".safetensors", ".onnx")
                        and "training_state" not in p.parts)

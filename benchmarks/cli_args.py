@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -84,3 +85,33 @@ def file_arg(text: str) -> Path:
     if path.is_dir():
         raise argparse.ArgumentTypeError(f"{path} is a folder; give a file path (e.g. {path / 'results.json'})")
     return path
+
+
+def key_texts(pairs: list[str] | None, option: str, form: str, example: str) -> dict[str, str]:
+    """`["a=1", "b=x"]` -> {"a": "1", "b": "x"}: the KEY=VALUE pairs of a repeatable option.
+
+    Raises:
+        ValueError: a pair is not `form` (the message names `option` and shows `example`), or a
+            key is given twice.
+    """
+    texts: dict[str, str] = {}
+    for pair in pairs or []:
+        key, sep, text = pair.partition("=")
+        if not sep or not key or not text:
+            raise ValueError(f"{option} takes {form} (e.g. {example}), got {pair!r}")
+        if key in texts:
+            raise ValueError(f"{option} {key} given twice; give each once")
+        texts[key] = text
+    return texts
+
+
+def key_values(pairs: list[str] | None, option: str, form: str, example: str) -> dict:
+    """As `key_texts`, each value read as JSON if it is JSON, else kept as text:
+    `["chunk_size=20", "lr=3e-4", "mode=concat"]` -> {"chunk_size": 20, "lr": 0.0003, "mode": "concat"}."""
+    values = {}
+    for key, text in key_texts(pairs, option, form, example).items():
+        try:
+            values[key] = json.loads(text)
+        except json.JSONDecodeError:
+            values[key] = text
+    return values

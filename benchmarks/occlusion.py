@@ -13,6 +13,7 @@ from pathlib import Path
 
 from benchmarks.conditions import condition_names
 from benchmarks.paper import ROW_LABELS
+from benchmarks.protocol import PROTOCOL_VERSION
 from benchmarks.rollout import evaluate
 from benchmarks.stats import summarise
 from benchmarks.table_run import run_dir
@@ -59,7 +60,8 @@ def run_occlusion(args, command: str) -> int:
         table[variant] = {c: summarise([r for r in results if r["condition"] == c])["overall"] for c in conditions}
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    record = {"command": command, "rollouts_per_task": args.rollouts, "conditions": conditions,
+    record = {"command": command, "protocol_version": PROTOCOL_VERSION, "track": "vision",
+              "rollouts_per_task": args.rollouts, "conditions": conditions,
               "rows": table, "missing": {variant: str(run) for variant, run in missing.items()}}
     out.with_suffix(".json").write_text(json.dumps(record, indent=1))
     lines = ["# Occlusion robustness\n", f"Command: `{command}`\n",

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.agents import Agent, make_agent
+from benchmarks.agents import Agent, PolicyError, make_agent
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
 from kitchen_sim.env import EnvPool, KitchenEnv
@@ -32,33 +32,40 @@ def run_rollout(agent: Agent, env: KitchenEnv, seed: int, condition: str = "none
 
     The condition wraps `env` for this episode only (`benchmarks.conditions`), so `env` can be
     reused for the next rollout; the agent begins with `env` itself, the observations it gets
-    (and the recorded frames) are the wrapped ones.
+    (and the recorded frames) are the wrapped ones. An agent's `PolicyError` ends the episode: the
+    result is a failure with the message as its `error`.
     """
     from benchmarks.conditions import with_condition
 
     seen, options = with_condition(env, condition, seed)
     obs, info = seen.reset(seed=seed, options=options)
-    agent.begin(env)
     gates, latents, frames, actions = [], [], [], []
-    for _ in range(C.EPISODE_STEPS):
-        action = agent.act(obs)
-        actions.append(np.asarray(action, dtype=np.float64).tolist())
-        tele = agent.telemetry()
-        if "gate_weights" in tele:  # MGU family: (V, D) gate, per-view and fused latents
-            gates.append(np.asarray(tele["gate_weights"]).round(5).tolist())
-        if "view_latents" in tele:
-            latents.append({"views": np.asarray(tele["view_latents"]).round(5).tolist(),
-                            "fused": np.asarray(tele["fused_latent"]).round(5).tolist()})
-        if record_frames:
-            frames.append(obs["pixels"])
-        obs, _, terminated, truncated, info = seen.step(action)
-        agent.after_step()
-        if terminated or truncated:
-            break
+    error = None
+    try:
+        agent.begin(env)
+        for _ in range(C.EPISODE_STEPS):
+            action = agent.act(obs)
+            actions.append(np.asarray(action, dtype=np.float64).tolist())
+            tele = agent.telemetry()
+            if "gate_weights" in tele:  # MGU family: (V, D) gate, per-view and fused latents
+                gates.append(np.asarray(tele["gate_weights"]).round(5).tolist())
+            if "view_latents" in tele:
+                latents.append({"views": np.asarray(tele["view_latents"]).round(5).tolist(),
+                                "fused": np.asarray(tele["fused_latent"]).round(5).tolist()})
+            if record_frames:
+                frames.append(obs["pixels"])
+            obs, _, terminated, truncated, info = seen.step(action)
+            agent.after_step()
+            if terminated or truncated:
+                break
+    except PolicyError as err:  # a plug-in failed: this rollout is an error (a failure), the next one runs
+        error = str(err)
     result = {"task": env.task.name, "seed": seed, "condition": condition,
-              "success": bool(info["is_success"]),
+              "success": error is None and bool(info["is_success"]),
               "stages": {k: bool(v) for k, v in info["stages"].items()}, "steps": len(actions),
               "physics_unstable": bool(info.get("physics_unstable", False)), "actions": actions}
+    if error is not None:
+        result["error"] = error
     if gates:
         result["gates"] = gates
     if latents:

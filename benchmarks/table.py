@@ -8,7 +8,7 @@ import statistics
 from pathlib import Path
 
 from benchmarks.paper import PAPER_TABLE1, ROW_LABELS, TASK_ORDER
-from benchmarks.stats import summarise, wilson
+from benchmarks.stats import pooled, summarise
 from kitchen_sim.lock import folder_lock
 from kitchen_sim.progress import progress_bar
 
@@ -81,16 +81,10 @@ def _check_same_run(run: Path, done: dict, data: Path, variant: str, epochs: int
 
 def row_summary(per_seed: list[dict]) -> dict:
     """Pool the rollouts of K training seeds of one row; mean and sd of the overall rate."""
-    pooled: dict[str, dict] = {}
-    for task in TASK_ORDER:
-        k = sum(s["tasks"][task]["k"] for s in per_seed if task in s["tasks"])
-        n = sum(s["tasks"][task]["n"] for s in per_seed if task in s["tasks"])
-        if n:
-            pooled[task] = {"k": k, "n": n, "rate": k / n, "wilson95": wilson(k, n)}
-    k = sum(v["k"] for v in pooled.values())
-    n = sum(v["n"] for v in pooled.values())
+    tasks = {task: pooled(s["tasks"][task] for s in per_seed if task in s["tasks"]) for task in TASK_ORDER}
+    tasks = {task: summary for task, summary in tasks.items() if summary["n"]}
     rates = [s["overall"]["rate"] for s in per_seed]
-    return {"tasks": pooled, "overall": {"k": k, "n": n, "rate": k / n if n else 0.0, "wilson95": wilson(k, n)},
+    return {"tasks": tasks, "overall": pooled(tasks.values()),
             "train_seeds": len(per_seed), "overall_rate_per_seed": rates,
             "overall_mean": statistics.mean(rates) if rates else 0.0,
             "overall_sd": statistics.stdev(rates) if len(rates) > 1 else 0.0}
@@ -129,9 +123,14 @@ def write_table(rows: dict[str, dict], out: Path, command: str, meta: dict) -> l
         if r.get("train_seeds", 1) > 1:
             overall += f" ({100 * r['overall_mean']:.0f} ± {100 * r['overall_sd']:.0f})"
         paper_overall = f"{100 * sum(paper) / 50:.0f} %" if paper else "–"
-        lines.append(f"| {ROW_LABELS.get(v, v)} | " + " | ".join(cells)
+        label = f"{v} (external)" if r.get("external") else ROW_LABELS.get(v, v)
+        lines.append(f"| {label} | " + " | ".join(cells)
                      + f" | {overall} | [{100 * lo:.0f}, {100 * hi:.0f}] | {paper_overall} |")
     lines.append("\nCells read `ours (paper)`.")
+    errors = {v: r["overall"].get("errors", 0) for v, r in rows.items()}
+    if any(errors.values()):
+        lines.append("Rollouts that ended in a policy error (counted as failures): "
+                     + ", ".join(f"{v} {e}" for v, e in errors.items() if e) + ".")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     return [out.with_suffix(s) for s in (".md", ".csv", ".json")]
 

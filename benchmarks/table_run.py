@@ -2,6 +2,8 @@
 
 The work runs on an engine (`benchmarks.engine`): this machine's process pool, or a Dask cluster
 with `--dask`; either way the table is assembled from the same run folders and rollout cache.
+External policies (`--extra`, plug-ins on the vision track) are rolled out first, on this
+machine, on the same seeds into the same cache, and join the table as rows of their own.
 """
 
 from __future__ import annotations
@@ -9,8 +11,12 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from benchmarks.agents import agent_fingerprint
 from benchmarks.engine import Study, Training, open_engine
 from benchmarks.perf_env import machine
+from benchmarks.plugin_cli import extra_specs
+from benchmarks.protocol import PROTOCOL_VERSION
+from benchmarks.rollout import evaluate
 from benchmarks.stats import summarise
 from benchmarks.table import row_summary, write_table
 from kitchen_sim.lock import folder_lock
@@ -21,25 +27,30 @@ def run_dir(runs: Path, variant: str, seed: int) -> Path:
 
 
 def run_table(args, command: str) -> int:
+    variants = list(dict.fromkeys(args.variants))  # a row named twice is one row
+    extras = extra_specs(getattr(args, "extra", None), getattr(args, "extra_arg", None), variants)  # checked first
     with open_engine(args.dask, args.workers) as engine, folder_lock(args.runs, f"mgu table --runs {args.runs}"):
-        return _run_table(args, command, engine)
+        return _run_table(args, command, engine, variants, extras)
 
 
-def _run_table(args, command: str, engine) -> int:
+def _run_table(args, command: str, engine, variants: list[str], extras: dict[str, str]) -> int:
     started = time.perf_counter()
     study = Study(args.data, args.device, args.selection_rollouts, args.eval_every, args.rollouts, args.cache,
                   keep=args.keep)
-    variants = list(dict.fromkeys(args.variants))  # a row named twice is one row
     trainings = [Training(variant, seed, run_dir(args.runs, variant, seed), _epochs(args, variant))
                  for variant in variants for seed in range(args.train_seeds)]
+    external = {name: external_row(spec, study, args.workers) for name, spec in extras.items()}
     per_seed, timings = {}, {}
     for done, results, timing in engine.run(study, trainings):
         per_seed[done], timings[done.name] = summarise(results), timing
         if any(t not in per_seed for t in trainings if t.variant == done.variant):
             continue
-        rows = {v: row_summary([per_seed[t] for t in trainings if t.variant == v]) for v in variants
-                if all(t in per_seed for t in trainings if t.variant == v)}
-        meta = {"rollouts_per_task": args.rollouts, "train_seeds": args.train_seeds,
+        rows = {v: dict(row_summary([per_seed[t] for t in trainings if t.variant == v]),
+                        fingerprints=[agent_fingerprint(t.spec) for t in trainings if t.variant == v])
+                for v in variants if all(t in per_seed for t in trainings if t.variant == v)}
+        rows.update(external)
+        meta = {"protocol_version": PROTOCOL_VERSION, "track": "vision",
+                "rollouts_per_task": args.rollouts, "train_seeds": args.train_seeds,
                 "epochs": args.epochs or "variant default",
                 "act_epochs": args.act_epochs or args.epochs or "variant default",
                 "machine": machine().get("cpu_model", "?"),
@@ -48,6 +59,14 @@ def _run_table(args, command: str, engine) -> int:
         write_table(rows, Path(args.out), command, meta)  # after every row: partial results survive
     print(Path(args.out).with_suffix(".md").read_text())
     return 0
+
+
+def external_row(spec: str, study: Study, workers: int) -> dict:
+    """The table row of plug-in `spec`: its rollouts on the study's tasks and seeds, summarised as
+    a built-in row of one training seed is, with its agent spec and fingerprint."""
+    results = evaluate(spec, study.tasks, study.rollouts, workers=workers, cache=study.cache)
+    return dict(row_summary([summarise(results)]), fingerprints=[agent_fingerprint(spec)], agent=spec,
+                external=True)
 
 
 def _epochs(args, variant: str) -> int | None:
