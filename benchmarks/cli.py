@@ -22,17 +22,19 @@ from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
     file_arg,
     folder_arg,
     int_in,
+    key_values,
     noise_std,
     nonneg_int,
     positive_int,
     seed_int,
     workers_int,
 )
+from benchmarks.cli_convert import add_convert
 from benchmarks.cli_errors import close_progress_bars, expected_errors, problem
 from benchmarks.conditions import condition_names
+from benchmarks.plugin_cli import add_extra_options, add_policy_options, eval_plugin_spec
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
-from kitchen_sim.lock import exclusive
 from mgu_policy.rows import KEEP_RULES, TABLE_ROWS, VARIANT_NAMES
 
 VARIANTS = VARIANT_NAMES  # the Table I rows and the extra variants, from the one registry
@@ -61,18 +63,7 @@ def _tasks(value: list[str] | None) -> list[str]:
 
 def _overrides(pairs: list[str] | None) -> dict:
     """`["chunk_size=20", "lr=3e-4"]` -> {"chunk_size": 20, "lr": 0.0003} (JSON values, else text)."""
-    fields = {}
-    for pair in pairs or []:
-        name, sep, text = pair.partition("=")
-        if not sep or not name or not text:
-            raise ValueError(f"--set takes FIELD=VALUE (e.g. chunk_size=20), got {pair!r}")
-        if name in fields:
-            raise ValueError(f"--set {name} given twice; give each field once")
-        try:
-            fields[name] = json.loads(text)
-        except json.JSONDecodeError:
-            fields[name] = text
-    return fields
+    return key_values(pairs, "--set", "FIELD=VALUE", "chunk_size=20")
 
 
 def _check_overrides(variant: str, fields: dict) -> None:
@@ -136,32 +127,19 @@ def cmd_train(args) -> int:
 
 
 def cmd_eval(args) -> int:
-    from benchmarks.rollout import evaluate
-    from benchmarks.stats import summarise
+    from benchmarks.evaluation import run_eval
 
     spec = _agent_spec(args)
-    out = Path(args.out)
-    with exclusive(out.with_name(out.name + ".lock"), f"mgu eval --out {out}"):
-        results = evaluate(spec, _tasks(args.tasks), args.rollouts, [args.condition], workers=args.workers,
-                           cache=args.cache, seed_range=args.seed_range)
-    summary = summarise(results)
-    slim = [{k: v for k, v in r.items() if k not in ("actions", "latents", "gates")} for r in results]
-    out.write_text(json.dumps({"command": args.command_line, "agent": spec, "summary": summary,
-                               "rollouts": slim}))
-    _write_config(out.with_name(out.stem + "_config.json"), args)
-    lines = [f"# Evaluation of `{spec}`\n", f"Command: `{args.command_line}`\n",
-             f"Condition `{args.condition}`; " + seeds.seed_range(args.seed_range).help + "\n",
-             "| task | success | rate | Wilson 95 % |", "|---|---|---|---|"]
-    for task, s in [*summary["tasks"].items(), ("overall", summary["overall"])]:
-        lo, hi = s["wilson95"]
-        lines.append(f"| {task} | {s['k']}/{s['n']} | {100 * s['rate']:.1f} % | [{100 * lo:.1f}, {100 * hi:.1f}] |")
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines[3:]))
-    return 0
+    code = run_eval(args, spec, _tasks(args.tasks))
+    _write_config(Path(args.out).with_name(Path(args.out).stem + "_config.json"), args)
+    return code
 
 
 def _agent_spec(args) -> str:
-    """The agent of `mgu eval` (the parser lets exactly one of its four options through)."""
+    """The agent of `mgu eval` (the parser lets exactly one of its five options through)."""
+    spec = eval_plugin_spec(args)  # None without --policy (which --policy-arg and --track then refuse)
+    if spec:
+        return spec
     if args.checkpoint:
         return f"run:{args.checkpoint}"
     if args.exported:
@@ -297,6 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
     agent.add_argument("--exported", type=Path, help="folder written by `mgu export` (torch-free runtime)")
     agent.add_argument("--expert", action="store_true", help="the scripted expert (privileged yardstick)")
     agent.add_argument("--random", action="store_true", help="uniformly random actions")
+    add_policy_options(s, agent)
     # upper bound: see kitchen_sim.seeds
     s.add_argument("--rollouts", type=positive_int, default=10, help="per task (default 10)")
     s.add_argument("--tasks", nargs="+", choices=C.TASK_NAMES, metavar="TASK",
@@ -332,6 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run every training and shard of rollouts as a Dask task: `local` starts one "
                         "single-threaded worker per core on 127.0.0.1, tcp://HOST:PORT submits to a running "
                         "scheduler (workers share --data, --runs and --cache); --workers is then unused")
+    add_extra_options(s)
     s.set_defaults(func=cmd_table)
 
     s = sub.add_parser("occlusion", help="evaluate trained rows under blanked/occluded/noisy cameras")
@@ -379,6 +359,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--what", nargs="+", default=["env", "policy"], choices=["env", "policy", "demos"])
     s.add_argument("--export", nargs="+", type=Path, default=[], help="export folders: time the torch-free runtime")
     s.set_defaults(func=cmd_perf)
+
+    add_convert(sub)  # mgu convert DATA --to lerobot OUT (benchmarks/cli_convert.py)
     return p
 
 
