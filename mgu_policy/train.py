@@ -21,8 +21,7 @@ from tqdm.auto import tqdm
 from mgu_policy import checkpoint
 from mgu_policy.augment import AugmentParams, augment_batch
 from mgu_policy.config import config_to_dict, load_config, save_config
-from mgu_policy.data import (EpisodeData, action_stats, batches, check_compatible, dataset_fingerprint,
-                              load_split, read_meta)
+from mgu_policy.data import EpisodeData, action_stats, batches, check_compatible, dataset_fingerprint, load_split, read_meta
 from mgu_policy.diagnostics import SamplePool, joint_rmse, term_grad_norms
 from mgu_policy.policy import Policy
 from mgu_policy.rows import KEEP_RULES
