@@ -15,7 +15,7 @@ mgu=.venv/bin/mgu
 # Dask workers' single thread.
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 EPOCHS=${EPOCHS:-150}
-ROLLOUTS=${ROLLOUTS:-10}  # tuning rollouts per task
+ROLLOUTS=${ROLLOUTS:-20}  # tuning rollouts per task
 ROOT=${ROOT:-runs/recipe}
 RESULTS=${RESULTS:-results/recipe}
 # The recipe every cell shares: warm-up + cosine decay to 1 % of lr, the final checkpoint
