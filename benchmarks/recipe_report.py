@@ -104,6 +104,20 @@ def cells_markdown(cells: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _floor_line(root: Path) -> str:
+    """The blind floor on the same tuning seeds (`<root>_floor.json`, `mgu eval --policy
+    examples/mean_replay.py:MeanReplay ...`), as a sentence; empty if it was not scored."""
+    path = root.with_name(root.name + "_floor.json")
+    if not path.is_file():
+        return ""
+    floor = json.loads(path.read_text())
+    k, n = floor["summary"]["overall"]["k"], floor["summary"]["overall"]["n"]
+    lo, hi = wilson(k, n)
+    return (f"**Floor**: the mean demonstration replayed open loop, blind to the images, scores {k}/{n} "
+            f"({100 * k / n:.0f} %, [{100 * lo:.0f}, {100 * hi:.0f}]) on the same tuning seeds "
+            f"(`{floor['command']}`, {path.name}).\n\n")
+
+
 def write_report(root: Path, report: Path) -> list[dict]:
     """Put the table of the finished cells under `root` into `report` after its MARKER heading
     (replacing what was there), and every cell's record into `root/cells.json`."""
@@ -114,7 +128,7 @@ def write_report(root: Path, report: Path) -> list[dict]:
     if not found:
         raise ValueError(f"{report} has no '{MARKER}' heading to put the table under")
     command = f"python -m benchmarks.recipe_report --root {root} --report {report}"
-    report.write_text(f"{head}{MARKER}\n\nWritten by `{command}`.\n\n{cells_markdown(cells)}")
+    report.write_text(f"{head}{MARKER}\n\nWritten by `{command}`.\n\n{_floor_line(root)}{cells_markdown(cells)}")
     (root / "cells.json").write_text(json.dumps(cells, indent=1) + "\n")
     return cells
 

@@ -38,6 +38,8 @@ def test_the_rule_and_the_table(tmp_path):
     (root / "unfinished").mkdir()  # no tuning.json: not a cell yet
     report = tmp_path / "recipe.md"
     report.write_text("# Study\n\nrule text\n\n## Cells\n\nold table\n")
+    (tmp_path / "recipe_floor.json").write_text(json.dumps({"command": "mgu eval --policy floor",
+                                                            "summary": {"overall": {"k": 49, "n": 100}}}))
     cells = {c["cell"]: c for c in write_report(root, report)}
     assert set(cells) == {"mgu_only", "good", "inert", "worse"}
     reference = cells["mgu_only"]
@@ -47,6 +49,7 @@ def test_the_rule_and_the_table(tmp_path):
     assert qualifies(reference, reference)[0] is None
     text = report.read_text()
     assert text.startswith("# Study\n\nrule text\n\n## Cells\n") and "old table" not in text
+    assert "**Floor**: the mean demonstration replayed open loop, blind to the images, scores 49/100 (49 %" in text
     assert "| `good` | 5/10 (50 %) |" in text and "| `lid_opening`" not in text
     assert "| `good` | 5/10 | 2 | 2 | 1 | 0 | 0 |" in text  # never reached, not grasped, not lifted
     assert json.loads((root / "cells.json").read_text())[0]["cell"] == "good"
