@@ -31,7 +31,9 @@ from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
 )
 from benchmarks.cli_convert import add_convert
 from benchmarks.cli_errors import close_progress_bars, expected_errors, problem
-from benchmarks.conditions import condition_names
+from benchmarks.cli_rerender import add_rerender
+from benchmarks.cli_robustness import add_robustness, add_scoring_options
+from benchmarks.conditions import condition_names, visual_condition_names
 from benchmarks.plugin_cli import add_extra_options, add_policy_options, eval_plugin_spec
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
@@ -280,8 +282,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--rollouts", type=positive_int, default=10, help="per task (default 10)")
     s.add_argument("--tasks", nargs="+", choices=C.TASK_NAMES, metavar="TASK",
                    help=f"subset of {', '.join(C.TASK_NAMES)}")
-    s.add_argument("--condition", default="none", choices=condition_names(), metavar="NAME",
-                   help=f"observation condition: {', '.join(condition_names())} (default none)")
+    s.add_argument("--condition", default="none", choices=condition_names() + visual_condition_names(), metavar="NAME",
+                   help=f"observation condition: {', '.join(condition_names())}, or a visual one of `mgu robustness` "
+                        f"({', '.join(visual_condition_names())}; default none)")
     s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
     s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
     s.add_argument("--seed-range", choices=seeds.ROLLOUT_RANGES, default="evaluation",
@@ -315,16 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_table)
 
     s = sub.add_parser("occlusion", help="evaluate trained rows under blanked/occluded/noisy cameras")
-    s.add_argument("--runs", type=Path, default=Path("runs/table1"))
-    s.add_argument("--variants", nargs="+", default=list(TABLE_ROWS), choices=VARIANTS,
-                   help="default: the seven Table I rows")
-    s.add_argument("--conditions", nargs="+", choices=condition_names(), metavar="NAME",
-                   help=f"default: all of {', '.join(condition_names())}")
-    # upper bound: see kitchen_sim.seeds
-    s.add_argument("--rollouts", type=positive_int, default=4, help="per task per condition (default 4)")
-    s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
-    s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
-    s.add_argument("--out", type=Path, default=Path("results/occlusion"))
+    add_scoring_options(s, condition_names(), Path("results/occlusion"))
     s.set_defaults(func=cmd_occlusion)
 
     s = sub.add_parser("video", help="video of a demo episode or of a policy rollout")
@@ -332,7 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--checkpoint", type=Path, help="run folder")
     s.add_argument("--task", choices=C.TASK_NAMES)
     s.add_argument("--seed", type=nonneg_int, default=1_000_000, help="environment seed (default 1000000)")
-    s.add_argument("--condition", default="none", choices=condition_names(), metavar="NAME",
+    s.add_argument("--condition", default="none", choices=condition_names() + visual_condition_names(), metavar="NAME",
                    help="observation condition (see `mgu eval --help`; default none)")
     s.add_argument("--out", type=file_arg, required=True, help=".mp4 or .gif")
     s.set_defaults(func=cmd_video)
@@ -361,6 +355,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_perf)
 
     add_convert(sub)  # mgu convert DATA --to lerobot OUT (benchmarks/cli_convert.py)
+    add_rerender(sub)  # mgu rerender DATA --out DATA2 (benchmarks/cli_rerender.py)
+    add_robustness(sub)  # mgu robustness --runs RUNS --out PREFIX (benchmarks/cli_robustness.py)
     return p
 
 

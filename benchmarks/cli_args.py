@@ -32,17 +32,26 @@ positive_int, nonneg_int = int_in(1), int_in(0)
 workers_int, seed_int = int_in(1, MAX_WORKERS), int_in(0, MAX_SEED)
 
 
+def float_in(low: float, high: float, unit: str = "") -> Callable[[str], float]:
+    """An argparse ``type=``: a number in [low, high] (nan refused); `unit`, e.g. " rad", ends the messages."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number{' in' + unit if unit else ''}, got {text!r}") from None
+        if not low <= value <= high:  # also refuses nan
+            raise argparse.ArgumentTypeError(f"must be from {low:g} to {high:g}{unit}, got {text}")
+        return value
+
+    return parse
+
+
 def noise_std(text: str) -> float:
     """An argparse ``type=``: a recovery-demo noise std in radians, 0 to MAX_NOISE_STD."""
     from kitchen_sim.generate import MAX_NOISE_STD
 
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number of radians, got {text!r}") from None
-    if not 0.0 <= value <= MAX_NOISE_STD:  # also refuses nan
-        raise argparse.ArgumentTypeError(f"must be from 0 to {MAX_NOISE_STD} rad, got {text}")
-    return value
+    return float_in(0.0, MAX_NOISE_STD, " rad")(text)
 
 
 def device_arg(text: str) -> str:

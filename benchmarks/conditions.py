@@ -1,24 +1,72 @@
-"""Observation conditions for robustness tests: blanked views, patches, noise, a physical occluder.
+"""Observation conditions for robustness tests: blanked views, patches, noise, an occluder, visual change.
 
 `with_condition(env, name, seed)` gives the env an agent meets under a condition and the options
 of its reset. Pixel conditions are observation wrappers around the `KitchenEnv` (what the policy
 receives, and what the wrapper's `render()` shows); the base env is never changed, so an env
 reused for the next rollout carries nothing over. The physical condition asks `reset` to stand
 the scene's occluder panel in front of a camera (what the camera really sees; the next reset
-without it puts the panel away). All randomness comes from the rollout seed, so every model
-meets the same conditions.
+without it puts the panel away). The visual conditions of `mgu robustness` (`visual_conditions`)
+ask `reset` to render the episode with moved cameras, other light or colours, or distractors
+(`kitchen_sim.visual`; the physics is untouched). All randomness comes from the rollout seed, so
+every model meets the same conditions.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 
 from kitchen_sim import constants as C
 from kitchen_sim.env import tile_views
+from kitchen_sim.visual import VisualPerturbation, VisualRanges
 
 PATCH_FRACTION = 0.5  # side of the square patch, as a fraction of the image height
 NOISE_STD = 25.0  # grey levels
+VISUAL_STREAM = 19  # a visual condition of rollout `seed` is drawn from the key [seed, VISUAL_STREAM]
+
+
+@dataclass(frozen=True)
+class VisualCondition:
+    """A named visual condition of `mgu robustness`: one factor of `VisualRanges` at full size."""
+
+    name: str
+    family: str  # what the plot groups by
+    factor: str  # the `VisualRanges` field
+    size: float  # in `unit`, for tables and plots
+    unit: str
+    value: float  # the field's value (its own units)
+
+
+def _visual_family(family: str, factor: str, unit: str, sizes: tuple, scale: float = 1.0) -> list[VisualCondition]:
+    label = {"deg": "deg", "cm": "cm", "%": "pct", "": ""}[unit]
+    return [VisualCondition(f"{family}_{size:g}{label}", family, factor, size, unit, size * scale) for size in sizes]
+
+
+# Every camera turned (about its own random axis) or moved (in a random direction) by exactly the
+# size; every light scaled by 1 +- size (tinted and turned in proportion, `VisualRanges.light`);
+# every colour group shifted by +-size per RGB channel; a number of distractors on the counter.
+# Sizes of one family share their random directions (the key does not depend on the size).
+VISUAL_CONDITIONS = {c.name: c for c in [
+    *_visual_family("camera_rot", "camera_deg", "deg", (1, 2, 4)),
+    *_visual_family("camera_shift", "camera_cm", "cm", (1, 2, 4)),
+    *_visual_family("light", "light", "%", (15, 30, 50), 0.01),
+    *_visual_family("colours", "colours", "%", (10, 20, 30), 0.01),
+    *_visual_family("distractors", "distractors", "", (1, 3, 6)),
+]}
+
+
+def visual_condition_names() -> list[str]:
+    """The visual conditions of `mgu robustness` (not in `condition_names()`), family by family."""
+    return list(VISUAL_CONDITIONS)
+
+
+def visual_perturbation(name: str, seed: int) -> VisualPerturbation:
+    """What visual condition `name` changes in the rollout of `seed`: a pure function of both."""
+    c = VISUAL_CONDITIONS[name]
+    value = int(c.value) if c.factor == "distractors" else c.value
+    return VisualRanges(**{c.factor: value}).sample([seed, VISUAL_STREAM], exact=True)
 
 
 def condition_names() -> list[str]:
@@ -31,9 +79,10 @@ def condition_names() -> list[str]:
 
 
 def check_condition(name: str) -> None:
-    """Raise ValueError, listing the valid names, when `name` is not a condition."""
-    if name not in condition_names():
-        raise ValueError(f"unknown condition {name!r}; valid conditions: {', '.join(condition_names())}")
+    """Raise ValueError, listing the valid names, when `name` is not a condition (nor a visual one)."""
+    if name not in condition_names() and name not in VISUAL_CONDITIONS:
+        raise ValueError(f"unknown condition {name!r}; valid conditions: {', '.join(condition_names())}; "
+                         f"visual conditions: {', '.join(VISUAL_CONDITIONS)}")
 
 
 def with_condition(env: gym.Env, name: str, seed: int) -> tuple[gym.Env, dict]:
@@ -46,9 +95,11 @@ def with_condition(env: gym.Env, name: str, seed: int) -> tuple[gym.Env, dict]:
         (`env` itself or a wrapper around it, the options to pass to its `reset`).
 
     Raises:
-        ValueError: `name` is not one of `condition_names()`.
+        ValueError: `name` is not one of `condition_names()` or `visual_condition_names()`.
     """
     check_condition(name)
+    if name in VISUAL_CONDITIONS:
+        return env, {"visual": visual_perturbation(name, seed)}
     kind, _, cam = name.partition("_")
     if kind == "blank":
         if cam == "random":

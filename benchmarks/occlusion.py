@@ -1,7 +1,8 @@
 """`mgu occlusion`: every trained row under every observation condition, a table and a plot.
 
 A requested row without a trained model is named on stderr with the command that trains it and
-listed as missing in the results; no trained row at all is an error.
+listed as missing in the results; no trained row at all is an error. `mgu robustness` scores its
+rows the same way (`score_rows`).
 """
 
 from __future__ import annotations
@@ -25,6 +26,66 @@ def train_command(variant: str, run: Path) -> str:
     return f"mgu train --data DATA --variant {variant} --out {shlex.quote(str(run))}"
 
 
+def trained_runs(runs: Path, variants: list[str], command: str) -> tuple[dict[str, Path], dict[str, Path]]:
+    """The seed-0 run of each row under `runs`: (trained, missing), each variant -> run folder.
+
+    A row without a `best/` checkpoint is named on stderr, as `mgu COMMAND: ...`, with the
+    command that trains it.
+
+    Raises:
+        ValueError: none of the rows has a trained model.
+    """
+    every = {variant: run_dir(runs, variant, 0) for variant in variants}
+    missing = {variant: run for variant, run in every.items() if not (run / "best").is_dir()}
+    for variant, run in missing.items():
+        print(f"mgu {command}: no trained {variant} model in {run} (no best/ checkpoint); train it "
+              f"with `{train_command(variant, run)}`", file=sys.stderr)
+    if len(missing) == len(every):
+        raise ValueError(f"none of the requested rows ({', '.join(every)}) has a trained model "
+                         f"under {runs}; train them first (`mgu table --data DATA --runs "
+                         f"{runs}`, or the `mgu train` commands above), or point --runs at "
+                         "their folder")
+    return {v: r for v, r in every.items() if v not in missing}, missing
+
+
+def score_rows(args, conditions: list[str], command: str) -> tuple[dict[str, dict[str, dict]], dict[str, Path]]:
+    """Every trained row of `args.variants` under `args.runs` on `args.rollouts` seeds per task and condition.
+
+    Returns:
+        (table, missing): variant -> condition -> overall summary (`benchmarks.stats.summarise`),
+        and the rows without a trained model (variant -> run folder).
+
+    Raises:
+        ValueError: none of the requested rows has a trained model.
+    """
+    trained, missing = trained_runs(args.runs, list(dict.fromkeys(args.variants)), command)
+    table = {}
+    for variant, run in trained.items():
+        results = evaluate(f"run:{run}", C.TASK_NAMES, args.rollouts, conditions, workers=args.workers,
+                           cache=args.cache)
+        table[variant] = {c: summarise([r for r in results if r["condition"] == c])["overall"] for c in conditions}
+    return table, missing
+
+
+def scoring_record(command: str, args, conditions: list[str], table: dict, missing: dict) -> dict:
+    """The JSON record of a `score_rows` table."""
+    return {"command": command, "protocol_version": PROTOCOL_VERSION, "track": "vision",
+            "rollouts_per_task": args.rollouts, "conditions": conditions,
+            "rows": table, "missing": {variant: str(run) for variant, run in missing.items()}}
+
+
+def cell(summary: dict) -> str:
+    """`k/n [lo–hi]`: a summary with its Wilson 95 % interval in per cent."""
+    return f"{summary['k']}/{summary['n']} [{100 * summary['wilson95'][0]:.0f}–{100 * summary['wilson95'][1]:.0f}]"
+
+
+def missing_line(missing: dict) -> list[str]:
+    """The table's closing line naming the rows without a trained model (none if there are none)."""
+    if not missing:
+        return []
+    return ["\nMissing (no trained model): " + ", ".join(f"{ROW_LABELS.get(v, v)} (`{run}`)" for v, run in missing.items())]
+
+
 def run_occlusion(args, command: str) -> int:
     """Score the seed-0 run of every requested row under every condition; write and print the table.
 
@@ -41,39 +102,17 @@ def run_occlusion(args, command: str) -> int:
         ValueError: none of the requested rows has a trained model.
     """
     conditions = args.conditions or condition_names()
-    runs = {variant: run_dir(args.runs, variant, 0) for variant in args.variants}
-    missing = {variant: run for variant, run in runs.items() if not (run / "best").is_dir()}
-    for variant, run in missing.items():
-        print(f"mgu occlusion: no trained {variant} model in {run} (no best/ checkpoint); train it "
-              f"with `{train_command(variant, run)}`", file=sys.stderr)
-    if len(missing) == len(runs):
-        raise ValueError(f"none of the requested rows ({', '.join(runs)}) has a trained model "
-                         f"under {args.runs}; train them first (`mgu table --data DATA --runs "
-                         f"{args.runs}`, or the `mgu train` commands above), or point --runs at "
-                         "their folder")
-    table: dict[str, dict[str, dict]] = {}
-    for variant, run in runs.items():
-        if variant in missing:
-            continue
-        results = evaluate(f"run:{run}", C.TASK_NAMES, args.rollouts, conditions, workers=args.workers,
-                           cache=args.cache)
-        table[variant] = {c: summarise([r for r in results if r["condition"] == c])["overall"] for c in conditions}
+    table, missing = score_rows(args, conditions, "occlusion")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    record = {"command": command, "protocol_version": PROTOCOL_VERSION, "track": "vision",
-              "rollouts_per_task": args.rollouts, "conditions": conditions,
-              "rows": table, "missing": {variant: str(run) for variant, run in missing.items()}}
-    out.with_suffix(".json").write_text(json.dumps(record, indent=1))
+    out.with_suffix(".json").write_text(json.dumps(scoring_record(command, args, conditions, table, missing), indent=1))
     lines = ["# Occlusion robustness\n", f"Command: `{command}`\n",
              f"Overall success over the five tasks ({args.rollouts} rollouts per task per condition), "
              "k/n with the Wilson 95 % interval.\n",
              "| Model | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
     for variant, row in table.items():
-        cells = [f"{r['k']}/{r['n']} [{100 * r['wilson95'][0]:.0f}–{100 * r['wilson95'][1]:.0f}]" for r in row.values()]
-        lines.append(f"| {ROW_LABELS.get(variant, variant)} | " + " | ".join(cells) + " |")
-    if missing:
-        lines.append("\nMissing (no trained model): "
-                     + ", ".join(f"{ROW_LABELS.get(v, v)} (`{run}`)" for v, run in missing.items()))
+        lines.append(f"| {ROW_LABELS.get(variant, variant)} | " + " | ".join(cell(r) for r in row.values()) + " |")
+    lines += missing_line(missing)
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     plot_occlusion(table, conditions, out.with_suffix(".png"))
     print("\n".join(lines))

@@ -81,9 +81,7 @@ def write_episode(root: Path, ep: Episode) -> Path:
 
     def write(tmp: Path) -> None:
         with h5py.File(tmp, "w") as f:
-            for cam in C.CAMERAS:
-                f.create_dataset(f"observations/images/{cam}", data=ep.images[cam],
-                                 compression="gzip", compression_opts=4, chunks=(1, *ep.images[cam].shape[1:]))
+            _write_images(f, ep.images)
             f["observations/qpos"] = ep.qpos_obs.astype(np.float32)
             f["action"] = ep.action.astype(np.float32)
             f["sim/qpos"] = ep.sim_qpos.astype(np.float64)
@@ -111,24 +109,62 @@ def write_episode(root: Path, ep: Episode) -> Path:
     return path
 
 
+def _write_images(f: h5py.File, images: dict[str, np.ndarray]) -> None:
+    for cam in C.CAMERAS:
+        f.create_dataset(f"observations/images/{cam}", data=images[cam], compression="gzip", compression_opts=4,
+                         chunks=(1, *images[cam].shape[1:]))
+
+
+def copy_episode(src: Path, dst: Path, images: dict[str, np.ndarray], attrs: dict) -> Path:
+    """Write `dst` atomically: the episode file `src` with new camera images and extra attributes.
+
+    Every other dataset and attribute is copied as it is (actions, joint states, simulator
+    state, labels), so the copy differs from `src` only in its images and in `attrs`.
+
+    Args:
+        images: camera -> uint8 (T, H, W, 3), T as in `src`.
+        attrs: root attributes to add (or replace).
+
+    Returns:
+        `dst`.
+    """
+
+    def write(tmp: Path) -> None:
+        with h5py.File(src, "r") as source, h5py.File(tmp, "w") as f:
+            for name in source:
+                if name != "observations":
+                    source.copy(source[name], f, name)
+            for name in source["observations"]:
+                if name != "images":
+                    source.copy(source[f"observations/{name}"], f.require_group("observations"), name)
+            _write_images(f, images)
+            f.attrs.update(dict(source.attrs))
+            f.attrs.update(attrs)
+
+    atomic_write_bytes(Path(dst), write)
+    return Path(dst)
+
+
 def camera_specs() -> dict[str, dict]:
     return {cam: {"height": C.CAMERA_SHAPES[cam][0], "width": C.CAMERA_SHAPES[cam][1], "fovy": C.CAMERA_FOVY}
             for cam in C.CAMERAS}
 
 
-def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0) -> Path:
+def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extra: dict | None = None) -> Path:
     """Write `manifest.json` under `root` atomically, episodes sorted by task order and seed.
 
     Args:
         entries: one per episode file, as in docs/dataset_format.md.
         noise_std: the recovery-demo noise (rad) every episode was recorded with.
+        extra: more top-level keys (a re-rendered dataset's `rerender` record).
 
     Returns:
         The manifest's path.
     """
     entries = sorted(entries, key=lambda e: (C.TASK_NAMES.index(e["task"]), e["seed"]))
     body = {"schema_version": SCHEMA_VERSION, "task_names": list(C.TASK_NAMES), "cameras": camera_specs(),
-            "action_names": list(C.ACTION_NAMES), "action_noise_std": float(noise_std), "episodes": entries}
+            "action_names": list(C.ACTION_NAMES), "action_noise_std": float(noise_std), **(extra or {}),
+            "episodes": entries}
     path = Path(root) / MANIFEST
     atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(body, indent=1)))
     return path

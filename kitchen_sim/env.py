@@ -17,6 +17,7 @@ from kitchen_sim.layout import Layout, sample_layout
 from kitchen_sim.physics import KitchenPhysics
 from kitchen_sim.scene import load_model
 from kitchen_sim.tasks import StageTracker, make_task
+from kitchen_sim.visual import ViewRenderer, VisualPerturbation
 
 
 class KitchenEnv(gym.Env):
@@ -65,6 +66,9 @@ class KitchenEnv(gym.Env):
 
     ## Reset options
     `{"occluder": "top" | "side"}` stands an opaque panel in the scene in front of that camera.
+    `{"visual": VisualPerturbation}` (or its JSON) renders the episode with moved cameras, other
+    light and colours, or distractors (`kitchen_sim.visual`): the images only, never the physics.
+    Each reset without an option undoes it.
 
     ## Info
     `is_success` (strict: lifted, placed at the goal, at rest for the last 0.5 s, touched by no
@@ -99,6 +103,8 @@ class KitchenEnv(gym.Env):
                                      dtype=np.float32)),
         ])
         self.layout: Layout | None = None
+        self._views: ViewRenderer | None = None  # made on the first perturbed reset
+        self._perturbed = False
         self._tracker: StageTracker | None = None
         self._steps = 0
 
@@ -109,6 +115,7 @@ class KitchenEnv(gym.Env):
         self.physics.reset(self.layout)
         if options and options.get("occluder"):
             self.physics.place_occluder(options["occluder"])
+        self._set_visual((options or {}).get("visual"))
         self._tracker = StageTracker(self.task, self.physics, self.layout)
         self._steps = 0
         stages, success = self._tracker.update()
@@ -138,12 +145,25 @@ class KitchenEnv(gym.Env):
 
     def close(self):
         self._renderer.close()
+        if self._views is not None:
+            self._views.close()
+
+    def _set_visual(self, perturbation: VisualPerturbation | dict | None) -> None:
+        if isinstance(perturbation, dict):
+            perturbation = VisualPerturbation.from_json(perturbation)
+        self._perturbed = perturbation is not None and not perturbation.nominal
+        if self._perturbed:
+            if self._views is None:
+                self._views = ViewRenderer(self._renderer.supersample)
+            self._views.apply(perturbation)
 
     # ------------------------------------------------------------------ helpers
     def render_views(self) -> dict[str, np.ndarray]:
-        """The three camera images of the current state."""
-        return {cam: self._renderer.render(self.physics.data, cam, *C.CAMERA_SHAPES[cam])
-                for cam in C.CAMERAS}
+        """The three camera images of the current state (under the reset's visual perturbation)."""
+        d = self.physics.data
+        if self._perturbed:
+            return self._views.render(d.qpos, d.qvel, d.mocap_pos, d.mocap_quat)
+        return {cam: self._renderer.render(d, cam, *C.CAMERA_SHAPES[cam]) for cam in C.CAMERAS}
 
     def _observation(self) -> dict[str, Any]:
         return {"pixels": self.render_views(), "agent_pos": self.physics.arm_state()}

@@ -15,6 +15,7 @@ OBJECTS = ("pot", "lid_a", "pan", "plate", "lid_b", "ball")
 REST_LINEAR_SPEED = 0.02  # m/s: below this (and REST_ANGULAR_SPEED) an object is at rest
 REST_ANGULAR_SPEED = 0.5  # rad/s
 OCCLUDER_DISTANCE = 0.25  # m in front of the lens: hides the middle of that view only
+OCCLUDER_HIDDEN = (0.3, 0.0, -2.0)  # where the occluder waits, under the counter
 
 
 def _yaw_quat(yaw: float) -> np.ndarray:
@@ -57,7 +58,7 @@ class KitchenPhysics:
             d.qpos[a:a + 3] = (x, y, m.qpos0[a + 2])
             d.qpos[a + 3:a + 7] = _yaw_quat(yaw)
         d.qvel[:] = 0
-        d.mocap_pos[ix.occluder_mocap] = (0.3, 0.0, -2.0)  # hidden under the counter
+        d.mocap_pos[ix.occluder_mocap] = OCCLUDER_HIDDEN
         d.mocap_quat[ix.occluder_mocap] = (1.0, 0.0, 0.0, 0.0)
         self._target = d.ctrl[ix.action_actuators].copy()
         mujoco.mj_forward(m, d)

@@ -13,7 +13,7 @@ import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from benchmarks.cli import MAX_WORKERS, _write_config, build_parser, main, parse_args
 
 SUBCOMMANDS = ("doctor", "demos", "validate", "train", "eval", "table", "occlusion", "video",
-               "plots", "report", "export", "perf", "convert")
+               "plots", "report", "export", "perf", "convert", "rerender", "robustness")
 
 
 def _subcommands() -> dict:

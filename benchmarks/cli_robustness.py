@@ -1,0 +1,44 @@
+"""The `mgu robustness` subcommand (trained rows under visual change) and the options it shares with `mgu occlusion`."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from benchmarks.cli_args import MAX_WORKERS, folder_arg, positive_int, workers_int
+from benchmarks.conditions import visual_condition_names
+from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES
+
+
+def add_robustness(sub: argparse._SubParsersAction) -> None:
+    """Register `mgu robustness --runs RUNS --out PREFIX ...` on the `mgu` parser's subcommands."""
+    s = sub.add_parser(
+        "robustness", help="evaluate trained rows under visual change (camera pose, light, colours, distractors)",
+        description="Score the seed-0 run of every requested row on the evaluation seeds, nominally (none) and "
+                    "under each named visual condition; each condition is a pure function of the rollout seed, the "
+                    "same for every model. Writes PREFIX.json, PREFIX.md (Wilson 95 %% intervals) and PREFIX.png "
+                    "(success against perturbation size).")
+    add_scoring_options(s, visual_condition_names(), Path("results/robustness"), "(none is always scored)")
+    s.set_defaults(func=cmd_robustness)
+
+
+def add_scoring_options(s: argparse.ArgumentParser, conditions: list[str], out: Path, note: str = "") -> None:
+    """The options of a command that scores trained rows under conditions (`mgu occlusion`, `mgu robustness`)."""
+    s.add_argument("--runs", type=Path, default=Path("runs/table1"), help="where the trained models live")
+    s.add_argument("--variants", nargs="+", default=list(TABLE_ROWS), choices=VARIANT_NAMES,
+                   help="default: the seven Table I rows")
+    s.add_argument("--conditions", nargs="+", choices=conditions, metavar="NAME",
+                   help=f"default: all of {', '.join(conditions)} {note}".rstrip())
+    # upper bound: see kitchen_sim.seeds
+    s.add_argument("--rollouts", type=positive_int, default=4, help="per task per condition (default 4)")
+    s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
+    s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
+    s.add_argument("--out", type=Path, default=out, help=f"output prefix (default {out})")
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    from benchmarks.cli import _beside, _write_config
+    from benchmarks.robustness import run_robustness
+
+    _write_config(_beside(args.out, "config"), args)
+    return run_robustness(args, args.command_line)
