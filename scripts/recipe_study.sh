@@ -22,6 +22,8 @@ RESULTS=${RESULTS:-results/recipe}
 # evaluated (selection rollouts only record the success curve).
 COMMON=(--epochs "$EPOCHS" --keep final --selection-rollouts 2 --eval-every 25
         --set lr_schedule=cosine --set warmup_steps=50)
+# The KL reading of the later cells: the one the rule of results/recipe.md chose from the first ones.
+KL=${KL:-keep_direction}
 declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [proposed_keepdir]="data/noisy|proposed|--set kl_reading=keep_direction"
   [mgu_only]="data/noisy|mgu_only|"
@@ -31,9 +33,15 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [proposed_bounded]="data/noisy|proposed|--set kl_reading=literal --set min_variance=0.01 --set latent_mean_bound=3"
   [proposed_keepdir_clean]="data/kitchen|proposed|--set kl_reading=keep_direction"
   [act]="data/noisy|act|"
+  # later cells: normalisation, crop, ACT's literal task conditioning (results/recipe.md)
+  [proposed_within_task]="data/noisy|proposed|--set kl_reading=$KL --set action_normalisation=within_task"
+  [proposed_raw]="data/noisy|proposed|--set kl_reading=$KL --set action_normalisation=raw"
+  [proposed_crop1]="data/noisy|proposed|--set kl_reading=$KL --set crop_max_px=1"
+  [proposed_crop0]="data/noisy|proposed|--set kl_reading=$KL --set crop_max_px=0"
+  [act_concat]="data/noisy|act|--set task_conditioning=concat"
 )
 ORDER=(proposed_keepdir mgu_only proposed_literal proposed_perentry proposed_freebits proposed_bounded
-       proposed_keepdir_clean act)
+       proposed_keepdir_clean act proposed_within_task proposed_raw proposed_crop1 proposed_crop0 act_concat)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
