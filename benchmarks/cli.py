@@ -307,6 +307,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--selection-rollouts", type=nonneg_int, default=2, help="as in `mgu train` (default 2)")
     s.add_argument("--eval-every", type=positive_int, default=25, help="as in `mgu train` (default 25)")
     s.add_argument("--keep", choices=KEEP_RULES, default="best", help="as in `mgu train` (default best)")
+    s.add_argument("--cells", type=folder_arg, help="where each finished (row, seed) keeps its results, to commit; "
+                   "a later run reuses those made by the same recipe on the same data (default: OUT_cells)")
     s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
     s.add_argument("--device", type=device_arg, default="cpu", help="cpu (default), cuda or cuda:N")
     s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))

@@ -2,6 +2,8 @@
 
 The work runs on an engine (`benchmarks.engine`): this machine's process pool, or a Dask cluster
 with `--dask`; either way the table is assembled from the same run folders and rollout cache.
+Each finished (row, seed) is committed as a cell (`benchmarks.table_cells`); a later run reuses
+the cells made by the same recipe on the same data, on any machine, and does only the rest.
 External policies (`--extra`, plug-ins on the vision track) are rolled out first, on this
 machine, on the same seeds into the same cache, and join the table as rows of their own.
 """
@@ -9,6 +11,7 @@ machine, on the same seeds into the same cache, and join the table as rows of th
 from __future__ import annotations
 
 import time
+from itertools import chain
 from pathlib import Path
 
 from benchmarks.agents import agent_fingerprint
@@ -19,6 +22,7 @@ from benchmarks.protocol import PROTOCOL_VERSION
 from benchmarks.rollout import evaluate
 from benchmarks.stats import summarise
 from benchmarks.table import row_summary, write_table
+from benchmarks.table_cells import cell_dir, commit, reuse
 from kitchen_sim.lock import folder_lock
 
 
@@ -40,13 +44,20 @@ def _run_table(args, command: str, engine, variants: list[str], extras: dict[str
     trainings = [Training(variant, seed, run_dir(args.runs, variant, seed), _epochs(args, variant))
                  for variant in variants for seed in range(args.train_seeds)]
     external = {name: external_row(spec, study, args.workers) for name, spec in extras.items()}
+    cells = cells_folder(args)
+    committed = {t: reuse(cells, study, t) for t in trainings}
+    to_run = [t for t in trainings if committed[t] is None]
+    finished = [(t, committed[t][0], {"reused": str(cell_dir(cells, t))}) for t in trainings if committed[t]]
+    fingerprints = {t: committed[t][1] for t in trainings if committed[t]}
     per_seed, timings = {}, {}
-    for done, results, timing in engine.run(study, trainings):
+    for done, results, timing in chain(finished, engine.run(study, to_run)):
+        if "reused" not in timing:
+            fingerprints[done] = commit(cells, study, done, results)["fingerprint"]
         per_seed[done], timings[done.name] = summarise(results), timing
         if any(t not in per_seed for t in trainings if t.variant == done.variant):
             continue
         rows = {v: dict(row_summary([per_seed[t] for t in trainings if t.variant == v]),
-                        fingerprints=[agent_fingerprint(t.spec) for t in trainings if t.variant == v])
+                        fingerprints=[fingerprints[t] for t in trainings if t.variant == v])
                 for v in variants if all(t in per_seed for t in trainings if t.variant == v)}
         rows.update(external)
         meta = {"protocol_version": PROTOCOL_VERSION, "track": "vision",
@@ -59,6 +70,12 @@ def _run_table(args, command: str, engine, variants: list[str], extras: dict[str
         write_table(rows, Path(args.out), command, meta)  # after every row: partial results survive
     print(Path(args.out).with_suffix(".md").read_text())
     return 0
+
+
+def cells_folder(args) -> Path:
+    """Where the finished (row, seed) cells go: --cells, else OUT_cells beside the table."""
+    given = getattr(args, "cells", None)
+    return Path(given) if given else Path(args.out).with_name(Path(args.out).name + "_cells")
 
 
 def external_row(spec: str, study: Study, workers: int) -> dict:

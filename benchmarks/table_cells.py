@@ -1,0 +1,88 @@
+"""Committed cells of `mgu table`: each finished (row, seed) keeps its small results in a folder
+that can be committed, and a later `mgu table` (on any machine) reuses them instead of training
+and rolling out again, provided they were made by the same recipe on the same data.
+
+    CELLS/<variant>_seed<k>/cell.json      what the cell is (the key below), its code and agent fingerprints
+                           /rollouts.json  its evaluation rollouts, without actions/latents/gates
+                           /summary.json   its training summary; metrics.jsonl, its curves
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+
+from benchmarks.evaluation import BULKY
+from benchmarks.protocol import PROTOCOL_VERSION
+
+CELL_FILE = "cell.json"
+ROLLOUTS_FILE = "rollouts.json"
+COPIED = ("summary.json", "metrics.jsonl", "config.json")  # from the run folder, when there
+
+
+def cell_key(study, training) -> dict:
+    """Everything a cell's results depend on besides the code: the variant, its training seed,
+    its whole config (`mgu_policy.variants.make_config` on the data), the checkpoint rule, the
+    selection schedule, the dataset's fingerprint, the rollouts and tasks, the protocol version."""
+    from mgu_policy.config import config_to_dict
+    from mgu_policy.data import dataset_fingerprint, read_meta
+    from mgu_policy.variants import make_config
+
+    fields = {"epochs": training.epochs} if training.epochs is not None else {}
+    config = json.loads(json.dumps(config_to_dict(make_config(training.variant, read_meta(study.data), **fields))))
+    return {"variant": training.variant, "seed": training.seed, "config": config, "keep": study.keep,
+            "selection_rollouts": study.selection_rollouts, "eval_every": study.eval_every,
+            "dataset_fingerprint": dataset_fingerprint(study.data), "rollouts_per_task": study.rollouts,
+            "tasks": list(study.tasks), "protocol_version": PROTOCOL_VERSION}
+
+
+def cell_dir(cells: Path, training) -> Path:
+    return Path(cells) / training.name
+
+
+def reuse(cells: Path, study, training) -> tuple[list[dict], str] | None:
+    """The rollouts and agent fingerprint of a committed cell made with this key, or None (no
+    cell, or another key).
+
+    A cell made by other code (another `code_fingerprint`) is reused with a warning on stderr:
+    the key pins the recipe and the data; the code moves on between sittings.
+    """
+    from benchmarks.agents import code_fingerprint
+
+    folder = cell_dir(cells, training)
+    if not (folder / CELL_FILE).is_file() or not (folder / ROLLOUTS_FILE).is_file():
+        return None
+    recorded = json.loads((folder / CELL_FILE).read_text())
+    if recorded.get("key") != cell_key(study, training):
+        print(f"mgu table: {folder} was made with another recipe, data or protocol; redoing that cell",
+              file=sys.stderr)
+        return None
+    if recorded.get("code") != code_fingerprint():
+        print(f"mgu table: reusing {folder}, made by other code (fingerprint {recorded.get('code')}, "
+              f"now {code_fingerprint()}); delete it to redo that cell", file=sys.stderr)
+    return json.loads((folder / ROLLOUTS_FILE).read_text()), recorded["fingerprint"]
+
+
+def commit(cells: Path, study, training, results: list[dict]) -> dict:
+    """Write the finished cell `training` (its rollouts `results`) into `cells`, atomically;
+    returns what its cell.json records."""
+    from benchmarks.agents import agent_fingerprint, code_fingerprint
+
+    folder = cell_dir(cells, training)
+    tmp = folder.with_name(f".{folder.name}.{os.getpid()}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    record = {"key": cell_key(study, training), "code": code_fingerprint(),
+              "fingerprint": agent_fingerprint(training.spec)}
+    (tmp / CELL_FILE).write_text(json.dumps(record, indent=1) + "\n")
+    slim = [{k: v for k, v in r.items() if k not in BULKY} for r in results]
+    (tmp / ROLLOUTS_FILE).write_text(json.dumps(slim) + "\n")
+    for name in COPIED:
+        if (Path(training.run) / name).is_file():
+            shutil.copy2(Path(training.run) / name, tmp / name)
+    shutil.rmtree(folder, ignore_errors=True)
+    os.replace(tmp, folder)
+    return record
