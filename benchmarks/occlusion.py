@@ -17,6 +17,7 @@ from benchmarks.paper import ROW_LABELS
 from benchmarks.protocol import PROTOCOL_VERSION
 from benchmarks.rollout import evaluate
 from benchmarks.stats import summarise
+from benchmarks.study_figures import mean_gates, plot_gates
 from benchmarks.table_run import run_dir
 from kitchen_sim import constants as C
 
@@ -48,8 +49,12 @@ def trained_runs(runs: Path, variants: list[str], command: str) -> tuple[dict[st
     return {v: r for v, r in every.items() if v not in missing}, missing
 
 
-def score_rows(args, conditions: list[str], command: str) -> tuple[dict[str, dict[str, dict]], dict[str, Path]]:
+def score_rows(args, conditions: list[str], command: str,
+               gates: dict | None = None) -> tuple[dict[str, dict[str, dict]], dict[str, Path]]:
     """Every trained row of `args.variants` under `args.runs` on `args.rollouts` seeds per task and condition.
+
+    When `gates` is given, it receives for every row whose rollouts record gate weights (the
+    MGU family) the mean weight per view under each condition (`study_figures.mean_gates`).
 
     Returns:
         (table, missing): variant -> condition -> overall summary (`benchmarks.stats.summarise`),
@@ -64,6 +69,8 @@ def score_rows(args, conditions: list[str], command: str) -> tuple[dict[str, dic
         results = evaluate(f"run:{run}", C.TASK_NAMES, args.rollouts, conditions, workers=args.workers,
                            cache=args.cache)
         table[variant] = {c: summarise([r for r in results if r["condition"] == c])["overall"] for c in conditions}
+        if gates is not None and any(r.get("gates") for r in results):
+            gates[variant] = {c: g.round(4).tolist() for c, g in mean_gates(results).items()}
     return table, missing
 
 
@@ -89,7 +96,8 @@ def missing_line(missing: dict) -> list[str]:
 def run_occlusion(args, command: str) -> int:
     """Score the seed-0 run of every requested row under every condition; write and print the table.
 
-    Writes `args.out` with the suffixes .json (the record), .md (the table) and .png (the plot).
+    Writes `args.out` with the suffixes .json (the record, with the mean gate weights), .md (the
+    table) and .png (the plot), and `OUT_gates_<row>.png` for each row with a gate.
 
     Args:
         args: the parsed `mgu occlusion` arguments.
@@ -102,10 +110,15 @@ def run_occlusion(args, command: str) -> int:
         ValueError: none of the requested rows has a trained model.
     """
     conditions = args.conditions or condition_names()
-    table, missing = score_rows(args, conditions, "occlusion")
+    gates: dict[str, dict] = {}
+    table, missing = score_rows(args, conditions, "occlusion", gates)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(scoring_record(command, args, conditions, table, missing), indent=1))
+    record = dict(scoring_record(command, args, conditions, table, missing), gates=gates)
+    out.with_suffix(".json").write_text(json.dumps(record, indent=1))
+    for variant, by_condition in gates.items():  # what the gate does when a camera is lost
+        plot_gates(by_condition, out.with_name(f"{out.stem}_gates_{variant}.png"),
+                   f"{ROW_LABELS.get(variant, variant)}: mean gate weight per view")
     lines = ["# Occlusion robustness\n", f"Command: `{command}`\n",
              f"Overall success over the five tasks ({args.rollouts} rollouts per task per condition), "
              "k/n with the Wilson 95 % interval.\n",

@@ -32,8 +32,8 @@ def mean_gates(results: Sequence[dict]) -> dict[str, np.ndarray]:
     return {c: np.mean(v, axis=0) for c, v in sums.items()}
 
 
-def plot_gates(gates: Mapping[str, np.ndarray], path: Path, title: str) -> None:
-    """Grouped bars: one group per condition, one bar per view's mean gate weight."""
+def plot_gates(gates: Mapping[str, Sequence[float]], path: Path, title: str) -> None:
+    """Grouped bars: one group per condition, one bar per view's mean gate weight (`C.CAMERAS` order)."""
     import matplotlib
 
     matplotlib.use("Agg")

@@ -51,3 +51,18 @@ def test_a_missing_row_is_reported_and_listed_beside_the_trained_ones(tmp_path, 
     md = (tmp_path / "results" / "occlusion.md").read_text()
     assert f"Missing (no trained model): Proposed (MGU + KL alignment) (`{missing_run}`)" in md
     assert "Missing" in out
+
+
+def test_the_gate_weights_per_view_under_each_condition_are_recorded_and_drawn(tmp_path, monkeypatch):
+    (tmp_path / "runs" / "proposed_seed0" / "best").mkdir(parents=True)
+    weights = {"none": [0.4, 0.3, 0.3], "blank_top": [0.0, 0.6, 0.4]}
+
+    def fake_evaluate(spec, tasks, rollouts, conditions, **kwargs):
+        return [{"condition": c, "task": t, "success": True,
+                 "gates": [[[w] * 2 for w in weights[c]]] * 3} for c in conditions for t in tasks]  # (T, V, D)
+
+    monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
+    assert main(_occlusion(tmp_path, "proposed")) == 0
+    record = json.loads((tmp_path / "results" / "occlusion.json").read_text())
+    assert record["gates"]["proposed"] == weights
+    assert (tmp_path / "results" / "occlusion_gates_proposed.png").read_bytes()[:4] == b"\x89PNG"
