@@ -46,20 +46,28 @@ def finished_run(run: Path) -> dict | None:
     return None
 
 
+def wanted_config(data: Path, variant: str, epochs: int | None, overrides: dict | None = None) -> dict:
+    """The whole config (JSON values) that training `variant` on `data` would use now."""
+    from mgu_policy.config import config_to_dict
+    from mgu_policy.data import read_meta
+    from mgu_policy.variants import make_config
+
+    fields = dict(overrides or {}, **({"epochs": epochs} if epochs is not None else {}))
+    return json.loads(json.dumps(config_to_dict(make_config(variant, read_meta(data), **fields))))
+
+
 def _check_same_run(run: Path, done: dict, data: Path, variant: str, epochs: int | None,
                     overrides: dict, keep: str = "best") -> None:
     """A finished run in `run` is only reused if it is the variant asked for, with the whole
     config that would be trained now (epochs may grow: training resumes) and the same dataset."""
     from mgu_policy.config import config_from_dict, config_to_dict
-    from mgu_policy.data import dataset_fingerprint, read_meta
-    from mgu_policy.variants import make_config
+    from mgu_policy.data import dataset_fingerprint
 
     differ = []
     if done.get("variant") != variant:
         differ.append(f"variant={done.get('variant')!r} (asked {variant!r})")
     else:
-        fields = dict(overrides, **({"epochs": epochs} if epochs is not None else {}))
-        wanted = json.loads(json.dumps(config_to_dict(make_config(variant, read_meta(data), **fields))))
+        wanted = wanted_config(data, variant, epochs, overrides)
         saved = done.get("config", {})
         try:  # fields added since the run was saved take their defaults, as on resume
             saved = json.loads(json.dumps(config_to_dict(config_from_dict(saved))))

@@ -25,14 +25,12 @@ COPIED = ("summary.json", "metrics.jsonl", "config.json")  # from the run folder
 
 def cell_key(study, training) -> dict:
     """Everything a cell's results depend on besides the code: the variant, its training seed,
-    its whole config (`mgu_policy.variants.make_config` on the data), the checkpoint rule, the
+    its whole config (`benchmarks.table.wanted_config`), the checkpoint rule, the
     selection schedule, the dataset's fingerprint, the rollouts and tasks, the protocol version."""
-    from mgu_policy.config import config_to_dict
-    from mgu_policy.data import dataset_fingerprint, read_meta
-    from mgu_policy.variants import make_config
+    from benchmarks.table import wanted_config
+    from mgu_policy.data import dataset_fingerprint
 
-    fields = {"epochs": training.epochs} if training.epochs is not None else {}
-    config = json.loads(json.dumps(config_to_dict(make_config(training.variant, read_meta(study.data), **fields))))
+    config = wanted_config(study.data, training.variant, training.epochs)
     return {"variant": training.variant, "seed": training.seed, "config": config, "keep": study.keep,
             "selection_rollouts": study.selection_rollouts, "eval_every": study.eval_every,
             "dataset_fingerprint": dataset_fingerprint(study.data), "rollouts_per_task": study.rollouts,
