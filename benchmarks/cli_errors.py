@@ -24,6 +24,9 @@ def expected_errors() -> tuple[type[BaseException], ...]:
     train = sys.modules.get("mgu_policy.train")
     if train is not None:
         kinds.append(train.TrainingDivergedError)
+    generate = sys.modules.get("kitchen_sim.generate")
+    if generate is not None:
+        kinds.append(generate.ExpertFailedError)
     engine = sys.modules.get("benchmarks.engine")
     if engine is not None:
         kinds.append(engine.ClusterError)

@@ -35,6 +35,12 @@ from kitchen_sim.seeds import DEMO
 FAILURES = "failures.json"
 MAX_NOISE_STD = 0.2  # rad: beyond it a demonstration shows noise more than it shows the task
 
+
+
+class ExpertFailedError(RuntimeError):
+    """The expert failed on every remaining demo seed of a task: no dataset of that size exists."""
+
+
 _WORKER_ENVS: EnvPool | None = None  # a pool worker process's state, made by _init_worker
 
 
@@ -140,9 +146,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             jobs = []
             for t in tasks:
                 missing = per_task - len(good[t])
-                while missing > 0:
-                    if next_seed[t] >= DEMO.capacity:
-                        raise RuntimeError(f"{t}: the expert failed on too many seeds; see {out / FAILURES}")
+                while missing > 0 and next_seed[t] < DEMO.capacity:
                     seed = DEMO.seeds(t, 1, skip=next_seed[t])[0]
                     next_seed[t] += 1
                     if seed in good[t] or str(seed) in failures.get(t, {}):
@@ -150,6 +154,14 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
                     jobs.append((str(out), t, seed, noise_std))
                     missing -= 1
             if not jobs:
+                short = [t for t in tasks if len(good[t]) < per_task]
+                if short:  # every seed of the range tried
+                    t = short[0]
+                    raise ExpertFailedError(
+                        f"{t}: the expert failed on {len(failures.get(t, {}))} of the task's {DEMO.capacity} "
+                        f"demo seeds, so {per_task} successful episodes do not exist (failed seeds and "
+                        f"their stages: {out / FAILURES}); ask for fewer with --per-task or, with --noise, "
+                        f"a lower noise level")
                 break
             if pool:
                 results = pool.imap_unordered(_pool_run, jobs)

@@ -95,3 +95,19 @@ def test_the_command_line_refuses_a_bad_noise(bad, tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["demos", "--out", str(tmp_path / "d"), "--noise", bad])
     assert exit_.value.code == 2 and "--noise" in capsys.readouterr().err
+
+
+def test_an_expert_that_fails_every_seed_is_a_clear_error_not_a_traceback(tmp_path, monkeypatch, capsys):
+    import dataclasses
+
+    from benchmarks.cli import main
+    from kitchen_sim import generate as gen
+
+    monkeypatch.setattr(gen, "DEMO", dataclasses.replace(DEMO, capacity=3))
+    monkeypatch.setattr(gen, "_run", lambda job, envs: (job[1], job[2], False, {"error": "out of reach"}, None))
+    code = main(["demos", "--out", str(tmp_path / "d"), "--tasks", "lid_opening", "--per-task", "2",
+                 "--val-per-task", "1", "--workers", "1", "--noise", "0.04"])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert "failed on 3 of the task's 3 demo seeds" in err and "--per-task" in err
+    assert not list((tmp_path / "d").rglob("*.hdf5")) and (tmp_path / "d" / gen.FAILURES).is_file()
