@@ -63,6 +63,14 @@ def parse_spec(spec: str) -> dict:
     return parsed
 
 
+def spec_label(spec: str) -> str:
+    """A short name of agent `spec` for progress bars: a plug-in's CLASS (track), any other spec as is."""
+    if not spec.startswith(PLUGIN_KIND + ":"):
+        return spec
+    parsed = parse_spec(spec)
+    return f"{parsed['target'].rpartition(':')[2]} ({parsed['track']})"
+
+
 def load_class(target: str) -> type:
     """The class `target` names (MODULE:CLASS, or FILE.py:CLASS loaded from that file).
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.agents import Agent, PolicyError, make_agent
+from benchmarks.plugin import spec_label
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
 from kitchen_sim.env import EnvPool, KitchenEnv
@@ -183,7 +184,7 @@ def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterabl
     tasks, conditions = list(tasks), list(conditions)
     jobs, results = plan_rollouts(spec, tasks, rollouts, conditions, cache, seed_range)
     seed_list = seeds.seed_range(seed_range).seeds
-    bar = progress_bar(len(jobs) + len(results), f"eval {spec}", unit="rollout", initial=len(results),
+    bar = progress_bar(len(jobs) + len(results), f"eval {spec_label(spec)}", unit="rollout", initial=len(results),
                        disable=not progress)
     if workers > 1 and len(jobs) > 1:
         with mp.get_context("spawn").Pool(workers, initializer=_worker_init) as pool:

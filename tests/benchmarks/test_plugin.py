@@ -12,7 +12,7 @@ import pytest
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from benchmarks import rollout
 from benchmarks.agents import agent_fingerprint
-from benchmarks.plugin import PluginAgent, plugin_spec
+from benchmarks.plugin import PluginAgent, plugin_spec, spec_label
 from benchmarks.protocol import PROTOCOL_VERSION
 from kitchen_sim import constants as C
 from kitchen_sim.seeds import EVALUATION
@@ -174,3 +174,9 @@ def test_a_plugin_file_whose_import_fails_says_what_is_missing(tmp_path, capsys)
     assert code == 2
     assert "raised ModuleNotFoundError: No module named 'no_such_library_here' (at needs_lib.py:1)" in err
     assert "install what it needs into this venv" in err
+
+
+def test_a_progress_bar_names_a_plugin_by_its_class_and_track_not_its_json():
+    spec = plugin_spec("examples/mean_replay.py:MeanReplay", {"data": "data/noisy"}, "vision")
+    assert spec_label(spec) == "MeanReplay (vision)"
+    assert spec_label("expert") == "expert"
