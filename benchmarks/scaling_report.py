@@ -1,0 +1,140 @@
+"""The data-scaling study's table and plot: success on the evaluation seeds against demonstrations
+per task, one line per (row, data kind), from the finished cells of `results/data_scaling/`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import statistics
+from pathlib import Path
+
+from benchmarks.failures import STAGE_LABELS, failure_counts
+from benchmarks.stats import wilson
+
+MARKER = "## Cells"
+CELL_NAME = re.compile(r"^(?P<row>[a-z_]+)-(?P<kind>clean|noisy)-(?P<n>\d+)-s(?P<seed>\d+)$")
+
+
+def read_cell(folder: Path) -> dict:
+    """One finished cell (a folder written by scripts/data_scaling.sh) as a flat record.
+
+    Raises:
+        ValueError: the folder's name is not ROW-KIND-N-sSEED.
+        FileNotFoundError: a file the script copies is missing (an unfinished cell).
+    """
+    match = CELL_NAME.match(folder.name)
+    if match is None:
+        raise ValueError(f"{folder} is not a data-scaling cell: its name must be ROW-KIND-N-sSEED, "
+                         "e.g. proposed-noisy-144-s0")
+    scores = json.loads((folder / "eval.json").read_text())
+    summary = json.loads((folder / "summary.json").read_text())
+    command = json.loads((folder / "train_command.json").read_text())["command"]
+    overall = scores["summary"]["overall"]
+    return {
+        "cell": folder.name, "row": match["row"], "kind": match["kind"], "per_task": int(match["n"]),
+        "seed": int(match["seed"]), "k": overall["k"], "n": overall["n"],
+        "tasks": {t: (s["k"], s["n"]) for t, s in scores["summary"]["tasks"].items()},
+        "failures": failure_counts(scores["rollouts"]), "command": command,
+        "train_minutes": summary["train_seconds"] / 60,
+    }
+
+
+def points(cells: list[dict]) -> list[dict]:
+    """One point per (row, kind, demos per task): seeds pooled (Wilson interval of the pooled
+    rollouts) and their spread (mean and sd of the per-seed success rates)."""
+    groups: dict[tuple[str, str, int], list[dict]] = {}
+    for c in cells:
+        groups.setdefault((c["row"], c["kind"], c["per_task"]), []).append(c)
+    out = []
+    for (row, kind, per_task), group in sorted(groups.items()):
+        k, n = sum(c["k"] for c in group), sum(c["n"] for c in group)
+        rates = [c["k"] / c["n"] for c in group]
+        lo, hi = wilson(k, n)
+        out.append({"row": row, "kind": kind, "per_task": per_task, "seeds": sorted(c["seed"] for c in group),
+                    "k": k, "n": n, "rate": k / n, "low": lo, "high": hi,
+                    "seed_mean": statistics.mean(rates),
+                    "seed_sd": statistics.stdev(rates) if len(rates) > 1 else None})
+    return out
+
+
+def markdown(cells: list[dict], pts: list[dict]) -> str:
+    """The points, the cells with their failure stages, and the commands, as Markdown."""
+    lines = ["| row | demos | per task | seeds | success (pooled) | Wilson 95 % | mean ± sd over seeds |",
+             "|---" * 7 + "|"]
+    for p in pts:
+        spread = "–" if p["seed_sd"] is None else f"{100 * p['seed_mean']:.0f} ± {100 * p['seed_sd']:.0f} %"
+        lines.append(f"| {p['row']} | {p['kind']} | {p['per_task']} | {len(p['seeds'])} | {p['k']}/{p['n']} "
+                     f"({100 * p['rate']:.0f} %) | [{100 * p['low']:.0f}, {100 * p['high']:.0f}] | {spread} |")
+    tasks = list(cells[0]["tasks"]) if cells else []
+    lines += ["", "Per cell: successes per task and failures by the stage they stopped at:", "",
+              "| cell | " + " | ".join(tasks) + " | " + " | ".join(STAGE_LABELS) + " | train min |",
+              "|---" * (2 + len(tasks) + len(STAGE_LABELS)) + "|"]
+    for c in cells:
+        per_task = " | ".join(f"{k}/{n}" for k, n in (c["tasks"].get(t, (0, 0)) for t in tasks))
+        stages = " | ".join(str(c["failures"][s]) for s in STAGE_LABELS)
+        lines.append(f"| `{c['cell']}` | {per_task} | {stages} | {c['train_minutes']:.0f} |")
+    lines += ["", "Commands (each then `mgu eval --checkpoint RUN --rollouts 20 --workers 2 --out RUN/eval.json`):",
+              ""]
+    lines += [f"- `{c['cell']}`: `{c['command']}`" for c in cells]
+    return "\n".join(lines) + "\n"
+
+
+def plot(pts: list[dict], path: Path) -> None:
+    """Success against demonstrations per task (log scale), one line per (row, kind), with the
+    pooled Wilson intervals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    lines = sorted({(p["row"], p["kind"]) for p in pts})
+    for row, kind in lines:
+        mine = [p for p in pts if (p["row"], p["kind"]) == (row, kind)]
+        x = [p["per_task"] for p in mine]
+        y = [100 * p["rate"] for p in mine]
+        err = [[100 * (p["rate"] - p["low"]) for p in mine], [100 * (p["high"] - p["rate"]) for p in mine]]
+        ax.errorbar(x, y, yerr=err, marker="o", capsize=3, linestyle="-" if kind == "noisy" else "--",
+                    label=f"{row}, {kind} demos")
+    ax.set_xscale("log", base=2)
+    ticks = sorted({p["per_task"] for p in pts})
+    ax.set_xticks(ticks, [str(t) for t in ticks])
+    ax.set(xlabel="demonstrations per task (4 of them validation)", ylabel="success on evaluation seeds (%)",
+           ylim=(0, 100), title="Success against data (Wilson 95 % intervals, seeds pooled)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write_report(root: Path, report: Path) -> list[dict]:
+    """Put the table of the finished cells under `root` into `report` after its MARKER heading
+    (replacing what was there); write `root/points.json` and the plot `root.png`."""
+    cells = [read_cell(p) for p in sorted(root.iterdir())
+             if p.is_dir() and (p / "eval.json").is_file() and not p.name.endswith(".tmp")]
+    pts = points(cells)
+    text = report.read_text()
+    head, found, _ = text.partition(MARKER)
+    if not found:
+        raise ValueError(f"{report} has no '{MARKER}' heading to put the table under")
+    command = f"python -m benchmarks.scaling_report --root {root} --report {report}"
+    report.write_text(f"{head}{MARKER}\n\nWritten by `{command}`; plot `{root.name}.png`.\n\n{markdown(cells, pts)}")
+    (root / "points.json").write_text(json.dumps(pts, indent=1) + "\n")
+    if pts:
+        plot(pts, root.with_suffix(".png"))
+    return pts
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--root", type=Path, default=Path("results/data_scaling"))
+    p.add_argument("--report", type=Path, default=Path("results/data_scaling.md"))
+    args = p.parse_args(argv)
+    write_report(args.root, args.report)
+    print(args.report.read_text())
+
+
+if __name__ == "__main__":
+    main()

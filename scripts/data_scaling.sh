@@ -1,0 +1,78 @@
+#!/usr/bin/env bash
+# The data-scaling study (issue #15 item 3), in resumable cells: success on the evaluation seeds
+# against demonstrations per task, clean and noisy (recovery) demonstrations, one row per line.
+# A cell is ROW-KIND-N-sSEED (e.g. proposed-noisy-144-s0): it makes its dataset if missing
+# (`mgu demos`, resumable), trains ROW with the recipe of results/recipe.md at a fixed number of
+# optimiser steps, keeps the final checkpoint, scores it on the evaluation seeds and copies its
+# small results to results/data_scaling/<cell>/ (to commit). A finished cell is skipped; rerun to
+# resume. The plan and the order are written in results/data_scaling.md before the runs. Usage:
+#   scripts/data_scaling.sh [CELL ...]      # default: every cell of ORDER, in order
+#   SHARD=0/2 scripts/data_scaling.sh        # every other cell of ORDER from the first (and
+#   SHARD=1/2 scripts/data_scaling.sh        #  in a second shell the others: two side by side)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+mgu=.venv/bin/mgu
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # one thread per training, two cells side by side
+STEPS=${STEPS:-1200}       # optimiser steps of every cell (the recipe's 150 epochs at 36 per task)
+ROLLOUTS=${ROLLOUTS:-20}   # evaluation rollouts per task
+NOISE=0.02                 # rad, the recovery demonstrations' noise (the recipe's data/noisy)
+ROOT=${ROOT:-runs/scaling}
+RESULTS=${RESULTS:-results/data_scaling}
+# The recipe the study of results/recipe.md chose (KL reading, action normalisation).
+KL=${KL:-keep_direction}
+NORM=${NORM:-global}
+declare -A ROW_ARGS=(  # row -> "variant|extra mgu train arguments"
+  [proposed]="proposed|--set kl_reading=$KL --set action_normalisation=$NORM"
+  [mgu_only]="mgu_only|--set action_normalisation=$NORM"
+  [act]="act|--set action_normalisation=$NORM"
+)
+ORDER=(proposed-noisy-144-s0 act-noisy-144-s0 proposed-noisy-72-s0 act-noisy-72-s0
+       proposed-noisy-36-s0 act-noisy-36-s0 proposed-clean-36-s0 proposed-clean-144-s0
+       proposed-noisy-18-s0 act-noisy-18-s0 proposed-noisy-36-s1 proposed-noisy-144-s1
+       act-noisy-36-s1 act-noisy-144-s1 act-clean-36-s0 act-clean-144-s0
+       mgu_only-noisy-36-s0 mgu_only-noisy-144-s0 proposed-clean-72-s0 proposed-clean-18-s0)
+
+dataset() {  # KIND N -> its folder (the recipe study's folders for the 36-per-task sets)
+  case "$1-$2" in
+    noisy-36) echo data/noisy ;;
+    clean-36) echo data/kitchen ;;
+    *) echo "data/$1$2" ;;
+  esac
+}
+
+if [ $# -eq 0 ] && [ -n "${SHARD:-}" ]; then
+  IFS='/' read -r shard shards <<<"$SHARD"
+  picked=()
+  for i in "${!ORDER[@]}"; do (( i % shards == shard )) && picked+=("${ORDER[$i]}"); done
+  ORDER=("${picked[@]}")
+fi
+for cell in "${@:-${ORDER[@]}}"; do
+  IFS='-' read -r row kind n seed <<<"$cell"
+  spec=${ROW_ARGS[$row]:?"unknown row in $cell; rows: ${!ROW_ARGS[*]}"}
+  [[ $kind == clean || $kind == noisy ]] || { echo "unknown data kind in $cell: clean or noisy" >&2; exit 2; }
+  [[ $n =~ ^[0-9]+$ && $n -gt 4 && $seed =~ ^s[0-9]+$ ]] || { echo "bad cell $cell: ROW-KIND-N-sSEED" >&2; exit 2; }
+  IFS='|' read -r variant extra <<<"$spec"
+  data=$(dataset "$kind" "$n")
+  run=$ROOT/$cell
+  if [ -f "$RESULTS/$cell/eval.json" ]; then echo "cell $cell: done (in $RESULTS/$cell)"; continue; fi
+  noise=0; [ "$kind" = noisy ] && noise=$NOISE
+  echo "cell $cell: demonstrations $data ($(date -u +%H:%M))"
+  $mgu demos --out "$data" --per-task "$n" --noise "$noise" --workers 2
+  # The same number of optimiser steps at every size: 5 tasks x (n - 4) training episodes,
+  # batches of 20 sequences.
+  batches=$(( (5 * (n - 4) + 19) / 20 ))
+  epochs=$(( (STEPS + batches / 2) / batches ))
+  every=$(( epochs / 6 > 0 ? epochs / 6 : 1 ))
+  echo "cell $cell: training $variant on $data, $epochs epochs x $batches batches ($(date -u +%H:%M))"
+  # shellcheck disable=SC2086  # the extra arguments are separate words on purpose
+  $mgu train --data "$data" --variant "$variant" --out "$run" --seed "${seed#s}" --epochs "$epochs" \
+      --keep final --selection-rollouts 2 --eval-every "$every" \
+      --set lr_schedule=cosine --set warmup_steps=50 $extra
+  echo "cell $cell: scoring on the evaluation seeds ($(date -u +%H:%M))"
+  $mgu eval --checkpoint "$run" --rollouts "$ROLLOUTS" --workers 2 --out "$run/eval.json"
+  mkdir -p "$RESULTS/$cell.tmp"
+  cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,eval.json,eval_config.json} \
+     "$RESULTS/$cell.tmp/"
+  rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
+  echo "cell $cell: finished ($(date -u +%H:%M))"
+done

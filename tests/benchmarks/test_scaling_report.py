@@ -1,0 +1,52 @@
+"""The data-scaling report: cells pooled per (row, kind, size), seeds' spread, plot, bad names."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from benchmarks.scaling_report import points, read_cell, write_report
+
+
+def _cell(root, name, successes, n=10):
+    folder = root / name
+    folder.mkdir(parents=True)
+    rollouts = [{"task": "lid_opening", "success": i < successes,
+                 "stages": {"reached": i < successes + 1, "grasped": i < successes, "lifted": i < successes,
+                            "placed": i < successes, "released": True}} for i in range(n)]
+    (folder / "eval.json").write_text(json.dumps({"summary": {
+        "overall": {"k": successes, "n": n}, "tasks": {"lid_opening": {"k": successes, "n": n}}},
+        "rollouts": rollouts}))
+    (folder / "summary.json").write_text(json.dumps({"train_seconds": 120}))
+    (folder / "train_command.json").write_text(json.dumps({"command": f"mgu train --out runs/{name}"}))
+
+
+def test_seeds_pool_into_one_point_per_row_kind_and_size(tmp_path):
+    root = tmp_path / "data_scaling"
+    _cell(root, "proposed-noisy-36-s0", 4)
+    _cell(root, "proposed-noisy-36-s1", 8)
+    _cell(root, "proposed-noisy-144-s0", 9)
+    _cell(root, "act-clean-36-s0", 2)
+    (root / "proposed-noisy-72-s0").mkdir()  # no eval.json: unfinished, not a point
+    report = tmp_path / "data_scaling.md"
+    report.write_text("# Plan\n\nwritten before\n\n## Cells\n\nold\n")
+    pts = {(p["row"], p["kind"], p["per_task"]): p for p in write_report(root, report)}
+    assert set(pts) == {("proposed", "noisy", 36), ("proposed", "noisy", 144), ("act", "clean", 36)}
+    both = pts[("proposed", "noisy", 36)]
+    assert (both["k"], both["n"], both["seeds"]) == (12, 20, [0, 1])
+    assert both["seed_mean"] == pytest.approx(0.6) and both["seed_sd"] == pytest.approx(0.2828, abs=1e-3)
+    assert pts[("act", "clean", 36)]["seed_sd"] is None and pts[("act", "clean", 36)]["low"] < 0.2
+    text = report.read_text()
+    assert text.startswith("# Plan\n\nwritten before\n\n## Cells\n") and "old" not in text.split("## Cells")[1]
+    assert "| proposed | noisy | 36 | 2 | 12/20 (60 %) |" in text and "60 ± 28 %" in text
+    assert "| `proposed-noisy-36-s0` | 4/10 | 5 | 1 | 0 | 0 | 0 | 2 |" in text  # 6 failures: 5 + 1
+    assert (tmp_path / "data_scaling.png").stat().st_size > 1000
+    assert json.loads((root / "points.json").read_text())[0]["row"] == "act"
+
+
+def test_a_folder_that_is_not_a_cell_is_named(tmp_path):
+    _cell(tmp_path, "proposed_noisy_36", 1)
+    with pytest.raises(ValueError, match="ROW-KIND-N-sSEED"):
+        read_cell(tmp_path / "proposed_noisy_36")
+    assert points([]) == []
