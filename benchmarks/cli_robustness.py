@@ -31,6 +31,8 @@ def add_scoring_options(s: argparse.ArgumentParser, conditions: list[str], out: 
                    help=f"default: all of {', '.join(conditions)} {note}".rstrip())
     # upper bound: see kitchen_sim.seeds
     s.add_argument("--rollouts", type=positive_int, default=4, help="per task per condition (default 4)")
+    s.add_argument("--train-seeds", type=positive_int, default=1,
+                   help="score the runs of training seeds 0..N-1 of every row (RUNS/ROW_seedK), pooled (default 1)")
     s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
     s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
     s.add_argument("--out", type=Path, default=out, help=f"output prefix (default {out})")

@@ -27,48 +27,65 @@ def train_command(variant: str, run: Path) -> str:
     return f"mgu train --data DATA --variant {variant} --out {shlex.quote(str(run))}"
 
 
-def trained_runs(runs: Path, variants: list[str], command: str) -> tuple[dict[str, Path], dict[str, Path]]:
-    """The seed-0 run of each row under `runs`: (trained, missing), each variant -> run folder.
+def trained_runs(runs: Path, variants: list[str], command: str,
+                 train_seeds: int = 1) -> tuple[dict[str, list[Path]], dict[str, list[Path]]]:
+    """The runs of training seeds 0..train_seeds-1 of each row under `runs`: (trained, missing),
+    each variant -> its run folders with (trained) and without (missing) a `best/` checkpoint.
 
-    A row without a `best/` checkpoint is named on stderr, as `mgu COMMAND: ...`, with the
-    command that trains it.
+    A run without a checkpoint is named on stderr, as `mgu COMMAND: ...`, with the command that
+    trains it; a row is scored on the seeds it has.
 
     Raises:
         ValueError: none of the rows has a trained model.
     """
-    every = {variant: run_dir(runs, variant, 0) for variant in variants}
-    missing = {variant: run for variant, run in every.items() if not (run / "best").is_dir()}
-    for variant, run in missing.items():
-        print(f"mgu {command}: no trained {variant} model in {run} (no best/ checkpoint); train it "
-              f"with `{train_command(variant, run)}`", file=sys.stderr)
-    if len(missing) == len(every):
-        raise ValueError(f"none of the requested rows ({', '.join(every)}) has a trained model "
+    trained: dict[str, list[Path]] = {}
+    missing: dict[str, list[Path]] = {}
+    for variant in variants:
+        for seed in range(train_seeds):
+            run = run_dir(runs, variant, seed)
+            (trained if (run / "best").is_dir() else missing).setdefault(variant, []).append(run)
+    for variant, folders in missing.items():
+        for run in folders:
+            print(f"mgu {command}: no trained {variant} model in {run} (no best/ checkpoint); train it "
+                  f"with `{train_command(variant, run)}`", file=sys.stderr)
+    if not trained:
+        raise ValueError(f"none of the requested rows ({', '.join(variants)}) has a trained model "
                          f"under {runs}; train them first (`mgu table --data DATA --runs "
                          f"{runs}`, or the `mgu train` commands above), or point --runs at "
                          "their folder")
-    return {v: r for v, r in every.items() if v not in missing}, missing
+    return trained, missing
 
 
 def score_rows(args, conditions: list[str], command: str,
-               gates: dict | None = None) -> tuple[dict[str, dict[str, dict]], dict[str, Path]]:
-    """Every trained row of `args.variants` under `args.runs` on `args.rollouts` seeds per task and condition.
+               gates: dict | None = None) -> tuple[dict[str, dict[str, dict]], dict[str, list[Path]]]:
+    """Every trained run of `args.variants` (training seeds 0..`args.train_seeds`-1) under
+    `args.runs` on `args.rollouts` seeds per task and condition, the seeds' rollouts pooled.
 
     When `gates` is given, it receives for every row whose rollouts record gate weights (the
     MGU family) the mean weight per view under each condition (`study_figures.mean_gates`).
 
     Returns:
-        (table, missing): variant -> condition -> overall summary (`benchmarks.stats.summarise`),
-        and the rows without a trained model (variant -> run folder).
+        (table, missing): variant -> condition -> overall summary of the pooled rollouts
+        (`benchmarks.stats.summarise`) with `per_seed` (each training seed's success rate) and
+        `train_seeds` (the seeds scored), and the runs without a trained model (variant ->
+        run folders).
 
     Raises:
         ValueError: none of the requested rows has a trained model.
     """
-    trained, missing = trained_runs(args.runs, list(dict.fromkeys(args.variants)), command)
+    trained, missing = trained_runs(args.runs, list(dict.fromkeys(args.variants)), command,
+                                    getattr(args, "train_seeds", 1))
     table = {}
-    for variant, run in trained.items():
-        results = evaluate(f"run:{run}", C.TASK_NAMES, args.rollouts, conditions, workers=args.workers,
-                           cache=args.cache)
-        table[variant] = {c: summarise([r for r in results if r["condition"] == c])["overall"] for c in conditions}
+    for variant, folders in trained.items():
+        per_run = [evaluate(f"run:{run}", C.TASK_NAMES, args.rollouts, conditions, workers=args.workers,
+                            cache=args.cache) for run in folders]
+        results = [r for rs in per_run for r in rs]
+        seeds = [int(run.name.rpartition("_seed")[2]) for run in folders]
+        table[variant] = {}
+        for c in conditions:
+            summary = summarise([r for r in results if r["condition"] == c])["overall"]
+            per_seed = [summarise([r for r in rs if r["condition"] == c])["overall"]["rate"] for rs in per_run]
+            table[variant][c] = dict(summary, per_seed=per_seed, train_seeds=seeds)
         if gates is not None and any(r.get("gates") for r in results):
             gates[variant] = {c: g.round(4).tolist() for c, g in mean_gates(results).items()}
     return table, missing
@@ -78,19 +95,26 @@ def scoring_record(command: str, args, conditions: list[str], table: dict, missi
     """The JSON record of a `score_rows` table."""
     return {"command": command, "protocol_version": PROTOCOL_VERSION, "track": "vision",
             "rollouts_per_task": args.rollouts, "conditions": conditions,
-            "rows": table, "missing": {variant: str(run) for variant, run in missing.items()}}
+            "train_seeds": getattr(args, "train_seeds", 1), "rows": table,
+            "missing": {variant: [str(run) for run in runs] for variant, runs in missing.items()}}
 
 
 def cell(summary: dict) -> str:
-    """`k/n [lo–hi]`: a summary with its Wilson 95 % interval in per cent."""
-    return f"{summary['k']}/{summary['n']} [{100 * summary['wilson95'][0]:.0f}–{100 * summary['wilson95'][1]:.0f}]"
+    """`k/n [lo–hi]`: a summary with its Wilson 95 % interval in per cent, then each training
+    seed's success rate when there are several (`per_seed`)."""
+    text = f"{summary['k']}/{summary['n']} [{100 * summary['wilson95'][0]:.0f}–{100 * summary['wilson95'][1]:.0f}]"
+    per_seed = summary.get("per_seed", [])
+    if len(per_seed) > 1:
+        text += " (seeds " + "/".join(f"{100 * r:.0f}" for r in per_seed) + " %)"
+    return text
 
 
 def missing_line(missing: dict) -> list[str]:
     """The table's closing line naming the rows without a trained model (none if there are none)."""
     if not missing:
         return []
-    return ["\nMissing (no trained model): " + ", ".join(f"{ROW_LABELS.get(v, v)} (`{run}`)" for v, run in missing.items())]
+    return ["\nMissing (no trained model): " + ", ".join(
+        f"{ROW_LABELS.get(v, v)} (`{run}`)" for v, runs in missing.items() for run in runs)]
 
 
 def run_occlusion(args, command: str) -> int:
@@ -120,8 +144,9 @@ def run_occlusion(args, command: str) -> int:
         plot_gates(by_condition, out.with_name(f"{out.stem}_gates_{variant}.png"),
                    f"{ROW_LABELS.get(variant, variant)}: mean gate weight per view")
     lines = ["# Occlusion robustness\n", f"Command: `{command}`\n",
-             f"Overall success over the five tasks ({args.rollouts} rollouts per task per condition), "
-             "k/n with the Wilson 95 % interval.\n",
+             f"Overall success over the five tasks ({args.rollouts} rollouts per task per condition and "
+             f"training seed, {getattr(args, 'train_seeds', 1)} training seed(s) pooled), k/n with the Wilson "
+             "95 % interval, and each seed's rate where there are several.\n",
              "| Model | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
     for variant, row in table.items():
         lines.append(f"| {ROW_LABELS.get(variant, variant)} | " + " | ".join(cell(r) for r in row.values()) + " |")

@@ -45,7 +45,7 @@ def test_a_missing_row_is_reported_and_listed_beside_the_trained_ones(tmp_path, 
     missing_run = tmp_path / "runs" / "proposed_seed0"
     assert f"no trained proposed model in {missing_run}" in err and "mgu_only" not in err
     record = json.loads((tmp_path / "results" / "occlusion.json").read_text())
-    assert record["missing"] == {"proposed": str(missing_run)}
+    assert record["missing"] == {"proposed": [str(missing_run)]}
     assert list(record["rows"]) == ["mgu_only"]
     assert record["rows"]["mgu_only"]["none"]["k"] == len(TASK_NAMES)
     md = (tmp_path / "results" / "occlusion.md").read_text()
@@ -66,3 +66,22 @@ def test_the_gate_weights_per_view_under_each_condition_are_recorded_and_drawn(t
     record = json.loads((tmp_path / "results" / "occlusion.json").read_text())
     assert record["gates"]["proposed"] == weights
     assert (tmp_path / "results" / "occlusion_gates_proposed.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_every_training_seed_is_scored_and_pooled_and_a_missing_seed_is_named(tmp_path, capsys, monkeypatch):
+    for seed in (0, 1):
+        (tmp_path / "runs" / f"mgu_only_seed{seed}" / "best").mkdir(parents=True)
+
+    def fake_evaluate(spec, tasks, rollouts, conditions, **kwargs):  # seed 0 solves lid_opening only, seed 1 all
+        every = spec.endswith("seed1")
+        return [{"condition": c, "task": t, "success": every or t == tasks[0]} for c in conditions for t in tasks]
+
+    monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
+    assert main(_occlusion(tmp_path, "mgu_only") + ["--train-seeds", "3"]) == 0
+    err = capsys.readouterr().err
+    assert f"no trained mgu_only model in {tmp_path / 'runs' / 'mgu_only_seed2'}" in err
+    record = json.loads((tmp_path / "results" / "occlusion.json").read_text())
+    row = record["rows"]["mgu_only"]["none"]
+    assert (row["k"], row["n"], row["train_seeds"]) == (1 + len(TASK_NAMES), 2 * len(TASK_NAMES), [0, 1])
+    assert row["per_seed"] == [1 / len(TASK_NAMES), 1.0] and record["train_seeds"] == 3
+    assert "(seeds 20/100 %)" in (tmp_path / "results" / "occlusion.md").read_text()
