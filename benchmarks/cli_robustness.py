@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from benchmarks.cli_args import MAX_WORKERS, folder_arg, positive_int, workers_int
+from benchmarks.cli_args import MAX_WORKERS, dask_arg, folder_arg, positive_int, workers_int
 from benchmarks.conditions import visual_condition_names
 from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES
 
@@ -35,6 +35,10 @@ def add_scoring_options(s: argparse.ArgumentParser, conditions: list[str], out: 
                    help="score the runs of training seeds 0..N-1 of every row (RUNS/ROW_seedK), pooled (default 1)")
     s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
     s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
+    s.add_argument("--dask", type=dask_arg, metavar="local|tcp://HOST:PORT",
+                   help="do the rollouts as Dask tasks (a condition and task, at most 10 seeds each): `local` "
+                        "starts one single-threaded worker per core on 127.0.0.1, tcp://HOST:PORT submits to a "
+                        "running scheduler (workers share --runs and --cache); --workers is then unused")
     s.add_argument("--out", type=Path, default=out, help=f"output prefix (default {out})")
 
 

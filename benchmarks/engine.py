@@ -113,6 +113,11 @@ class LocalEngine:
             yield t, results, {"train_s": round(t_train), "eval_s": round(time.perf_counter() - started)}
 
 
+    def evaluate(self, spec: str, tasks: list[str], rollouts: int, conditions: list[str], cache: Path) -> list[dict]:
+        """`rollout.evaluate` in this machine's process pool."""
+        return evaluate(spec, tasks, rollouts, conditions, workers=self.workers, cache=cache)
+
+
 class DaskEngine:
     """Every training and every shard of rollouts a task for the cluster of `client`.
 
@@ -167,6 +172,65 @@ class DaskEngine:
                                "again to resume") from err
         finally:
             bar.close()
+
+
+    def evaluate(self, spec: str, tasks: list[str], rollouts: int, conditions: list[str], cache: Path) -> list[dict]:
+        """`rollout.evaluate` with the uncached rollouts done on the cluster, one task per shard
+        (a condition and a task, at most SHARD_ROLLOUTS seeds), then read from the cache.
+
+        Raises:
+            ClusterError: a shard lost every worker it ran on, or the workers' files are not to
+                be seen here.
+        """
+        from distributed import KilledWorker, as_completed
+
+        from kitchen_sim.progress import progress_bar
+
+        kind, sep, path = spec.partition(":")
+        if kind in ("run", "export") and sep:
+            spec = f"{kind}:{Path(path).absolute()}"  # what a worker elsewhere can open
+        cache = Path(cache).absolute()
+        jobs, _ = plan_rollouts(spec, tasks, rollouts, conditions, cache)
+        pieces: dict[tuple[str, str], list[list]] = {}
+        for job in jobs:  # (spec, task, seed, condition, path)
+            piece = pieces.setdefault((job[3], job[1]), [[]])
+            if len(piece[-1]) == SHARD_ROLLOUTS:
+                piece.append([])
+            piece[-1].append(job)
+        tag = uuid.uuid4().hex[:8]
+        futures = [self.client.submit(rollouts_task, shard, key=f"mgu-rollouts-{cond}-{task}-{i}-{tag}")
+                   for (cond, task), shards in pieces.items() for i, shard in enumerate(shards)]
+        bar = progress_bar(len(futures), f"{len(jobs)} rollouts on Dask", unit="shard")
+        try:
+            for future in as_completed(futures):
+                future.result()
+                bar.update()
+        except KilledWorker as err:
+            raise ClusterError(f"Dask task {err.task} lost all {err.allowed_failures + 1} workers it ran on; see "
+                               "their logs (out of memory?), then run the same command again to resume") from err
+        finally:
+            bar.close()
+        missing, _ = plan_rollouts(spec, tasks, rollouts, conditions, cache)
+        if missing:
+            raise ClusterError(f"the workers did {len(jobs)} rollouts, but {len(missing)} are missing from {cache} "
+                               "here: --cache must be on a file system that this machine and every worker share")
+        return evaluate(spec, tasks, rollouts, conditions, cache=cache, progress=False)
+
+
+def rollouts_task(jobs: list[tuple[str, str, int, str, str]]) -> int:
+    """A Dask task: the rollout `jobs` of `rollout.plan_rollouts`, each written to its cache file
+    (a retried task redoes only those not yet written). Returns how many it ran."""
+    _single_threaded()
+    worker = RolloutWorker()
+    done = 0
+    try:
+        for job in jobs:
+            if not Path(job[4]).is_file():
+                worker.run(job)
+                done += 1
+    finally:
+        worker.close()
+    return done
 
 
 def train_task(study: Study, t: Training, attempt_of: str) -> float:

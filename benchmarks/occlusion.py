@@ -7,6 +7,7 @@ rows the same way (`score_rows`).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shlex
 import sys
@@ -56,13 +57,15 @@ def trained_runs(runs: Path, variants: list[str], command: str,
     return trained, missing
 
 
-def score_rows(args, conditions: list[str], command: str,
-               gates: dict | None = None) -> tuple[dict[str, dict[str, dict]], dict[str, list[Path]]]:
+def score_rows(args, conditions: list[str], command: str, gates: dict | None = None,
+               engine=None) -> tuple[dict[str, dict[str, dict]], dict[str, list[Path]]]:
     """Every trained run of `args.variants` (training seeds 0..`args.train_seeds`-1) under
     `args.runs` on `args.rollouts` seeds per task and condition, the seeds' rollouts pooled.
 
     When `gates` is given, it receives for every row whose rollouts record gate weights (the
     MGU family) the mean weight per view under each condition (`study_figures.mean_gates`).
+    The rollouts run on `engine` (`benchmarks.engine`, a local pool or a Dask cluster), by
+    default this machine's pool of `args.workers` processes.
 
     Returns:
         (table, missing): variant -> condition -> overall summary of the pooled rollouts
@@ -77,8 +80,12 @@ def score_rows(args, conditions: list[str], command: str,
                                     getattr(args, "train_seeds", 1))
     table = {}
     for variant, folders in trained.items():
-        per_run = [evaluate(f"run:{run}", C.TASK_NAMES, args.rollouts, conditions, workers=args.workers,
-                            cache=args.cache) for run in folders]
+        if engine is None:
+            per_run = [evaluate(f"run:{run}", C.TASK_NAMES, args.rollouts, conditions, workers=args.workers,
+                                cache=args.cache) for run in folders]
+        else:
+            per_run = [engine.evaluate(f"run:{run}", list(C.TASK_NAMES), args.rollouts, conditions, args.cache)
+                       for run in folders]
         results = [r for rs in per_run for r in rs]
         seeds = [int(run.name.rpartition("_seed")[2]) for run in folders]
         table[variant] = {}
@@ -89,6 +96,16 @@ def score_rows(args, conditions: list[str], command: str,
         if gates is not None and any(r.get("gates") for r in results):
             gates[variant] = {c: g.round(4).tolist() for c, g in mean_gates(results).items()}
     return table, missing
+
+
+def rollout_engine(args):
+    """A context giving the Dask engine of `args.dask` (`benchmarks.engine.open_engine`), or None
+    (this machine's process pool) when it is not set."""
+    if not getattr(args, "dask", None):
+        return contextlib.nullcontext(None)
+    from benchmarks.engine import open_engine
+
+    return open_engine(args.dask, args.workers)
 
 
 def scoring_record(command: str, args, conditions: list[str], table: dict, missing: dict) -> dict:
@@ -118,7 +135,7 @@ def missing_line(missing: dict) -> list[str]:
 
 
 def run_occlusion(args, command: str) -> int:
-    """Score the seed-0 run of every requested row under every condition; write and print the table.
+    """Score the trained runs of every requested row under every condition; write and print the table.
 
     Writes `args.out` with the suffixes .json (the record, with the mean gate weights), .md (the
     table) and .png (the plot), and `OUT_gates_<row>.png` for each row with a gate.
@@ -135,7 +152,8 @@ def run_occlusion(args, command: str) -> int:
     """
     conditions = args.conditions or condition_names()
     gates: dict[str, dict] = {}
-    table, missing = score_rows(args, conditions, "occlusion", gates)
+    with rollout_engine(args) as engine:
+        table, missing = score_rows(args, conditions, "occlusion", gates, engine)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     record = dict(scoring_record(command, args, conditions, table, missing), gates=gates)

@@ -13,12 +13,12 @@ import json
 from pathlib import Path
 
 from benchmarks.conditions import VISUAL_CONDITIONS, visual_condition_names
-from benchmarks.occlusion import cell, missing_line, score_rows, scoring_record
+from benchmarks.occlusion import cell, missing_line, rollout_engine, score_rows, scoring_record
 from benchmarks.paper import ROW_LABELS
 
 
 def run_robustness(args, command: str) -> int:
-    """Score the seed-0 run of every requested row nominally and under every visual condition.
+    """Score the trained runs of every requested row nominally and under every visual condition.
 
     Writes `args.out` with the suffixes .json (the record), .md (the table) and .png (the plot).
 
@@ -29,7 +29,8 @@ def run_robustness(args, command: str) -> int:
         ValueError: none of the requested rows has a trained model.
     """
     conditions = list(dict.fromkeys(["none", *(args.conditions or visual_condition_names())]))
-    table, missing = score_rows(args, conditions, "robustness")
+    with rollout_engine(args) as engine:
+        table, missing = score_rows(args, conditions, "robustness", engine=engine)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     sizes = {c: {"family": v.family, "size": v.size, "unit": v.unit}

@@ -129,3 +129,19 @@ def test_dask_local_binds_its_workers_to_127_0_0_1(monkeypatch):
     assert len(addresses) == 2 and all(a.startswith("tcp://127.0.0.1:") for a in addresses)
     assert dashboard.startswith("http://127.0.0.1:")
 
+
+
+@pytest.mark.slow
+def test_rollouts_on_dask_are_the_local_paths_rollouts_under_every_condition(tmp_path, client):
+    from benchmarks.rollout import evaluate
+
+    tasks, conditions = ["lid_opening", "ball_transport"], ["none", "blank_top"]
+    local = evaluate("random", tasks, 2, conditions, workers=1, cache=tmp_path / "local", progress=False)
+    on_dask = engine.DaskEngine(client).evaluate("random", tasks, 2, conditions, tmp_path / "dask")
+    assert len(on_dask) == 8 and on_dask == local
+    assert _cache_keys(tmp_path / "dask") == _cache_keys(tmp_path / "local")
+
+
+def test_occlusion_takes_the_dask_option(tmp_path, capsys):
+    code = main(["occlusion", "--runs", str(tmp_path / "runs"), "--variants", "proposed", "--dask", "tcp://127.0.0.1:9"])
+    assert code == 2 and "no Dask scheduler answers at tcp://127.0.0.1:9" in capsys.readouterr().err
