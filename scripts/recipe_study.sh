@@ -39,9 +39,12 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [proposed_crop1]="data/noisy|proposed|--set kl_reading=$KL --set crop_max_px=1"
   [proposed_crop0]="data/noisy|proposed|--set kl_reading=$KL --set crop_max_px=0"
   [act_concat]="data/noisy|act|--set task_conditioning=concat"
+  # the schedule's length: twice the steps (a later --epochs wins over the common one)
+  [proposed_long]="data/noisy|proposed|--set kl_reading=$KL --epochs 300"
 )
 ORDER=(proposed_keepdir mgu_only proposed_literal proposed_perentry proposed_freebits proposed_bounded
-       proposed_keepdir_clean act proposed_within_task proposed_raw proposed_crop1 proposed_crop0 act_concat)
+       proposed_keepdir_clean act proposed_within_task proposed_raw proposed_crop1 proposed_crop0 act_concat
+       proposed_long)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
