@@ -158,15 +158,17 @@ def _beside(out: Path, label: str) -> Path:
 def cmd_table(args) -> int:
     from benchmarks.table_run import run_table
 
-    _write_config(_beside(args.out, "config"), args)
-    return run_table(args, args.command_line)
+    code = run_table(args, args.command_line)
+    _write_config(_beside(args.out, "config"), args)  # after: a refused command leaves the last record
+    return code
 
 
 def cmd_occlusion(args) -> int:
     from benchmarks.occlusion import run_occlusion
 
-    _write_config(_beside(args.out, "config"), args)
-    return run_occlusion(args, args.command_line)
+    code = run_occlusion(args, args.command_line)
+    _write_config(_beside(args.out, "config"), args)  # after: a refused command leaves the last record
+    return code
 
 
 def cmd_video(args) -> int:
@@ -194,8 +196,9 @@ def cmd_video(args) -> int:
 def cmd_plots(args) -> int:
     from benchmarks.plots import run_plots
 
+    code = run_plots(args)
     _write_config(Path(args.out) / "plots_config.json", args)
-    return run_plots(args)
+    return code
 
 
 def cmd_report(args) -> int:
@@ -220,8 +223,9 @@ def cmd_export(args) -> int:
 def cmd_perf(args) -> int:
     from benchmarks.perf import run_perf
 
+    code = run_perf(args)
     _write_config(_beside(args.out, "config"), args)
-    return run_perf(args)
+    return code
 
 
 # ---------------------------------------------------------------------------- parser
@@ -307,6 +311,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--selection-rollouts", type=nonneg_int, default=2, help="as in `mgu train` (default 2)")
     s.add_argument("--eval-every", type=positive_int, default=25, help="as in `mgu train` (default 25)")
     s.add_argument("--keep", choices=KEEP_RULES, default="best", help="as in `mgu train` (default best)")
+    s.add_argument("--set", action="append", metavar="FIELD=VALUE",
+                   help="a config field for every requested row that has it, e.g. --set lr_schedule=cosine (repeatable)")
     s.add_argument("--cells", type=folder_arg, help="where each finished (row, seed) keeps its results, to commit; "
                    "a later run reuses those made by the same recipe on the same data (default: OUT_cells)")
     s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")

@@ -46,5 +46,6 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from benchmarks.cli import _beside, _write_config
     from benchmarks.robustness import run_robustness
 
-    _write_config(_beside(args.out, "config"), args)
-    return run_robustness(args, args.command_line)
+    code = run_robustness(args, args.command_line)
+    _write_config(_beside(args.out, "config"), args)  # after: a refused command leaves the last record
+    return code

@@ -75,6 +75,15 @@ class Study:
     cache: Path
     tasks: tuple[str, ...] = C.TASK_NAMES
     keep: str = "best"  # the checkpoint evaluated: "best" (selected) or "final" (`train_row`)
+    overrides: dict = dataclasses.field(default_factory=dict)  # `--set` config fields, for every row that has them
+
+    def overrides_for(self, variant: str) -> dict:
+        """The `overrides` that are fields of `variant`'s config (an ACT field leaves the MGU rows alone)."""
+        from mgu_policy.config import config_class
+        from mgu_policy.rows import get_variant
+
+        fields = {f.name for f in dataclasses.fields(config_class(get_variant(variant).model))}
+        return {k: v for k, v in self.overrides.items() if k in fields}
 
     def train(self, t: Training, progress: bool = True, attempt_of: str | None = None) -> float:
         """Train `t` into its run folder, or reuse the finished run there (`train_row`).
@@ -89,7 +98,8 @@ class Study:
         """
         started = time.perf_counter()
         train_row(self.data, t.variant, t.run, t.epochs, t.seed, self.device, self.selection_rollouts,
-                  self.eval_every, progress=progress, attempt_of=attempt_of, keep=self.keep)
+                  self.eval_every, overrides=self.overrides_for(t.variant), progress=progress,
+                  attempt_of=attempt_of, keep=self.keep)
         return time.perf_counter() - started
 
 

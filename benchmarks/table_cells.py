@@ -30,7 +30,7 @@ def cell_key(study, training) -> dict:
     from benchmarks.table import wanted_config
     from mgu_policy.data import dataset_fingerprint
 
-    config = wanted_config(study.data, training.variant, training.epochs)
+    config = wanted_config(study.data, training.variant, training.epochs, study.overrides_for(training.variant))
     return {"variant": training.variant, "seed": training.seed, "config": config, "keep": study.keep,
             "selection_rollouts": study.selection_rollouts, "eval_every": study.eval_every,
             "dataset_fingerprint": dataset_fingerprint(study.data), "rollouts_per_task": study.rollouts,

@@ -10,6 +10,7 @@ machine, on the same seeds into the same cache, and join the table as rows of th
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from itertools import chain
 from pathlib import Path
@@ -33,14 +34,40 @@ def run_dir(runs: Path, variant: str, seed: int) -> Path:
 def run_table(args, command: str) -> int:
     variants = list(dict.fromkeys(args.variants))  # a row named twice is one row
     extras = extra_specs(getattr(args, "extra", None), getattr(args, "extra_arg", None), variants)  # checked first
+    overrides = table_overrides(getattr(args, "set", None), variants)
     with open_engine(args.dask, args.workers) as engine, folder_lock(args.runs, f"mgu table --runs {args.runs}"):
-        return _run_table(args, command, engine, variants, extras)
+        return _run_table(args, command, engine, variants, extras, overrides)
 
 
-def _run_table(args, command: str, engine, variants: list[str], extras: dict[str, str]) -> int:
+def table_overrides(pairs: list[str] | None, variants: list[str]) -> dict:
+    """`mgu table --set FIELD=VALUE ...`: each field applies to every requested row whose config
+    has it (`Study.overrides_for`) and must be a field of at least one of them.
+
+    Raises:
+        ValueError: a field no requested row has, or a value of the wrong kind.
+    """
+    from benchmarks.cli_args import key_values
+    from mgu_policy.config import check_field_types, config_class
+    from mgu_policy.rows import get_variant
+
+    fields = key_values(pairs, "--set", "FIELD=VALUE", "lr_schedule=cosine")
+    for key, value in fields.items():
+        classes = {config_class(get_variant(v).model) for v in variants}
+        having = [c for c in classes if key in {f.name for f in dataclasses.fields(c)}]
+        if not having:
+            raise ValueError(f"--set {key}: no requested row ({', '.join(variants)}) has a config field {key!r}")
+        for cls in having:
+            try:
+                check_field_types(cls, {key: value})
+            except ValueError as err:
+                raise ValueError(f'--set {err}; values are JSON: 20, 0.5, true, "text", [1, 2]') from err
+    return fields
+
+
+def _run_table(args, command: str, engine, variants: list[str], extras: dict[str, str], overrides: dict) -> int:
     started = time.perf_counter()
     study = Study(args.data, args.device, args.selection_rollouts, args.eval_every, args.rollouts, args.cache,
-                  keep=args.keep)
+                  keep=args.keep, overrides=overrides)
     trainings = [Training(variant, seed, run_dir(args.runs, variant, seed), _epochs(args, variant))
                  for variant in variants for seed in range(args.train_seeds)]
     external = {name: external_row(spec, study, args.workers) for name, spec in extras.items()}

@@ -143,5 +143,6 @@ def test_rollouts_on_dask_are_the_local_paths_rollouts_under_every_condition(tmp
 
 
 def test_occlusion_takes_the_dask_option(tmp_path, capsys):
-    code = main(["occlusion", "--runs", str(tmp_path / "runs"), "--variants", "proposed", "--dask", "tcp://127.0.0.1:9"])
+    code = main(["occlusion", "--runs", str(tmp_path / "runs"), "--variants", "proposed", "--dask", "tcp://127.0.0.1:9",
+                 "--out", str(tmp_path / "occlusion")])
     assert code == 2 and "no Dask scheduler answers at tcp://127.0.0.1:9" in capsys.readouterr().err

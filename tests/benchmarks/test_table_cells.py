@@ -80,3 +80,40 @@ def test_a_cell_made_another_way_is_redone(tmp_path, small_dataset, monkeypatch,
     assert "was made with another recipe, data or protocol; redoing that cell" in capsys.readouterr().err
     cell = json.loads((tmp_path / "results" / "table1_cells" / "mgu_only_seed0" / "cell.json").read_text())
     assert cell["key"]["rollouts_per_task"] == 2 and _rows(args)["mgu_only"]["overall"]["n"] == 10
+
+
+def test_set_reaches_every_row_that_has_the_field_and_is_part_of_the_cell_key(tmp_path, small_dataset, capsys):
+    args = _args(tmp_path, small_dataset)
+    args.set = ["crop_max_px=0", "lr_schedule=\"cosine\""]
+    assert run_table(args, "mgu table (test)") == 0
+    config = json.loads((args.runs / "mgu_only_seed0" / "config.json").read_text())
+    assert config["crop_max_px"] == 0 and config["lr_schedule"] == "cosine"
+    cell = tmp_path / "results" / "table1_cells" / "mgu_only_seed0" / "cell.json"
+    assert json.loads(cell.read_text())["key"]["config"]["crop_max_px"] == 0
+    args.set = ["crop_max_px=1", "lr_schedule=\"cosine\""]  # another recipe over the same run folders:
+    with pytest.raises(ValueError, match="crop_max_px"):  # refused, naming the field, not silently reused
+        run_table(args, "mgu table (test)")
+
+
+def test_set_refuses_a_field_no_row_has_and_a_value_of_the_wrong_kind():
+    from benchmarks.engine import Study
+    from benchmarks.table_run import table_overrides
+
+    with pytest.raises(ValueError, match="no requested row .*mgu_only.* has a config field 'chunk_size'"):
+        table_overrides(["chunk_size=20"], ["mgu_only"])
+    with pytest.raises(ValueError, match="crop_max_px"):
+        table_overrides(["crop_max_px=\"three\""], ["mgu_only"])
+    fields = table_overrides(["chunk_size=20", "crop_max_px=0"], ["mgu_only", "act"])
+    study = Study("data", "cpu", 0, 1, 1, "cache", overrides=fields)
+    assert study.overrides_for("act")["chunk_size"] == 20 and "chunk_size" not in study.overrides_for("mgu_only")
+
+
+def test_a_refused_table_leaves_the_last_config_record_alone(tmp_path, capsys):
+    from benchmarks.cli import main
+
+    record = tmp_path / "table1_config.json"
+    record.write_text('{"command": "the last good run"}')
+    code = main(["table", "--data", str(tmp_path / "data"), "--out", str(tmp_path / "table1"),
+                 "--variants", "mgu_only", "--set", "chunk_size=3"])
+    assert code == 2 and "no requested row (mgu_only) has a config field 'chunk_size'" in capsys.readouterr().err
+    assert record.read_text() == '{"command": "the last good run"}'
