@@ -17,12 +17,14 @@ from kitchen_sim import render  # noqa: F401  (chooses MUJOCO_GL before anything
 from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
     MAX_SEED,
     MAX_WORKERS,
+    check_overrides,
     dask_arg,
     device_arg,
     file_arg,
     folder_arg,
     int_in,
     key_values,
+    noise_corr,
     noise_std,
     nonneg_int,
     positive_int,
@@ -68,17 +70,6 @@ def _overrides(pairs: list[str] | None) -> dict:
     return key_values(pairs, "--set", "FIELD=VALUE", "chunk_size=20")
 
 
-def _check_overrides(variant: str, fields: dict) -> None:
-    """`--set` values have the kinds of their config fields, list items included."""
-    from mgu_policy.config import check_field_types, config_class
-    from mgu_policy.rows import get_variant
-
-    try:
-        check_field_types(config_class(get_variant(variant).model), fields)
-    except ValueError as err:
-        raise ValueError(f'--set {err}; values are JSON: 20, 0.5, true, "text", [1, 2]') from err
-
-
 # ---------------------------------------------------------------------------- subcommands
 def cmd_doctor(args) -> int:
     from benchmarks.doctor import run_doctor
@@ -94,7 +85,8 @@ def cmd_demos(args) -> int:
                          f"{args.per_task}; give a --val-per-task below --per-task")
     t = time.perf_counter()
     summary = generate(args.out, per_task=args.per_task, val_per_task=args.val_per_task,
-                       tasks=_tasks(args.tasks), workers=args.workers, noise_std=args.noise)
+                       tasks=_tasks(args.tasks), workers=args.workers, noise_std=args.noise,
+                       noise_corr_steps=args.noise_corr)
     summary["seconds"] = round(time.perf_counter() - t, 1)
     _write_config(Path(args.out) / "demos_config.json", args)
     print(json.dumps(summary))
@@ -118,7 +110,7 @@ def cmd_train(args) -> int:
     from benchmarks.table import finished_run, train_row
 
     overrides = _overrides(args.set)
-    _check_overrides(args.variant, overrides)
+    check_overrides(args.variant, overrides)
     done = finished_run(Path(args.out))
     if done is None or (args.epochs is not None and done.get("epochs") != args.epochs):
         _write_config(Path(args.out) / "train_command.json", args)  # a reused run keeps its record
@@ -250,6 +242,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--noise", type=noise_std, default=0.0, metavar="STD",
                    help="recovery demonstrations: Gaussian noise of this std (rad) on the executed arm "
                         "targets, the expert's clean command recorded as the label (default 0: nominal)")
+    s.add_argument("--noise-corr", type=noise_corr, default=0.0, metavar="STEPS",
+                   help="with --noise: AR(1) noise whose correlation decays by 1/e over STEPS control steps, "
+                        "so the arm stays off for a while (default 0: white noise, a new draw every step)")
     s.set_defaults(func=cmd_demos)
 
     s = sub.add_parser("validate", help="check every episode file against the manifest")

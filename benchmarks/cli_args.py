@@ -54,6 +54,24 @@ def noise_std(text: str) -> float:
     return float_in(0.0, MAX_NOISE_STD, " rad")(text)
 
 
+def noise_corr(text: str) -> float:
+    """An argparse ``type=``: a recovery-demo noise correlation time, 0 to MAX_NOISE_CORR_STEPS steps."""
+    from kitchen_sim.generate import MAX_NOISE_CORR_STEPS
+
+    return float_in(0.0, MAX_NOISE_CORR_STEPS, " control steps")(text)
+
+
+def check_overrides(variant: str, fields: dict) -> None:
+    """`--set` values have the kinds of their config fields, list items included."""
+    from mgu_policy.config import check_field_types, config_class
+    from mgu_policy.rows import get_variant
+
+    try:
+        check_field_types(config_class(get_variant(variant).model), fields)
+    except ValueError as err:
+        raise ValueError(f'--set {err}; values are JSON: 20, 0.5, true, "text", [1, 2]') from err
+
+
 def device_arg(text: str) -> str:
     """An argparse ``type=``: "cpu", or a CUDA device that torch sees ("cuda", "cuda:N")."""
     match = re.fullmatch(r"cpu|cuda(?::(\d+))?", text)

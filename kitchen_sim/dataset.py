@@ -37,6 +37,7 @@ class Episode:
     stages: dict[str, bool]
     phases: list[str] = field(default_factory=list)
     noise_std: float = 0.0  # rad on the executed arm targets (recovery demos); labels stay clean
+    noise_corr_steps: float = 0.0  # the noise's correlation time in control steps (0: white)
     error: str | None = None  # why an episode stopped early (never saved)
 
 
@@ -104,6 +105,8 @@ def write_episode(root: Path, ep: Episode) -> Path:
             a["versions"] = json.dumps(versions())
             if ep.noise_std > 0:  # absent on nominal demos, whose files stay as they always were
                 a["action_noise_std"] = float(ep.noise_std)
+            if ep.noise_corr_steps > 0:  # absent on white-noise demos, whose files stay as they were
+                a["action_noise_corr_steps"] = float(ep.noise_corr_steps)
 
     atomic_write_bytes(path, write)
     return path
@@ -150,12 +153,14 @@ def camera_specs() -> dict[str, dict]:
             for cam in C.CAMERAS}
 
 
-def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extra: dict | None = None) -> Path:
+def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extra: dict | None = None,
+                   noise_corr_steps: float = 0.0) -> Path:
     """Write `manifest.json` under `root` atomically, episodes sorted by task order and seed.
 
     Args:
         entries: one per episode file, as in docs/dataset_format.md.
         noise_std: the recovery-demo noise (rad) every episode was recorded with.
+        noise_corr_steps: its correlation time in control steps (written only when > 0).
         extra: more top-level keys (a re-rendered dataset's `rerender` record).
 
     Returns:
@@ -163,7 +168,8 @@ def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extr
     """
     entries = sorted(entries, key=lambda e: (C.TASK_NAMES.index(e["task"]), e["seed"]))
     body = {"schema_version": SCHEMA_VERSION, "task_names": list(C.TASK_NAMES), "cameras": camera_specs(),
-            "action_names": list(C.ACTION_NAMES), "action_noise_std": float(noise_std), **(extra or {}),
+            "action_names": list(C.ACTION_NAMES), "action_noise_std": float(noise_std),
+            **({"action_noise_corr_steps": float(noise_corr_steps)} if noise_corr_steps > 0 else {}), **(extra or {}),
             "episodes": entries}
     path = Path(root) / MANIFEST
     atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(body, indent=1)))
@@ -186,10 +192,11 @@ def read_manifest(root: Path) -> dict:
         raise ValueError(f"{path} is not valid JSON ({exc}); regenerate it with `mgu demos --out {root}`") from exc
 
 
-def episode_noise(path: Path) -> float:
-    """The recovery-demo noise std (rad) an episode file was recorded with (0 for nominal demos)."""
+def episode_noise(path: Path) -> tuple[float, float]:
+    """The recovery-demo noise an episode file was recorded with: (std in rad, correlation time in
+    control steps), (0, 0) for nominal demos and std 0 or correlation 0 where absent."""
     with h5py.File(path, "r") as f:
-        return float(f.attrs.get("action_noise_std", 0.0))
+        return float(f.attrs.get("action_noise_std", 0.0)), float(f.attrs.get("action_noise_corr_steps", 0.0))
 
 
 def check_episode(path: Path, expected: dict | None = None) -> list[str]:

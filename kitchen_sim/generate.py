@@ -34,6 +34,7 @@ from kitchen_sim.seeds import DEMO
 
 FAILURES = "failures.json"
 MAX_NOISE_STD = 0.2  # rad: beyond it a demonstration shows noise more than it shows the task
+MAX_NOISE_CORR_STEPS = 60.0  # control steps: an episode's length; beyond it the noise is one offset
 
 
 
@@ -51,12 +52,12 @@ def _init_worker() -> None:
     _WORKER_ENVS = EnvPool()
 
 
-def _pool_run(job: tuple[str, str, int, float]) -> tuple[str, int, bool, dict, str | None]:
+def _pool_run(job: tuple[str, str, int, float, float]) -> tuple[str, int, bool, dict, str | None]:
     """`_run` in a pool worker, with the worker's envs."""
     return _run(job, _WORKER_ENVS)
 
 
-def _run(job: tuple[str, str, int, float], envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
+def _run(job: tuple[str, str, int, float, float], envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
     """Record (task, seed) with the job's noise; write the episode file if the expert succeeded.
 
     Returns (task, seed, success, stages, sha256 of the file); a failure has no file, and its
@@ -64,8 +65,8 @@ def _run(job: tuple[str, str, int, float], envs: EnvPool) -> tuple[str, int, boo
     """
     from kitchen_sim.recording import record_episode
 
-    root, task, seed, noise_std = job
-    ep = record_episode(task, seed, envs=envs, noise_std=noise_std)
+    root, task, seed, noise_std, noise_corr_steps = job
+    ep = record_episode(task, seed, envs=envs, noise_std=noise_std, noise_corr_steps=noise_corr_steps)
     if not ep.success:
         return task, seed, False, dict(ep.stages, **({"error": ep.error} if ep.error else {})), None
     path = write_episode(Path(root), ep)
@@ -73,7 +74,7 @@ def _run(job: tuple[str, str, int, float], envs: EnvPool) -> tuple[str, int, boo
 
 
 def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterable[str] = C.TASK_NAMES,
-             workers: int = 2, progress: bool = True, noise_std: float = 0.0) -> dict:
+             workers: int = 2, progress: bool = True, noise_std: float = 0.0, noise_corr_steps: float = 0.0) -> dict:
     """Write (or complete) a dataset under `out`, holding its folder lock meanwhile.
 
     Args:
@@ -84,6 +85,8 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
         noise_std: > 0 records recovery demonstrations (`kitchen_sim.recording`): noise of that
             std (rad) on the executed arm targets, the clean expert command as the label. A
             dataset holds one noise level: completing one recorded with another is refused.
+        noise_corr_steps: 0 for white noise, else its correlation time in control steps
+            (`kitchen_sim.recording.arm_noise`); part of the noise level.
 
     Returns:
         The summary: `episodes`, `failures` (failed seeds per task, over all runs), `noise_std`
@@ -104,8 +107,13 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
         raise ValueError(f"val_per_task must be in [0, per_task), got {val_per_task} with per_task={per_task}")
     if not noise_std >= 0 or noise_std > MAX_NOISE_STD:
         raise ValueError(f"noise must be in [0, {MAX_NOISE_STD}] rad, got {noise_std}")
+    if not 0 <= noise_corr_steps <= MAX_NOISE_CORR_STEPS:
+        raise ValueError(f"noise correlation must be in [0, {MAX_NOISE_CORR_STEPS}] control steps, got {noise_corr_steps}")
+    if noise_corr_steps > 0 and noise_std == 0:
+        raise ValueError("a noise correlation needs noise: give --noise STD as well")
     with folder_lock(out, f"mgu demos --out {out}"):
-        return _generate(out, per_task, val_per_task, tasks, workers, progress, float(noise_std))
+        return _generate(out, per_task, val_per_task, tasks, workers, progress,
+                         (float(noise_std), float(noise_corr_steps)))
 
 
 def _remove_temporaries(out: Path, tasks: list[str]) -> None:
@@ -115,13 +123,15 @@ def _remove_temporaries(out: Path, tasks: list[str]) -> None:
 
 
 def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], workers: int,
-              progress: bool, noise_std: float) -> dict:
+              progress: bool, noise: tuple[float, float]) -> dict:
+    noise_std, noise_corr_steps = noise
     manifest = out / MANIFEST
     if manifest.is_file():
-        before = float(json.loads(manifest.read_text()).get("action_noise_std", 0.0))
-        if before != noise_std:
-            raise ValueError(f"{out} holds demonstrations recorded with noise {before} rad, not {noise_std}; "
-                             "give each noise level its own --out")
+        recorded = json.loads(manifest.read_text())
+        before = (float(recorded.get("action_noise_std", 0.0)), float(recorded.get("action_noise_corr_steps", 0.0)))
+        if before != noise:
+            raise ValueError(f"{out} holds demonstrations recorded with noise {noise_label(before)}, not "
+                             f"{noise_label(noise)}; give each noise level its own --out")
     _remove_temporaries(out, tasks)
     failures = _load_failures(out)
     good: dict[str, dict[int, str]] = {t: {} for t in tasks}
@@ -131,8 +141,9 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             if check_episode(path):
                 path.unlink()
                 continue
-            if episode_noise(path) != noise_std:
-                raise ValueError(f"{path} was recorded with noise {episode_noise(path)} rad, not {noise_std}; "
+            if episode_noise(path) != noise:
+                raise ValueError(f"{path} was recorded with noise {noise_label(episode_noise(path))}, not "
+                                 f"{noise_label(noise)}; "
                                  "give recovery demonstrations of another noise level their own --out")
             good[t][seed] = sha256(path)
     ctx = mp.get_context("spawn")
@@ -151,7 +162,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
                     next_seed[t] += 1
                     if seed in good[t] or str(seed) in failures.get(t, {}):
                         continue
-                    jobs.append((str(out), t, seed, noise_std))
+                    jobs.append((str(out), t, seed, noise_std, noise_corr_steps))
                     missing -= 1
             if not jobs:
                 short = [t for t in tasks if len(good[t]) < per_task]
@@ -196,9 +207,16 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             split = "val" if i >= per_task - val_per_task else "train"
             entries.append({"file": episode_path(t, seed), "sha256": good[t][seed], "task": t,
                             "seed": seed, "split": split, "length": C.EPISODE_STEPS})
-    write_manifest(out, entries, noise_std)
+    write_manifest(out, entries, noise_std, noise_corr_steps=noise_corr_steps)
     n_fail = {t: len(failures.get(t, {})) for t in tasks}
-    return {"episodes": len(entries), "failures": n_fail, "noise_std": noise_std, "out": str(out)}
+    return {"episodes": len(entries), "failures": n_fail, "noise_std": noise_std,
+            "noise_corr_steps": noise_corr_steps, "out": str(out)}
+
+
+def noise_label(noise: tuple[float, float]) -> str:
+    """(std, correlation steps) as words: "0.02 rad", "0.03 rad AR(1) over 8 steps"."""
+    std, corr = noise
+    return f"{std} rad" + (f" AR(1) over {corr:g} steps" if corr > 0 else "")
 
 
 def _load_failures(out: Path) -> dict:

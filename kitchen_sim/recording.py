@@ -3,11 +3,17 @@
 With `noise_std` > 0 the episode is a recovery demonstration (DART-style noise injection): the
 env executes the expert's command plus Gaussian noise on the four arm joints (radians; never on
 the gripper), the file records the expert's clean command as the action label, and the expert's
-closed loop carries on from wherever the perturbed arm went. The noise is drawn from
-`noise_rng(seed)`, so the episode stays a pure function of (task, seed, noise_std).
+closed loop carries on from wherever the perturbed arm went. The noise is white (a fresh draw
+every control step) or, with `noise_corr_steps` > 0, an AR(1) process of the same stationary std
+whose correlation decays by 1/e over that many steps: the arm then stays off for a while, as a
+drifting policy's does, instead of jittering about the expert's path. The noise is drawn from
+`noise_rng(seed)`, so the episode stays a pure function of (task, seed, noise_std, noise_corr_steps).
 """
 
 from __future__ import annotations
+
+import math
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -26,6 +32,21 @@ def noise_rng(seed: int) -> np.random.Generator:
     return np.random.default_rng([seed, NOISE_STREAM])
 
 
+def arm_noise(rng: np.random.Generator, std: float, corr_steps: float = 0.0) -> Iterator[np.ndarray]:
+    """The noise on the arm joints, one (ARM_JOINTS,) draw per control step, std `std` (rad).
+
+    `corr_steps` 0: white, each draw N(0, std) (the draws of the first recovery demos, unchanged).
+    Otherwise AR(1): z_0 = e_0, z_t = rho z_{t-1} + sqrt(1 - rho^2) e_t with rho = exp(-1 / corr_steps)
+    and e_t ~ N(0, std), so every z_t has std `std`.
+    """
+    rho = math.exp(-1.0 / corr_steps) if corr_steps > 0 else 0.0
+    z = rng.normal(0.0, std, ARM_JOINTS)
+    while True:
+        yield z
+        e = rng.normal(0.0, std, ARM_JOINTS)
+        z = e if rho == 0.0 else rho * z + math.sqrt(1.0 - rho * rho) * e
+
+
 def executed_action(label: np.ndarray, noise: np.ndarray) -> np.ndarray:
     """What the env is sent: the label plus `noise` on the arm joints, inside the joint limits."""
     out = np.array(label, dtype=np.float32)
@@ -33,8 +54,8 @@ def executed_action(label: np.ndarray, noise: np.ndarray) -> np.ndarray:
     return np.clip(out, C.ACTION_LOW, C.ACTION_HIGH).astype(np.float32)
 
 
-def record_episode(task: str, seed: int, render: bool = True,
-                   envs: EnvPool | None = None, noise_std: float = 0.0) -> Episode:
+def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | None = None,
+                   noise_std: float = 0.0, noise_corr_steps: float = 0.0) -> Episode:
     """The expert's episode for (task, seed): a pure function of its arguments.
 
     Args:
@@ -43,6 +64,8 @@ def record_episode(task: str, seed: int, render: bool = True,
             for this episode and closes it.
         noise_std: std (rad) of the noise added to the executed arm targets; 0 records the
             nominal expert exactly as before (no noise is drawn).
+        noise_corr_steps: 0 for white noise, else its correlation time in control steps
+            (`arm_noise`).
 
     Returns:
         The episode; an expert that cannot plan a perturbed arm (inverse kinematics out of
@@ -50,20 +73,22 @@ def record_episode(task: str, seed: int, render: bool = True,
         env ends early (unstable physics) is unsuccessful too.
 
     Raises:
-        ValueError: `noise_std` is negative or not finite.
+        ValueError: `noise_std` or `noise_corr_steps` is negative or not finite.
     """
     if noise_std < 0 or not np.isfinite(noise_std):
         raise ValueError(f"noise_std must be a finite number >= 0 (radians), got {noise_std}")
+    if noise_corr_steps < 0 or not np.isfinite(noise_corr_steps):
+        raise ValueError(f"noise_corr_steps must be a finite number >= 0 (control steps), got {noise_corr_steps}")
     if envs is None:
         with EnvPool() as own:
-            return record_episode(task, seed, render, own, noise_std)
+            return record_episode(task, seed, render, own, noise_std, noise_corr_steps)
     env = envs.get(task)
     obs, info = env.reset(seed=seed)
     expert = ScriptedExpert(env.task, env.physics, env.layout)
     d = env.physics.data
     frames = {cam: [] for cam in C.CAMERAS}
     qpos_obs, actions, sim_qpos, sim_qvel, sim_time, phases = [], [], [], [], [], []
-    rng = noise_rng(seed) if noise_std > 0 else None
+    noise = arm_noise(noise_rng(seed), noise_std, noise_corr_steps) if noise_std > 0 else None
     error = None
     for _ in range(C.EPISODE_STEPS):
         try:
@@ -79,7 +104,7 @@ def record_episode(task: str, seed: int, render: bool = True,
         sim_time.append(d.time)
         actions.append(action)
         phases.append(expert.phase)
-        sent = action if rng is None else executed_action(action, rng.normal(0.0, noise_std, ARM_JOINTS))
+        sent = action if noise is None else executed_action(action, next(noise))
         obs, _, terminated, truncated, info = env.step(sent)
         try:
             expert.observe()
@@ -93,4 +118,5 @@ def record_episode(task: str, seed: int, render: bool = True,
                    action=np.stack(actions).astype(np.float32), sim_qpos=np.stack(sim_qpos),
                    sim_qvel=np.stack(sim_qvel), sim_time=np.array(sim_time),
                    success=error is None and bool(info["is_success"]) and len(actions) == C.EPISODE_STEPS,
-                   stages=info["stages"], phases=phases, noise_std=float(noise_std), error=error)
+                   stages=info["stages"], phases=phases, noise_std=float(noise_std),
+                   noise_corr_steps=float(noise_corr_steps) if noise_std > 0 else 0.0, error=error)

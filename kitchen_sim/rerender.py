@@ -216,6 +216,7 @@ def _rerender(source: Path, partial: Path, manifest: dict, record: dict, workers
             pool.close()
             pool.join()
     entries = [{**e, "sha256": digests[e["file"]]} for e in entries]
-    write_manifest(partial, entries, float(manifest.get("action_noise_std", 0.0)), extra={"rerender": record})
+    write_manifest(partial, entries, float(manifest.get("action_noise_std", 0.0)), extra={"rerender": record},
+                   noise_corr_steps=float(manifest.get("action_noise_corr_steps", 0.0)))
     (partial / PLAN).unlink()
     return {"episodes": len(entries), "rendered": len(jobs), "kept": kept}

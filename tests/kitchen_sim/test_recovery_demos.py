@@ -11,7 +11,7 @@ import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import constants as C
 from kitchen_sim.dataset import read_manifest, sha256, validate, write_episode
 from kitchen_sim.generate import generate
-from kitchen_sim.recording import ARM_JOINTS, executed_action, noise_rng, record_episode
+from kitchen_sim.recording import ARM_JOINTS, arm_noise, executed_action, noise_rng, record_episode
 from kitchen_sim.seeds import DEMO
 
 NOISE = 0.02
@@ -111,3 +111,41 @@ def test_an_expert_that_fails_every_seed_is_a_clear_error_not_a_traceback(tmp_pa
     assert code == 2 and "Traceback" not in err
     assert "failed on 3 of the task's 3 demo seeds" in err and "--per-task" in err
     assert not list((tmp_path / "d").rglob("*.hdf5")) and (tmp_path / "d" / gen.FAILURES).is_file()
+
+
+def test_correlated_noise_has_the_asked_std_and_correlation_and_white_noise_has_none():
+    for corr, lag1 in ((0.0, 0.0), (8.0, np.exp(-1 / 8))):
+        draws = arm_noise(np.random.default_rng(0), 0.03, corr)
+        z = np.array([next(draws) for _ in range(20000)])
+        assert z.shape == (20000, ARM_JOINTS) and abs(z.std() - 0.03) < 0.003
+        rho = np.mean([np.corrcoef(z[1:, j], z[:-1, j])[0, 1] for j in range(ARM_JOINTS)])
+        assert abs(rho - lag1) < 0.03
+
+
+def test_a_correlated_noise_episode_replays_from_its_seed_and_records_its_correlation(tmp_path, env_pool):
+    task, seed = "lid_transport", DEMO.first("lid_transport")
+    ep = record_episode(task, seed, render=False, envs=env_pool, noise_std=0.03, noise_corr_steps=8)
+    assert ep.noise_corr_steps == 8
+    env = env_pool.get(task)
+    env.reset(seed=seed)
+    draws = arm_noise(noise_rng(seed), 0.03, 8)
+    for t, label in enumerate(ep.action):
+        assert np.array_equal(env.physics.data.qpos, ep.sim_qpos[t]), f"diverged at step {t}"
+        env.step(executed_action(label, next(draws)))
+    ep.images = {c: np.zeros((len(ep.action), 2, 2, 3), np.uint8) for c in C.CAMERAS}
+    with h5py.File(write_episode(tmp_path, ep)) as f:
+        assert f.attrs["action_noise_corr_steps"] == 8 and f.attrs["action_noise_std"] == 0.03
+
+
+def test_a_noise_correlation_needs_noise_and_one_dataset_holds_one_correlation(tmp_path, monkeypatch, capsys):
+    from benchmarks.cli import main
+    from kitchen_sim import generate as gen
+
+    assert main(["demos", "--out", str(tmp_path / "d"), "--noise-corr", "8"]) == 2
+    assert "a noise correlation needs noise" in capsys.readouterr().err
+    monkeypatch.setattr(gen, "_run", lambda job, envs: (job[1], job[2], False, {}, None))
+    (tmp_path / "w").mkdir()
+    (tmp_path / "w" / "manifest.json").write_text('{"action_noise_std": 0.03, "episodes": []}')
+    with pytest.raises(ValueError, match="noise 0.03 rad, not 0.03 rad AR.1. over 8 steps"):
+        generate(tmp_path / "w", per_task=2, val_per_task=1, workers=1, progress=False, noise_std=0.03,
+                 noise_corr_steps=8)
