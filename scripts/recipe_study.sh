@@ -6,7 +6,8 @@
 # A finished cell is skipped; rerun the script to resume. The decision rule is written in
 # results/recipe.md before the runs. Usage:
 #   scripts/recipe_study.sh [CELL ...]      # default: every cell below, in order
-# Needs data/noisy (`mgu demos --noise 0.02 --out data/noisy`); data/kitchen for *_clean cells.
+# Needs data/noisy (`mgu demos --noise 0.02 --out data/noisy`); data/kitchen for *_clean cells,
+# data/noisy_corr for proposed_corrnoise (see its line below).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mgu=.venv/bin/mgu
@@ -41,10 +42,13 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [act_concat]="data/noisy|act|--set task_conditioning=concat"
   # the schedule's length: twice the steps (a later --epochs wins over the common one)
   [proposed_long]="data/noisy|proposed|--set kl_reading=$KL --epochs 300"
+  # recovery demos whose noise persists (AR(1), std 0.03 rad, 8 steps): data/noisy_corr =
+  # `mgu demos --noise 0.03 --noise-corr 8 --out data/noisy_corr`
+  [proposed_corrnoise]="data/noisy_corr|proposed|--set kl_reading=$KL"
 )
 ORDER=(proposed_keepdir mgu_only proposed_literal proposed_perentry proposed_freebits proposed_bounded
        proposed_keepdir_clean act proposed_within_task proposed_raw proposed_crop1 proposed_crop0 act_concat
-       proposed_long)
+       proposed_long proposed_corrnoise)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
