@@ -63,10 +63,12 @@ class MGUConfig:
 
       ``literal`` and ``keep_direction`` have the same value everywhere; ``per_entry`` is at
       most that (equal while every entry is within its share); ``free_bits`` is at least
-      alpha. The default is ``literal`` for now: which reading the rows use is to be decided
-      by experiment, not settled here; the ``proposed_literal`` variant pins ``literal``
-      whatever the default becomes. ``kl_reduction="mean"`` divides every KL by D = 16 before
-      the bound (each entry, for ``per_entry``); an option, not the paper's KL.
+      alpha. The default is ``keep_direction``, chosen by the pre-registered rule of the
+      recipe study (results/recipe.md): the only reading whose term stays active without
+      costing the action loss; the literal clip passes no gradient after the first epochs.
+      The ``proposed_literal`` variant pins ``literal``, Eq. (11) as written.
+      ``kl_reduction="mean"`` divides every KL by D = 16 before the bound (each entry, for
+      ``per_entry``); an option, not the paper's KL.
     - Bounded latents (issue #13's reading (e): the literal clip on latents that cannot drift
       far), by config alone: ``min_variance`` floors every view variance (1e-4 by default;
       a larger floor, e.g. 0.01, caps the (mean difference)^2 / variance part of the KL),
@@ -134,7 +136,7 @@ class MGUConfig:
     kl_clip: float = 1.0
     use_kl: bool = True
     kl_reduction: KLReduction = "sum"
-    kl_reading: KLReading = "literal"
+    kl_reading: KLReading = "keep_direction"
     recon_weight: float = 1e3
     recon_every: int = 4
     future_offset: int = 4

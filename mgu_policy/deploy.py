@@ -60,13 +60,12 @@ ACCEL_TIME = CONTROL_PERIOD  # s: moving_time / 2, a triangular velocity profile
 
 
 def _variant_name(config: Any) -> str | None:
+    """The most specific variant `config` matches (`proposed_literal` before `proposed`), or None."""
     from mgu_policy.variants import VARIANTS
 
-    for name, variant in VARIANTS.items():
-        if variant.model == config.model and all(
-                getattr(config, k) == v for k, v in variant.delta.items()):
-            return name
-    return None
+    matching = [(len(v.delta), name) for name, v in VARIANTS.items()
+                if v.model == config.model and all(getattr(config, k) == x for k, x in v.delta.items())]
+    return max(matching)[1] if matching else None
 
 
 def _camera_entry(cam: str, shape: tuple[int, int]) -> dict[str, Any]:

@@ -17,7 +17,7 @@ def test_defaults_are_the_papers_values():
     assert c.camera_names == ("top", "side", "hand")
     assert c.image_shapes == {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
     # Eq. (11) as written, free latents and a constant lr until experiments choose otherwise
-    assert (c.kl_reading, c.latent_mean_bound, c.min_variance) == ("literal", 0.0, 1e-4)
+    assert (c.kl_reading, c.latent_mean_bound, c.min_variance) == ("keep_direction", 0.0, 1e-4)
     assert (c.lr_schedule, c.warmup_steps) == ("constant", 0)
 
 

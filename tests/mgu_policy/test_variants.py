@@ -26,7 +26,7 @@ def test_proposed_literal_is_proposed_with_eq_11_as_written():
     assert VARIANTS["proposed_literal"].delta["kl_reading"] == "literal"
     assert literal.kl_reading == "literal"
     differ = {k for k, v in vars(literal).items() if getattr(proposed, k) != v}
-    assert differ <= {"kl_reading"}  # empty while proposed's reading is the default, literal
+    assert differ == {"kl_reading"} and proposed.kl_reading == "keep_direction"  # the recipe study's choice
     assert make_config("proposed_literal", kl_reading="free_bits").kl_reading == "free_bits"
 
 
@@ -83,3 +83,11 @@ def test_build_policy_rejects_unknown_model():
 
     with pytest.raises(ValueError, match="config.model must be 'mgu' or 'act'"):
         build_policy(Other())
+
+
+def test_an_export_names_the_most_specific_variant_of_its_config():
+    from mgu_policy.deploy import _variant_name
+
+    assert _variant_name(make_config("proposed_literal")) == "proposed_literal"
+    assert _variant_name(make_config("proposed")) == "proposed"
+    assert _variant_name(make_config("mgu_only")) == "mgu_only" and _variant_name(make_config("act")) == "act"
