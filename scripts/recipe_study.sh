@@ -45,10 +45,12 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # recovery demos whose noise persists (AR(1), std 0.03 rad, 8 steps): data/noisy_corr =
   # `mgu demos --noise 0.03 --noise-corr 8 --out data/noisy_corr`
   [proposed_corrnoise]="data/noisy_corr|proposed|--set kl_reading=$KL"
+  # the control of proposed_bounded's 57/100: the same bounded latents without any KL term
+  [mgu_only_bounded]="data/noisy|mgu_only|--set min_variance=0.01 --set latent_mean_bound=3"
 )
 ORDER=(proposed_keepdir mgu_only proposed_literal proposed_perentry proposed_freebits proposed_bounded
        proposed_keepdir_clean act proposed_within_task proposed_raw proposed_crop1 proposed_crop0 act_concat
-       proposed_long proposed_corrnoise)
+       proposed_long proposed_corrnoise mgu_only_bounded)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
