@@ -42,6 +42,7 @@ def read_cell(folder: Path) -> dict:
         "val_action": val.get("action"), "view_gap": val.get("view_gap_relative_median"),
         "selection_curve": [(r["epoch"], r["success_rate"]) for r in metrics if "success_rate" in r],
         "uses_kl": summary["config"].get("use_kl", False),
+        "normalisation": summary["config"].get("action_normalisation", "global"),
     }
 
 
@@ -60,6 +61,8 @@ def qualifies(cell: dict, reference: dict | None) -> tuple[bool | None, str]:
     or no reference cell yet)."""
     if not cell["uses_kl"]:
         return None, "no KL term"
+    if cell["normalisation"] != "global":  # its losses are in other units: rule 2 cannot compare them
+        return None, f"{cell['normalisation']} action units, not compared"
     active = ((cell["below_alpha"] or 0) >= ACTIVE_FRACTION
               or (cell["grad_ratio"] or 0) >= ACTIVE_GRAD_RATIO)
     if reference is None:

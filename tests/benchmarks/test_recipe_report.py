@@ -9,7 +9,7 @@ import pytest
 from benchmarks.recipe_report import qualifies, write_report
 
 
-def _cell(root, name, *, use_kl, below_alpha, kl_grad, val_action, view_gap, successes=5):
+def _cell(root, name, *, use_kl, below_alpha, kl_grad, val_action, view_gap, successes=5, norm="global"):
     folder = root / name
     folder.mkdir(parents=True)
     metrics = [{"epoch": e, "kl_below_alpha_fraction": below_alpha, "grad_norm_encoder_kl": kl_grad,
@@ -17,7 +17,8 @@ def _cell(root, name, *, use_kl, below_alpha, kl_grad, val_action, view_gap, suc
                for e in range(1, 5)]
     (folder / "metrics.jsonl").write_text("\n".join(json.dumps(m) for m in metrics) + "\n")
     (folder / "summary.json").write_text(json.dumps({"variant": "proposed", "epochs": 4, "train_seconds": 60,
-                                                     "config": {"use_kl": use_kl}}))
+                                                     "config": {"use_kl": use_kl,
+                                                                "action_normalisation": norm}}))
     rollouts = [{"task": "lid_opening", "success": i < successes,
                  "stages": {"reached": i < 8, "grasped": i < 6, "lifted": i < 5, "placed": i < 5,
                             "released": True}} for i in range(10)]
@@ -35,13 +36,15 @@ def test_the_rule_and_the_table(tmp_path):
     _cell(root, "good", use_kl=True, below_alpha=0.0, kl_grad=0.2, val_action=0.011, view_gap=0.2)
     _cell(root, "inert", use_kl=True, below_alpha=0.0, kl_grad=0.0, val_action=0.010, view_gap=0.5)
     _cell(root, "worse", use_kl=True, below_alpha=0.5, kl_grad=0.0, val_action=0.013, view_gap=0.1)
+    _cell(root, "other_units", use_kl=True, below_alpha=0.0, kl_grad=0.2, val_action=0.05, view_gap=0.2, norm="raw")
     (root / "unfinished").mkdir()  # no tuning.json: not a cell yet
     report = tmp_path / "recipe.md"
     report.write_text("# Study\n\nrule text\n\n## Cells\n\nold table\n")
     (tmp_path / "recipe_floor.json").write_text(json.dumps({"command": "mgu eval --policy floor",
                                                             "summary": {"overall": {"k": 49, "n": 100}}}))
     cells = {c["cell"]: c for c in write_report(root, report)}
-    assert set(cells) == {"mgu_only", "good", "inert", "worse"}
+    assert set(cells) == {"mgu_only", "good", "inert", "worse", "other_units"}
+    assert qualifies(cells["other_units"], cells["mgu_only"]) == (None, "raw action units, not compared")
     reference = cells["mgu_only"]
     assert qualifies(cells["good"], reference)[0] is True
     assert qualifies(cells["inert"], reference) == (False, "inert; view gap not below mgu_only")
