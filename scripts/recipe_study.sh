@@ -47,10 +47,13 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [proposed_corrnoise]="data/noisy_corr|proposed|--set kl_reading=$KL"
   # the control of proposed_bounded's 57/100: the same bounded latents without any KL term
   [mgu_only_bounded]="data/noisy|mgu_only|--set min_variance=0.01 --set latent_mean_bound=3"
+  # the rule's check that AR(1) recovery demos do not lower the other rows
+  [mgu_only_corrnoise]="data/noisy_corr|mgu_only|"
+  [act_corrnoise]="data/noisy_corr|act|"
 )
 ORDER=(proposed_keepdir mgu_only proposed_literal proposed_perentry proposed_freebits proposed_bounded
        proposed_keepdir_clean act proposed_within_task proposed_raw proposed_crop1 proposed_crop0 act_concat
-       proposed_long proposed_corrnoise mgu_only_bounded)
+       proposed_long proposed_corrnoise mgu_only_bounded mgu_only_corrnoise act_corrnoise)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
