@@ -15,7 +15,8 @@ mgu=.venv/bin/mgu
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # one thread per training, two cells side by side
 STEPS=${STEPS:-1200}       # optimiser steps of every cell (the recipe's 150 epochs at 36 per task)
 ROLLOUTS=${ROLLOUTS:-20}   # evaluation rollouts per task
-NOISE=0.02                 # rad, the recovery demonstrations' noise (the recipe's data/noisy)
+NOISE=${NOISE:-0.02}       # rad, the recovery demonstrations' noise (the recipe's data/noisy) ...
+NOISE_CORR=${NOISE_CORR:-0}  # ... and its correlation time in steps (8 with 0.03: data/noisy_corr)
 ROOT=${ROOT:-runs/scaling}
 RESULTS=${RESULTS:-results/data_scaling}
 # The recipe the study of results/recipe.md chose (KL reading, action normalisation).
@@ -33,9 +34,12 @@ ORDER=(proposed-noisy-144-s0 act-noisy-144-s0 proposed-noisy-72-s0 act-noisy-72-
        mgu_only-noisy-36-s0 mgu_only-noisy-144-s0 proposed-clean-72-s0 proposed-clean-18-s0)
 
 dataset() {  # KIND N -> its folder (the recipe study's folders for the 36-per-task sets)
+  local noisy=noisy
+  [ "$NOISE_CORR" != 0 ] && noisy=noisy_corr
   case "$1-$2" in
-    noisy-36) echo data/noisy ;;
+    noisy-36) echo "data/$noisy" ;;
     clean-36) echo data/kitchen ;;
+    noisy-*) echo "data/$noisy$2" ;;
     *) echo "data/$1$2" ;;
   esac
 }
@@ -55,9 +59,9 @@ for cell in "${@:-${ORDER[@]}}"; do
   data=$(dataset "$kind" "$n")
   run=$ROOT/$cell
   if [ -f "$RESULTS/$cell/eval.json" ]; then echo "cell $cell: done (in $RESULTS/$cell)"; continue; fi
-  noise=0; [ "$kind" = noisy ] && noise=$NOISE
+  noise=(--noise 0); [ "$kind" = noisy ] && noise=(--noise "$NOISE" --noise-corr "$NOISE_CORR")
   echo "cell $cell: demonstrations $data ($(date -u +%H:%M))"
-  $mgu demos --out "$data" --per-task "$n" --noise "$noise" --workers 2
+  $mgu demos --out "$data" --per-task "$n" "${noise[@]}" --workers 2
   # The same number of optimiser steps at every size: 5 tasks x (n - 4) training episodes,
   # batches of 20 sequences.
   batches=$(( (5 * (n - 4) + 19) / 20 ))
