@@ -121,17 +121,30 @@ def _floor_line(root: Path) -> str:
             f"(`{floor['command']}`, {path.name}).\n\n")
 
 
+def finished_cells(root: Path, result: str) -> list[Path]:
+    """The cell folders under `root` that hold their `result` file (a study script's finished cells)."""
+    return [p for p in sorted(root.iterdir()) if p.is_dir() and (p / result).is_file() and not p.name.endswith(".tmp")]
+
+
+def put_under_marker(report: Path, body: str) -> None:
+    """Replace what follows the MARKER heading of `report` (the text written before the runs
+    stays) with `body`.
+
+    Raises:
+        ValueError: `report` has no MARKER heading.
+    """
+    head, found, _ = report.read_text().partition(MARKER)
+    if not found:
+        raise ValueError(f"{report} has no '{MARKER}' heading to put the table under")
+    report.write_text(f"{head}{MARKER}\n\n{body}")
+
+
 def write_report(root: Path, report: Path) -> list[dict]:
     """Put the table of the finished cells under `root` into `report` after its MARKER heading
     (replacing what was there), and every cell's record into `root/cells.json`."""
-    cells = [read_cell(p) for p in sorted(root.iterdir())
-             if p.is_dir() and (p / "tuning.json").is_file() and not p.name.endswith(".tmp")]
-    text = report.read_text()
-    head, found, _ = text.partition(MARKER)
-    if not found:
-        raise ValueError(f"{report} has no '{MARKER}' heading to put the table under")
+    cells = [read_cell(p) for p in finished_cells(root, "tuning.json")]
     command = f"python -m benchmarks.recipe_report --root {root} --report {report}"
-    report.write_text(f"{head}{MARKER}\n\nWritten by `{command}`.\n\n{_floor_line(root)}{cells_markdown(cells)}")
+    put_under_marker(report, f"Written by `{command}`.\n\n{_floor_line(root)}{cells_markdown(cells)}")
     (root / "cells.json").write_text(json.dumps(cells, indent=1) + "\n")
     return cells
 

@@ -10,9 +10,9 @@ import statistics
 from pathlib import Path
 
 from benchmarks.failures import STAGE_LABELS, failure_counts
+from benchmarks.recipe_report import finished_cells, put_under_marker
 from benchmarks.stats import wilson
 
-MARKER = "## Cells"
 CELL_NAME = re.compile(r"^(?P<row>[a-z_]+)-(?P<kind>clean|noisy)-(?P<n>\d+)-s(?P<seed>\d+)$")
 
 
@@ -110,17 +110,12 @@ def plot(pts: list[dict], path: Path) -> None:
 
 
 def write_report(root: Path, report: Path) -> list[dict]:
-    """Put the table of the finished cells under `root` into `report` after its MARKER heading
+    """Put the table of the finished cells under `root` into `report` after its "## Cells" heading
     (replacing what was there); write `root/points.json` and the plot `root.png`."""
-    cells = [read_cell(p) for p in sorted(root.iterdir())
-             if p.is_dir() and (p / "eval.json").is_file() and not p.name.endswith(".tmp")]
+    cells = [read_cell(p) for p in finished_cells(root, "eval.json")]
     pts = points(cells)
-    text = report.read_text()
-    head, found, _ = text.partition(MARKER)
-    if not found:
-        raise ValueError(f"{report} has no '{MARKER}' heading to put the table under")
     command = f"python -m benchmarks.scaling_report --root {root} --report {report}"
-    report.write_text(f"{head}{MARKER}\n\nWritten by `{command}`; plot `{root.name}.png`.\n\n{markdown(cells, pts)}")
+    put_under_marker(report, f"Written by `{command}`; plot `{root.name}.png`.\n\n{markdown(cells, pts)}")
     (root / "points.json").write_text(json.dumps(pts, indent=1) + "\n")
     if pts:
         plot(pts, root.with_suffix(".png"))
