@@ -272,16 +272,9 @@ def shard_task(study: Study, t: Training, task: str, seeds: list[int], _trained:
     Returns:
         The seconds it took.
     """
-    _single_threaded()
     started = time.perf_counter()
     jobs, _ = plan_rollouts(t.spec, [task], study.rollouts, cache=study.cache)
-    worker = RolloutWorker()
-    try:
-        for job in jobs:
-            if job[2] in seeds:
-                worker.run(job)
-    finally:
-        worker.close()
+    rollouts_task([job for job in jobs if job[2] in seeds])
     return time.perf_counter() - started
 
 
