@@ -230,7 +230,7 @@ class DaskEngine:
 def rollouts_task(jobs: list[tuple[str, str, int, str, str]]) -> int:
     """A Dask task: the rollout `jobs` of `rollout.plan_rollouts`, each written to its cache file
     (a retried task redoes only those not yet written). Returns how many it ran."""
-    _single_threaded()
+    single_threaded()
     worker = RolloutWorker()
     done = 0
     try:
@@ -254,7 +254,7 @@ def train_task(study: Study, t: Training, attempt_of: str) -> float:
     Returns:
         The seconds it took.
     """
-    _single_threaded()
+    single_threaded()
     return study.train(t, progress=False, attempt_of=attempt_of)
 
 
@@ -278,7 +278,7 @@ def shard_task(study: Study, t: Training, task: str, seeds: list[int], _trained:
     return time.perf_counter() - started
 
 
-def _single_threaded() -> None:
+def single_threaded() -> None:
     """One thread for torch and for Mesa's renderer: a worker is one core's share of a machine."""
     import torch
 
@@ -329,7 +329,7 @@ def open_engine(dask: str | None, workers: int) -> Iterator[LocalEngine | DaskEn
     if dask is None:
         yield LocalEngine(workers)
         return
-    distributed = _import_distributed()
+    distributed = import_distributed()
     if dask == "local":
         with distributed.LocalCluster(n_workers=local_workers(), threads_per_worker=1, processes=True,
                                       host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster, \
@@ -353,7 +353,7 @@ def connect(address: str):
     Raises:
         ClusterError: no scheduler answers there within CONNECT_TIMEOUT_S seconds.
     """
-    distributed = _import_distributed()
+    distributed = import_distributed()
     try:
         return distributed.Client(address, timeout=CONNECT_TIMEOUT_S)
     except (OSError, TimeoutError) as err:
@@ -381,7 +381,7 @@ def _check_workers(client, where: str) -> None:
                            "from the same checkout")
 
 
-def _import_distributed():
+def import_distributed():
     try:
         import distributed
     except ImportError as err:

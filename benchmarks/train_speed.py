@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SHAPES = {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
 
 
-def _worker(variant: str, threads: int, warmup: int, steps: int, overrides: dict) -> dict:
+def timed_steps(variant: str, threads: int, warmup: int, steps: int, overrides: dict) -> dict:
     """Time `steps` optimiser steps (after `warmup`) with the `mgu_policy` on sys.path.
 
     Returns the fastest step's seconds and its sequences per second.
@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=Path("benchmarks/results/train_speed.json"))
     args = p.parse_args(argv)
     if args.worker:
-        print(json.dumps(_worker(args.variant, args.threads[0], args.warmup, args.steps, json.loads(args.set))))
+        print(json.dumps(timed_steps(args.variant, args.threads[0], args.warmup, args.steps, json.loads(args.set))))
         return 0
     result = compare(args.against, args.variants, args.threads, args.repeats, args.warmup, args.steps)
     result["command"] = "python -m benchmarks.train_speed " + " ".join(argv if argv is not None else sys.argv[1:])
