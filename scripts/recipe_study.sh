@@ -7,7 +7,7 @@
 # results/recipe.md before the runs. Usage:
 #   scripts/recipe_study.sh [CELL ...]      # default: every cell below, in order
 # Needs data/noisy (`mgu demos --noise 0.02 --out data/noisy`); data/kitchen for *_clean cells,
-# data/noisy_corr for proposed_corrnoise (see its line below).
+# data/noisy_corr for the *_corrnoise cells, data/noisy_corr04 for proposed_corrnoise04 (their lines below).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mgu=.venv/bin/mgu
@@ -50,10 +50,14 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # the rule's check that AR(1) recovery demos do not lower the other rows
   [mgu_only_corrnoise]="data/noisy_corr|mgu_only|"
   [act_corrnoise]="data/noisy_corr|act|"
+  # stronger persisting noise (the copycat hypothesis of results/recipe.md): data/noisy_corr04 =
+  # `mgu demos --noise 0.04 --noise-corr 8 --out data/noisy_corr04`
+  [proposed_corrnoise04]="data/noisy_corr04|proposed|--set kl_reading=$KL"
 )
 ORDER=(proposed_keepdir mgu_only proposed_literal proposed_perentry proposed_freebits proposed_bounded
        proposed_keepdir_clean act proposed_within_task proposed_raw proposed_crop1 proposed_crop0 act_concat
-       proposed_long proposed_corrnoise mgu_only_bounded mgu_only_corrnoise act_corrnoise)
+       proposed_long proposed_corrnoise mgu_only_bounded mgu_only_corrnoise act_corrnoise
+       proposed_corrnoise04)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
