@@ -1,0 +1,84 @@
+"""The object/arm sensitivity probe: its mechanics on a policy whose answer is known, and its input checks."""
+
+import numpy as np
+import pytest
+
+from benchmarks import sensitivity
+from kitchen_sim.env import EnvPool
+from kitchen_sim.scene import SceneIndex
+from kitchen_sim.seeds import TUNING
+from kitchen_sim.visual import ViewRenderer
+
+
+class ConstantPolicy:
+    """Ignores its images: both gains must come out 0."""
+
+    def reset(self):
+        pass
+
+    def act(self, images, task):
+        assert set(images) == {"top", "side", "hand"}
+        return np.array([0.1, 0.0, 0.0, 0.0, 0.0], np.float32)
+
+
+class HandViewPolicy:
+    """Waist = how far right the hand view's dark pixels lie: moving the object or turning the
+    arm moves them, so both gains come out nonzero and of opposite signs."""
+
+    def reset(self):
+        pass
+
+    def act(self, images, task):
+        dark = images["hand"].sum(-1) < 150
+        column = np.nonzero(dark)[1].mean() if dark.any() else 32.0
+        return np.array([column / 100.0, 0, 0, 0, 0], np.float32)
+
+
+def test_close_step_is_the_first_closing_command():
+    assert sensitivity.close_step(["start", "descend", "close", "close", "lift"]) == 2
+
+
+@pytest.fixture(scope="module")
+def probe_tools():
+    views = ViewRenderer()
+    with EnvPool() as envs:
+        yield views, SceneIndex.build(views.model), envs
+    views.close()
+
+
+def test_a_policy_blind_to_its_images_has_zero_gains(probe_tools):
+    views, index, envs = probe_tools
+    seed = TUNING.seeds("lid_opening", 1, skip=sensitivity.SEED_SKIP)[0]
+    row = sensitivity.probe_episode(ConstantPolicy(), views, index, "lid_opening", seed, envs, delta=0.01)
+    assert row["object_gain"] == 0 and row["arm_gain"] == 0
+    assert 0.15 < row["radius_m"] < 0.5 and row["close_step"] > 0
+
+
+def test_the_probe_moves_the_object_and_the_arm_in_the_hand_view(probe_tools):
+    views, index, envs = probe_tools
+    seed = TUNING.seeds("lid_opening", 1, skip=sensitivity.SEED_SKIP)[0]
+    row = sensitivity.probe_episode(HandViewPolicy(), views, index, "lid_opening", seed, envs, delta=0.01)
+    assert row["object_gain"] != 0 and row["arm_gain"] != 0
+    assert np.sign(row["object_gain"]) != np.sign(row["arm_gain"])
+
+
+def test_summary_takes_medians_per_task_and_over_all():
+    rows = [{"task": "a", "object_gain": g, "arm_gain": 1 - g} for g in (0.0, 0.2, 1.0)]
+    rows.append({"task": "b", "object_gain": 0.5, "arm_gain": 0.5})
+    summary = sensitivity.summarise(rows)
+    assert summary["a"] == {"episodes": 3, "object_gain": 0.2, "arm_gain": 0.8}
+    assert summary["all"]["episodes"] == 4 and summary["all"]["object_gain"] == pytest.approx(0.35)
+
+
+@pytest.mark.parametrize("args, message", [
+    ([], "holds no trained checkpoint"),
+    (["--delta", "0.2"], "--delta must be in"),
+])
+def test_bad_input_is_refused_with_the_problem_named(tmp_path, capsys, args, message):
+    run = tmp_path / "run"
+    run.mkdir()
+    if "--delta" in args:
+        (run / "best").mkdir()
+    with pytest.raises(SystemExit):
+        sensitivity.main([str(run), "--out", str(tmp_path / "s"), *args])
+    assert message in capsys.readouterr().err
