@@ -1,5 +1,6 @@
 """The recipe study's table: every finished cell of `results/recipe/` with its tuning score,
-failure stages, KL diagnostics and whether its KL reading passes the rule of results/recipe.md."""
+failure stages, KL diagnostics, object/arm gains (where probed) and whether its KL reading passes
+the rule of results/recipe.md."""
 
 from __future__ import annotations
 
@@ -29,6 +30,8 @@ def read_cell(folder: Path) -> dict:
     tuning = json.loads((folder / "tuning.json").read_text())
     val = json.loads((folder / "val_diagnostics.json").read_text())
     command = json.loads((folder / "train_command.json").read_text())["command"]
+    probed = folder / "sensitivity.json"  # `benchmarks.sensitivity`, where the cell was probed
+    gains = json.loads(probed.read_text())["summary"]["all"] if probed.is_file() else {}
     second_half = [r for r in metrics if r["epoch"] > len(metrics) // 2]
     overall = tuning["summary"]["overall"]
     return {
@@ -43,6 +46,7 @@ def read_cell(folder: Path) -> dict:
         "selection_curve": [(r["epoch"], r["success_rate"]) for r in metrics if "success_rate" in r],
         "uses_kl": summary["config"].get("use_kl", False),
         "normalisation": summary["config"].get("action_normalisation", "global"),
+        "object_gain": gains.get("object_gain"), "arm_gain": gains.get("arm_gain"),
     }
 
 
@@ -83,7 +87,7 @@ def cells_markdown(cells: list[dict]) -> str:
     """The table of cells, the failure stages and the commands, as Markdown."""
     reference = next((c for c in cells if c["cell"] == REFERENCE), None)
     lines = ["| cell | tuning success | Wilson 95 % | steps < alpha (2nd half) | KL/action grad | "
-             "val action | view gap (rel.) | rule 1-3 | train min |", "|---" * 9 + "|"]
+             "val action | view gap (rel.) | rule 1-3 | object gain | arm gain | train min |", "|---" * 11 + "|"]
     for c in cells:
         lo, hi = wilson(c["k"], c["n"])
         ok, why = qualifies(c, reference)
@@ -91,7 +95,8 @@ def cells_markdown(cells: list[dict]) -> str:
         lines.append(f"| `{c['cell']}` | {c['k']}/{c['n']} ({100 * c['k'] / c['n']:.0f} %) | "
                      f"[{100 * lo:.0f}, {100 * hi:.0f}] | {_fmt(c['below_alpha'], '.2f')} | "
                      f"{_fmt(c['grad_ratio'], '.3f')} | {_fmt(c['val_action'], '.4f')} | "
-                     f"{_fmt(c['view_gap'], '.3f')} | {verdict} ({why}) | {c['train_minutes']:.0f} |")
+                     f"{_fmt(c['view_gap'], '.3f')} | {verdict} ({why}) | {_fmt(c['object_gain'], '.2f')} | "
+                     f"{_fmt(c['arm_gain'], '.2f')} | {c['train_minutes']:.0f} |")
     tasks = list(cells[0]["tasks"]) if cells else []
     lines += ["", "Per task (successes / rollouts) and failures by the stage they stopped at:", "",
               "| cell | " + " | ".join(tasks) + " | " + " | ".join(STAGE_LABELS) + " |",

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The recipe study (issue #13), in resumable cells: each cell trains one run with `mgu train`
 # (resumes its training_state), keeps its final checkpoint, scores it on the tuning seeds
-# (`mgu eval --seed-range tuning`, never the evaluation seeds) and copies its small results
-# (summary, metrics, tuning score, commands) to results/recipe/<cell>/, to be committed.
+# (`mgu eval --seed-range tuning`, never the evaluation seeds), probes it (`benchmarks.sensitivity`)
+# and copies its small results (summary, metrics, tuning score, commands, probes) to
+# results/recipe/<cell>/, to be committed.
 # A finished cell is skipped; rerun the script to resume. The decision rule is written in
 # results/recipe.md before the runs. Usage:
 #   scripts/recipe_study.sh [CELL ...]      # default: every cell below, in order
@@ -70,9 +71,11 @@ for cell in "${@:-${ORDER[@]}}"; do
   $mgu eval --checkpoint "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
   .venv/bin/python -m benchmarks.checkpoint_diagnostics "$run" --data "$data" --out "$run/val_diagnostics.json" \
       > /dev/null
+  # does it aim at the object or follow its own arm (results/recipe.md)
+  .venv/bin/python -m benchmarks.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
   mkdir -p "$RESULTS/$cell.tmp"
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,tuning.json,tuning_config.json} \
-     "$run/val_diagnostics.json" "$RESULTS/$cell.tmp/"
+     "$run"/{val_diagnostics.json,sensitivity.json,sensitivity.md} "$RESULTS/$cell.tmp/"
   rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
   echo "cell $cell: finished ($(date -u +%H:%M))"
 done

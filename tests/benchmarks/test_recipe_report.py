@@ -37,6 +37,8 @@ def test_the_rule_and_the_table(tmp_path):
     _cell(root, "inert", use_kl=True, below_alpha=0.0, kl_grad=0.0, val_action=0.010, view_gap=0.5)
     _cell(root, "worse", use_kl=True, below_alpha=0.5, kl_grad=0.0, val_action=0.013, view_gap=0.1)
     _cell(root, "other_units", use_kl=True, below_alpha=0.0, kl_grad=0.2, val_action=0.05, view_gap=0.2, norm="raw")
+    (root / "good" / "sensitivity.json").write_text(json.dumps({"summary": {"all": {"object_gain": 0.31,
+                                                                                      "arm_gain": 0.12}}}))
     (root / "unfinished").mkdir()  # no tuning.json: not a cell yet
     report = tmp_path / "recipe.md"
     report.write_text("# Study\n\nrule text\n\n## Cells\n\nold table\n")
@@ -54,6 +56,8 @@ def test_the_rule_and_the_table(tmp_path):
     assert text.startswith("# Study\n\nrule text\n\n## Cells\n") and "old table" not in text
     assert "**Floor**: the mean demonstration replayed open loop, blind to the images, scores 49/100 (49 %" in text
     assert "| `good` | 5/10 (50 %) |" in text and "| `lid_opening`" not in text
+    assert "| 0.31 | 0.12 | 1 |" in text.split("| `good` |")[1].splitlines()[0]  # the probed gains, then minutes
+    assert "| – | – | 1 |" in text.split("| `inert` |")[1].splitlines()[0]  # not probed
     assert "| `good` | 5/10 | 2 | 2 | 1 | 0 | 0 |" in text  # never reached, not grasped, not lifted
     assert json.loads((root / "cells.json").read_text())[0]["cell"] == "good"
 
