@@ -44,6 +44,19 @@ dataset() {  # KIND N -> its folder (the recipe study's folders for the 36-per-t
   esac
 }
 
+recipe_twin() {  # CELL -> the recipe study's cell whose training is the same command, if any
+  case "$1" in proposed-clean-36-s0) echo proposed_keepdir_clean; return ;; esac
+  local suffix
+  if [ "$NOISE" = 0.03 ] && [ "$NOISE_CORR" = 8 ]; then suffix=_corrnoise
+  elif [ "$NOISE" = 0.02 ] && [ "$NOISE_CORR" = 0 ]; then suffix=""
+  else return 0; fi
+  case "$1" in
+    proposed-noisy-36-s0) echo "proposed${suffix:-_keepdir}" ;;
+    act-noisy-36-s0) echo "act$suffix" ;;
+    mgu_only-noisy-36-s0) echo "mgu_only$suffix" ;;
+  esac
+}
+
 if [ $# -eq 0 ] && [ -n "${SHARD:-}" ]; then
   IFS='/' read -r shard shards <<<"$SHARD"
   picked=()
@@ -60,6 +73,13 @@ for cell in "${@:-${ORDER[@]}}"; do
   run=$ROOT/$cell
   if [ -f "$RESULTS/$cell/eval.json" ]; then echo "cell $cell: done (in $RESULTS/$cell)"; continue; fi
   noise=(--noise 0); [ "$kind" = noisy ] && noise=(--noise "$NOISE" --noise-corr "$NOISE_CORR")
+  twin=$(recipe_twin "$cell")
+  if [ -n "$twin" ] && [ ! -e "$run" ] && [ -f "${RECIPE_RUNS:-runs/recipe}/$twin/summary.json" ]; then
+    # the same training on the same data: copied, and `mgu train` below checks that its config is this
+    # cell's (it refuses to resume a run of another config) and finds nothing left to train
+    mkdir -p "$ROOT" && cp -r "${RECIPE_RUNS:-runs/recipe}/$twin" "$run"
+    echo "cell $cell: training copied from the recipe study's cell $twin (the same command)"
+  fi
   echo "cell $cell: demonstrations $data ($(date -u +%H:%M))"
   $mgu demos --out "$data" --per-task "$n" "${noise[@]}" --workers 2
   # The same number of optimiser steps at every size: 5 tasks x (n - 4) training episodes,
