@@ -24,6 +24,7 @@ from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
     folder_arg,
     int_in,
     key_values,
+    layout_spread,
     noise_corr,
     noise_std,
     nonneg_int,
@@ -86,7 +87,7 @@ def cmd_demos(args) -> int:
     t = time.perf_counter()
     summary = generate(args.out, per_task=args.per_task, val_per_task=args.val_per_task,
                        tasks=_tasks(args.tasks), workers=args.workers, noise_std=args.noise,
-                       noise_corr_steps=args.noise_corr)
+                       noise_corr_steps=args.noise_corr, layout_spread=args.layout_spread)
     summary["seconds"] = round(time.perf_counter() - t, 1)
     _write_config(Path(args.out) / "demos_config.json", args)
     print(json.dumps(summary))
@@ -245,6 +246,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--noise-corr", type=noise_corr, default=0.0, metavar="STEPS",
                    help="with --noise: AR(1) noise whose correlation decays by 1/e over STEPS control steps, "
                         "so the arm stays off for a while (default 0: white noise, a new draw every step)")
+    s.add_argument("--layout-spread", type=layout_spread, default=1.0, metavar="S",
+                   help="record on wider (S > 1) or narrower layouts: the objects' offsets drawn from S times "
+                        "the benchmark's +-2.5 cm (0 to 2; default 1, the benchmark's layouts; evaluation always uses 1)")
     s.set_defaults(func=cmd_demos)
 
     s = sub.add_parser("validate", help="check every episode file against the manifest")

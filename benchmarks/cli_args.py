@@ -61,6 +61,13 @@ def noise_corr(text: str) -> float:
     return float_in(0.0, MAX_NOISE_CORR_STEPS, " control steps")(text)
 
 
+def layout_spread(text: str) -> float:
+    """An argparse ``type=``: a demonstrations' layout spread, 0 to MAX_LAYOUT_SPREAD."""
+    from kitchen_sim.layout import MAX_LAYOUT_SPREAD
+
+    return float_in(0.0, MAX_LAYOUT_SPREAD, " (times the benchmark's position range)")(text)
+
+
 def check_overrides(variant: str, fields: dict) -> None:
     """`--set` values have the kinds of their config fields, list items included."""
     from mgu_policy.config import check_field_types, config_class

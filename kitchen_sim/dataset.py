@@ -38,6 +38,7 @@ class Episode:
     phases: list[str] = field(default_factory=list)
     noise_std: float = 0.0  # rad on the executed arm targets (recovery demos); labels stay clean
     noise_corr_steps: float = 0.0  # the noise's correlation time in control steps (0: white)
+    layout_spread: float = 1.0  # the objects' position range in units of the benchmark's (1)
     error: str | None = None  # why an episode stopped early (never saved)
 
 
@@ -107,6 +108,8 @@ def write_episode(root: Path, ep: Episode) -> Path:
                 a["action_noise_std"] = float(ep.noise_std)
             if ep.noise_corr_steps > 0:  # absent on white-noise demos, whose files stay as they were
                 a["action_noise_corr_steps"] = float(ep.noise_corr_steps)
+            if ep.layout_spread != 1.0:  # absent on the benchmark's layouts
+                a["layout_spread"] = float(ep.layout_spread)
 
     atomic_write_bytes(path, write)
     return path
@@ -154,13 +157,14 @@ def camera_specs() -> dict[str, dict]:
 
 
 def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extra: dict | None = None,
-                   noise_corr_steps: float = 0.0) -> Path:
+                   noise_corr_steps: float = 0.0, layout_spread: float = 1.0) -> Path:
     """Write `manifest.json` under `root` atomically, episodes sorted by task order and seed.
 
     Args:
         entries: one per episode file, as in docs/dataset_format.md.
         noise_std: the recovery-demo noise (rad) every episode was recorded with.
         noise_corr_steps: its correlation time in control steps (written only when > 0).
+        layout_spread: the layouts' position range, in units of the benchmark's (written only when not 1).
         extra: more top-level keys (a re-rendered dataset's `rerender` record).
 
     Returns:
@@ -169,7 +173,8 @@ def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extr
     entries = sorted(entries, key=lambda e: (C.TASK_NAMES.index(e["task"]), e["seed"]))
     body = {"schema_version": SCHEMA_VERSION, "task_names": list(C.TASK_NAMES), "cameras": camera_specs(),
             "action_names": list(C.ACTION_NAMES), "action_noise_std": float(noise_std),
-            **({"action_noise_corr_steps": float(noise_corr_steps)} if noise_corr_steps > 0 else {}), **(extra or {}),
+            **({"action_noise_corr_steps": float(noise_corr_steps)} if noise_corr_steps > 0 else {}),
+            **({"layout_spread": float(layout_spread)} if layout_spread != 1.0 else {}), **(extra or {}),
             "episodes": entries}
     path = Path(root) / MANIFEST
     atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(body, indent=1)))
@@ -192,11 +197,18 @@ def read_manifest(root: Path) -> dict:
         raise ValueError(f"{path} is not valid JSON ({exc}); regenerate it with `mgu demos --out {root}`") from exc
 
 
-def episode_noise(path: Path) -> tuple[float, float]:
-    """The recovery-demo noise an episode file was recorded with: (std in rad, correlation time in
-    control steps), (0, 0) for nominal demos and std 0 or correlation 0 where absent."""
+def episode_recording(path: Path) -> tuple[float, float, float]:
+    """How an episode file was recorded: (noise std in rad, its correlation time in control steps,
+    layout spread); (0, 0, 1) for nominal demos, each value its default where absent."""
     with h5py.File(path, "r") as f:
-        return float(f.attrs.get("action_noise_std", 0.0)), float(f.attrs.get("action_noise_corr_steps", 0.0))
+        return (float(f.attrs.get("action_noise_std", 0.0)), float(f.attrs.get("action_noise_corr_steps", 0.0)),
+                float(f.attrs.get("layout_spread", 1.0)))
+
+
+def manifest_recording(manifest: dict) -> tuple[float, float, float]:
+    """`episode_recording`'s triple for a whole dataset, from its parsed manifest."""
+    return (float(manifest.get("action_noise_std", 0.0)), float(manifest.get("action_noise_corr_steps", 0.0)),
+            float(manifest.get("layout_spread", 1.0)))
 
 
 def check_episode(path: Path, expected: dict | None = None) -> list[str]:

@@ -68,6 +68,8 @@ class KitchenEnv(gym.Env):
     `{"occluder": "top" | "side"}` stands an opaque panel in the scene in front of that camera.
     `{"visual": VisualPerturbation}` (or its JSON) renders the episode with moved cameras, other
     light and colours, or distractors (`kitchen_sim.visual`): the images only, never the physics.
+    `{"layout_spread": S}` draws the objects' offsets from S times the usual range (0 to 2; for
+    recording demonstrations on wider layouts, `mgu demos --layout-spread`; the benchmark uses 1).
     Each reset without an option undoes it.
 
     ## Info
@@ -111,7 +113,7 @@ class KitchenEnv(gym.Env):
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        self.layout = sample_layout(self.np_random)
+        self.layout = sample_layout(self.np_random, float((options or {}).get("layout_spread", 1.0)))
         self.physics.reset(self.layout)
         if options and options.get("occluder"):
             self.physics.place_occluder(options["occluder"])

@@ -21,13 +21,15 @@ from kitchen_sim.dataset import (
     MANIFEST,
     atomic_write_bytes,
     check_episode,
-    episode_noise,
     episode_path,
+    episode_recording,
+    manifest_recording,
     sha256,
     write_episode,
     write_manifest,
 )
 from kitchen_sim.env import EnvPool
+from kitchen_sim.layout import MAX_LAYOUT_SPREAD
 from kitchen_sim.lock import folder_lock
 from kitchen_sim.progress import progress_bar
 from kitchen_sim.seeds import DEMO
@@ -57,16 +59,18 @@ def _pool_run(job: tuple[str, str, int, float, float]) -> tuple[str, int, bool, 
     return _run(job, _WORKER_ENVS)
 
 
-def _run(job: tuple[str, str, int, float, float], envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
-    """Record (task, seed) with the job's noise; write the episode file if the expert succeeded.
+def _run(job: tuple[str, str, int, float, float, float], envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
+    """Record (task, seed) with the job's noise and layout spread; write the episode file if the
+    expert succeeded.
 
     Returns (task, seed, success, stages, sha256 of the file); a failure has no file, and its
     stages carry the reason under `error` when the episode stopped early.
     """
     from kitchen_sim.recording import record_episode
 
-    root, task, seed, noise_std, noise_corr_steps = job
-    ep = record_episode(task, seed, envs=envs, noise_std=noise_std, noise_corr_steps=noise_corr_steps)
+    root, task, seed, noise_std, noise_corr_steps, layout_spread = job
+    ep = record_episode(task, seed, envs=envs, noise_std=noise_std, noise_corr_steps=noise_corr_steps,
+                        layout_spread=layout_spread)
     if not ep.success:
         return task, seed, False, dict(ep.stages, **({"error": ep.error} if ep.error else {})), None
     path = write_episode(Path(root), ep)
@@ -74,7 +78,8 @@ def _run(job: tuple[str, str, int, float, float], envs: EnvPool) -> tuple[str, i
 
 
 def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterable[str] = C.TASK_NAMES,
-             workers: int = 2, progress: bool = True, noise_std: float = 0.0, noise_corr_steps: float = 0.0) -> dict:
+             workers: int = 2, progress: bool = True, noise_std: float = 0.0, noise_corr_steps: float = 0.0,
+             layout_spread: float = 1.0) -> dict:
     """Write (or complete) a dataset under `out`, holding its folder lock meanwhile.
 
     Args:
@@ -87,14 +92,17 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
             dataset holds one noise level: completing one recorded with another is refused.
         noise_corr_steps: 0 for white noise, else its correlation time in control steps
             (`kitchen_sim.recording.arm_noise`); part of the noise level.
+        layout_spread: the objects' position range in units of the benchmark's (0 to
+            MAX_LAYOUT_SPREAD; 1, the benchmark's layouts). Like the noise, one per dataset.
 
     Returns:
-        The summary: `episodes`, `failures` (failed seeds per task, over all runs), `noise_std`
-        and `out`.
+        The summary: `episodes`, `failures` (failed seeds per task, over all runs), `noise_std`,
+        `noise_corr_steps`, `layout_spread` and `out`.
 
     Raises:
         ValueError: an unknown task, `val_per_task` outside [0, `per_task`), `noise_std` outside
-            [0, MAX_NOISE_STD], or a noise level other than the one already in `out`.
+            [0, MAX_NOISE_STD], `layout_spread` outside [0, MAX_LAYOUT_SPREAD], or a noise level or
+            layout spread other than the one already in `out`.
         RuntimeError: the expert failed on so many seeds of a task that the demo range ran out.
         LockedError: another live process is writing into `out`.
     """
@@ -111,9 +119,11 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
         raise ValueError(f"noise correlation must be in [0, {MAX_NOISE_CORR_STEPS}] control steps, got {noise_corr_steps}")
     if noise_corr_steps > 0 and noise_std == 0:
         raise ValueError("a noise correlation needs noise: give --noise STD as well")
+    if not 0 <= layout_spread <= MAX_LAYOUT_SPREAD:
+        raise ValueError(f"layout spread must be in [0, {MAX_LAYOUT_SPREAD:g}], got {layout_spread}")
     with folder_lock(out, f"mgu demos --out {out}"):
         return _generate(out, per_task, val_per_task, tasks, workers, progress,
-                         (float(noise_std), float(noise_corr_steps)))
+                         (float(noise_std), float(noise_corr_steps), float(layout_spread)))
 
 
 def _remove_temporaries(out: Path, tasks: list[str]) -> None:
@@ -123,15 +133,14 @@ def _remove_temporaries(out: Path, tasks: list[str]) -> None:
 
 
 def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], workers: int,
-              progress: bool, noise: tuple[float, float]) -> dict:
-    noise_std, noise_corr_steps = noise
+              progress: bool, recording: tuple[float, float, float]) -> dict:
+    noise_std, noise_corr_steps, layout_spread = recording
     manifest = out / MANIFEST
     if manifest.is_file():
-        recorded = json.loads(manifest.read_text())
-        before = (float(recorded.get("action_noise_std", 0.0)), float(recorded.get("action_noise_corr_steps", 0.0)))
-        if before != noise:
-            raise ValueError(f"{out} holds demonstrations recorded with noise {noise_label(before)}, not "
-                             f"{noise_label(noise)}; give each noise level its own --out")
+        before = manifest_recording(json.loads(manifest.read_text()))
+        if before != recording:
+            raise ValueError(f"{out} holds demonstrations recorded with {recording_label(before)}, not "
+                             f"{recording_label(recording)}; give each noise level and layout spread its own --out")
     _remove_temporaries(out, tasks)
     failures = _load_failures(out)
     good: dict[str, dict[int, str]] = {t: {} for t in tasks}
@@ -141,10 +150,10 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             if check_episode(path):
                 path.unlink()
                 continue
-            if episode_noise(path) != noise:
-                raise ValueError(f"{path} was recorded with noise {noise_label(episode_noise(path))}, not "
-                                 f"{noise_label(noise)}; "
-                                 "give recovery demonstrations of another noise level their own --out")
+            if episode_recording(path) != recording:
+                raise ValueError(f"{path} was recorded with {recording_label(episode_recording(path))}, not "
+                                 f"{recording_label(recording)}; "
+                                 "give demonstrations of another noise level or layout spread their own --out")
             good[t][seed] = sha256(path)
     ctx = mp.get_context("spawn")
     pool = ctx.Pool(workers, initializer=_init_worker) if workers > 1 else None
@@ -162,7 +171,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
                     next_seed[t] += 1
                     if seed in good[t] or str(seed) in failures.get(t, {}):
                         continue
-                    jobs.append((str(out), t, seed, noise_std, noise_corr_steps))
+                    jobs.append((str(out), t, seed, noise_std, noise_corr_steps, layout_spread))
                     missing -= 1
             if not jobs:
                 short = [t for t in tasks if len(good[t]) < per_task]
@@ -207,16 +216,18 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             split = "val" if i >= per_task - val_per_task else "train"
             entries.append({"file": episode_path(t, seed), "sha256": good[t][seed], "task": t,
                             "seed": seed, "split": split, "length": C.EPISODE_STEPS})
-    write_manifest(out, entries, noise_std, noise_corr_steps=noise_corr_steps)
+    write_manifest(out, entries, noise_std, noise_corr_steps=noise_corr_steps, layout_spread=layout_spread)
     n_fail = {t: len(failures.get(t, {})) for t in tasks}
     return {"episodes": len(entries), "failures": n_fail, "noise_std": noise_std,
-            "noise_corr_steps": noise_corr_steps, "out": str(out)}
+            "noise_corr_steps": noise_corr_steps, "layout_spread": layout_spread, "out": str(out)}
 
 
-def noise_label(noise: tuple[float, float]) -> str:
-    """(std, correlation steps) as words: "0.02 rad", "0.03 rad AR(1) over 8 steps"."""
-    std, corr = noise
-    return f"{std} rad" + (f" AR(1) over {corr:g} steps" if corr > 0 else "")
+def recording_label(recording: tuple[float, float, float]) -> str:
+    """(std, correlation steps, layout spread) as words: "noise 0.02 rad", "noise 0.03 rad AR(1)
+    over 8 steps", "noise 0.0 rad, layout spread 1.6"."""
+    std, corr, spread = recording
+    return (f"noise {std} rad" + (f" AR(1) over {corr:g} steps" if corr > 0 else "")
+            + (f", layout spread {spread:g}" if spread != 1.0 else ""))
 
 
 def _load_failures(out: Path) -> dict:

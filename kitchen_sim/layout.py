@@ -3,6 +3,8 @@
 Every object starts at its nominal spot (the MJCF's placement) shifted by a uniform offset in
 x and y and turned by a uniform yaw. The lids ride on the pot and on the plate. The ranges are
 wide enough (a 5 cm square per object) that a policy must look at the scene to succeed.
+Demonstrations may be recorded on wider layouts (`spread` > 1, `mgu demos --layout-spread`);
+the benchmark's episodes always use spread 1.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ NOMINAL = {name: spec["pos"] for name, spec in  # (x, y) in the robot base frame
 POSITION_RANGE = 0.025  # +- metres, per object and axis
 PAN_YAW_RANGE = 0.15  # +- rad about the handle pointing at the robot
 LID_ON_RANGE = 0.004  # +- metres, lid offset on its pot or plate
+MAX_LAYOUT_SPREAD = 2.0  # at most twice POSITION_RANGE: beyond it neighbouring props can overlap
 
 # Goal spot of lid_opening, relative to the pot: in front of it on the counter.
 LID_OPENING_GOAL_OFFSET = (0.12, -0.07)
@@ -43,12 +46,21 @@ class Layout:
         return (self.pot[0] + LID_OPENING_GOAL_OFFSET[0], self.pot[1] + LID_OPENING_GOAL_OFFSET[1])
 
 
-def sample_layout(rng: np.random.Generator) -> Layout:
-    """Draw a layout from `rng` (the env's `np_random`)."""
+def sample_layout(rng: np.random.Generator, spread: float = 1.0) -> Layout:
+    """Draw a layout from `rng` (the env's `np_random`).
+
+    Args:
+        spread: the objects' position range in units of POSITION_RANGE (0 to MAX_LAYOUT_SPREAD);
+            1, the benchmark's, draws exactly the layouts it always drew. Yaws and the lids'
+            offsets on their bases do not scale.
+    """
+    if not 0 <= spread <= MAX_LAYOUT_SPREAD:  # also refuses nan
+        raise ValueError(f"layout spread must be from 0 to {MAX_LAYOUT_SPREAD:g}, got {spread}")
+    half = POSITION_RANGE * spread
 
     def jitter(name: str) -> tuple[float, float]:
         x, y = NOMINAL[name]
-        dx, dy = rng.uniform(-POSITION_RANGE, POSITION_RANGE, size=2)
+        dx, dy = rng.uniform(-half, half, size=2)
         return (x + float(dx), y + float(dy))
 
     pot, pan, plate, ball = (jitter(n) for n in ("pot", "pan", "plate", "ball"))

@@ -55,7 +55,7 @@ def executed_action(label: np.ndarray, noise: np.ndarray) -> np.ndarray:
 
 
 def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | None = None,
-                   noise_std: float = 0.0, noise_corr_steps: float = 0.0) -> Episode:
+                   noise_std: float = 0.0, noise_corr_steps: float = 0.0, layout_spread: float = 1.0) -> Episode:
     """The expert's episode for (task, seed): a pure function of its arguments.
 
     Args:
@@ -66,6 +66,8 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
             nominal expert exactly as before (no noise is drawn).
         noise_corr_steps: 0 for white noise, else its correlation time in control steps
             (`arm_noise`).
+        layout_spread: the objects' position range in units of the benchmark's
+            (`kitchen_sim.layout.sample_layout`); 1 records the benchmark's layouts exactly.
 
     Returns:
         The episode; an expert that cannot plan a perturbed arm (inverse kinematics out of
@@ -81,9 +83,9 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
         raise ValueError(f"noise_corr_steps must be a finite number >= 0 (control steps), got {noise_corr_steps}")
     if envs is None:
         with EnvPool() as own:
-            return record_episode(task, seed, render, own, noise_std, noise_corr_steps)
+            return record_episode(task, seed, render, own, noise_std, noise_corr_steps, layout_spread)
     env = envs.get(task)
-    obs, info = env.reset(seed=seed)
+    obs, info = env.reset(seed=seed, options={"layout_spread": layout_spread} if layout_spread != 1.0 else None)
     expert = ScriptedExpert(env.task, env.physics, env.layout)
     d = env.physics.data
     frames = {cam: [] for cam in C.CAMERAS}
@@ -119,4 +121,5 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
                    sim_qvel=np.stack(sim_qvel), sim_time=np.array(sim_time),
                    success=error is None and bool(info["is_success"]) and len(actions) == C.EPISODE_STEPS,
                    stages=info["stages"], phases=phases, noise_std=float(noise_std),
-                   noise_corr_steps=float(noise_corr_steps) if noise_std > 0 else 0.0, error=error)
+                   noise_corr_steps=float(noise_corr_steps) if noise_std > 0 else 0.0,
+                   layout_spread=float(layout_spread), error=error)

@@ -29,6 +29,7 @@ from kitchen_sim.dataset import (
     atomic_write_bytes,
     check_episode,
     copy_episode,
+    manifest_recording,
     read_manifest,
     sha256,
     validate,
@@ -216,7 +217,8 @@ def _rerender(source: Path, partial: Path, manifest: dict, record: dict, workers
             pool.close()
             pool.join()
     entries = [{**e, "sha256": digests[e["file"]]} for e in entries]
-    write_manifest(partial, entries, float(manifest.get("action_noise_std", 0.0)), extra={"rerender": record},
-                   noise_corr_steps=float(manifest.get("action_noise_corr_steps", 0.0)))
+    noise_std, noise_corr_steps, layout_spread = manifest_recording(manifest)
+    write_manifest(partial, entries, noise_std, extra={"rerender": record}, noise_corr_steps=noise_corr_steps,
+                   layout_spread=layout_spread)
     (partial / PLAN).unlink()
     return {"episodes": len(entries), "rendered": len(jobs), "kept": kept}

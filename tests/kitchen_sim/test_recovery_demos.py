@@ -84,7 +84,7 @@ def test_a_noisy_dataset_validates_trains_and_keeps_its_noise_level(tmp_path):
         assert f.attrs["action_noise_std"] == NOISE
     run = train_row(data, "mgu_only", tmp_path / "run", 1, 0, "cpu", 0, 1)
     assert (run / "best" / "model.safetensors").is_file()
-    with pytest.raises(ValueError, match="noise 0.02 rad, not 0.04"):
+    with pytest.raises(ValueError, match="noise 0.02 rad, not noise 0.04 rad"):
         generate(data, per_task=2, val_per_task=1, workers=1, progress=False, noise_std=0.04)
 
 
@@ -146,6 +146,6 @@ def test_a_noise_correlation_needs_noise_and_one_dataset_holds_one_correlation(t
     monkeypatch.setattr(gen, "_run", lambda job, envs: (job[1], job[2], False, {}, None))
     (tmp_path / "w").mkdir()
     (tmp_path / "w" / "manifest.json").write_text('{"action_noise_std": 0.03, "episodes": []}')
-    with pytest.raises(ValueError, match="noise 0.03 rad, not 0.03 rad AR.1. over 8 steps"):
+    with pytest.raises(ValueError, match="noise 0.03 rad, not noise 0.03 rad AR.1. over 8 steps"):
         generate(tmp_path / "w", per_task=2, val_per_task=1, workers=1, progress=False, noise_std=0.03,
                  noise_corr_steps=8)
