@@ -8,7 +8,8 @@
 # results/recipe.md before the runs. Usage:
 #   scripts/recipe_study.sh [CELL ...]      # default: every cell below, in order
 # Needs data/noisy (`mgu demos --noise 0.02 --out data/noisy`); data/kitchen for *_clean cells,
-# data/noisy_corr for the *_corrnoise cells, data/noisy_corr04 for proposed_corrnoise04 (their lines below).
+# data/noisy_corr for the *_corrnoise cells, data/noisy_corr04 and data/noisy_corr_wide for
+# proposed_corrnoise04 and proposed_wide (their lines below).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mgu=.venv/bin/mgu
@@ -54,11 +55,14 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # stronger persisting noise (the copycat hypothesis of results/recipe.md): data/noisy_corr04 =
   # `mgu demos --noise 0.04 --noise-corr 8 --out data/noisy_corr04`
   [proposed_corrnoise04]="data/noisy_corr04|proposed|--set kl_reading=$KL"
+  # wider layouts in the demonstrations (the sensitivity probe of results/recipe.md): data/noisy_corr_wide =
+  # `mgu demos --noise 0.03 --noise-corr 8 --layout-spread 1.6 --out data/noisy_corr_wide`
+  [proposed_wide]="data/noisy_corr_wide|proposed|--set kl_reading=$KL"
 )
 ORDER=(proposed_keepdir mgu_only proposed_literal proposed_perentry proposed_freebits proposed_bounded
        proposed_keepdir_clean act proposed_within_task proposed_raw proposed_crop1 proposed_crop0 act_concat
        proposed_long proposed_corrnoise mgu_only_bounded mgu_only_corrnoise act_corrnoise
-       proposed_corrnoise04)
+       proposed_corrnoise04 proposed_wide)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
