@@ -144,13 +144,46 @@ def put_under_marker(report: Path, body: str) -> None:
     report.write_text(f"{head}{MARKER}\n\n{body}")
 
 
+def gains_plot(cells: list[dict], path: Path) -> None:
+    """Tuning success against the arm gain and against the object gain, one labelled point per
+    probed cell (`benchmarks.sensitivity`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    probed = [c for c in cells if c["arm_gain"] is not None]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for ax, key, ideal, label in ((axes[0], "arm_gain", 0, "arm gain (0: aims past its own arm)"),
+                                  (axes[1], "object_gain", 1, "object gain (1: aims at the object)")):
+        for c in probed:
+            ax.scatter(c[key], 100 * c["k"] / c["n"], color="C1" if "corrnoise" in c["cell"] else "C0")
+            ax.annotate(c["cell"], (c[key], 100 * c["k"] / c["n"]), fontsize=7, xytext=(3, 3),
+                        textcoords="offset points")
+        ax.axvline(ideal, color="grey", linestyle=":")
+        ax.set(xlabel=label, xlim=(-1, 1.3))
+        ax.grid(alpha=0.3)
+    axes[0].set(ylabel="tuning success (%)", ylim=(0, 100))
+    fig.suptitle("Recipe cells: success against where the waist command looks (median of 20 episodes; "
+                 "orange: AR(1) recovery demonstrations)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def write_report(root: Path, report: Path) -> list[dict]:
     """Put the table of the finished cells under `root` into `report` after its MARKER heading
-    (replacing what was there), and every cell's record into `root/cells.json`."""
+    (replacing what was there), every cell's record into `root/cells.json` and, where cells were
+    probed, the plot `root_gains.png`."""
     cells = [read_cell(p) for p in finished_cells(root, "tuning.json")]
     command = f"python -m benchmarks.recipe_report --root {root} --report {report}"
-    put_under_marker(report, f"Written by `{command}`.\n\n{_floor_line(root)}{cells_markdown(cells)}")
+    figure = root.with_name(root.name + "_gains.png")
+    plotted = any(c["arm_gain"] is not None for c in cells)
+    note = f"; plot `{figure.name}`" if plotted else ""
+    put_under_marker(report, f"Written by `{command}`{note}.\n\n{_floor_line(root)}{cells_markdown(cells)}")
     (root / "cells.json").write_text(json.dumps(cells, indent=1) + "\n")
+    if plotted:
+        gains_plot(cells, figure)
     return cells
 
 

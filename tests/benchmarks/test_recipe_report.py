@@ -60,6 +60,7 @@ def test_the_rule_and_the_table(tmp_path):
     assert "| – | – | 1 |" in text.split("| `inert` |")[1].splitlines()[0]  # not probed
     assert "| `good` | 5/10 | 2 | 2 | 1 | 0 | 0 |" in text  # never reached, not grasped, not lifted
     assert json.loads((root / "cells.json").read_text())[0]["cell"] == "good"
+    assert (tmp_path / "recipe_gains.png").stat().st_size > 0 and "plot `recipe_gains.png`" in text
 
 
 def test_a_report_without_the_heading_is_refused(tmp_path):
