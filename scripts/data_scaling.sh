@@ -15,8 +15,8 @@ mgu=.venv/bin/mgu
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # one thread per training, two cells side by side
 STEPS=${STEPS:-1200}       # optimiser steps of every cell (the recipe's 150 epochs at 36 per task)
 ROLLOUTS=${ROLLOUTS:-20}   # evaluation rollouts per task
-NOISE=${NOISE:-0.02}       # rad, the recovery demonstrations' noise (the recipe's data/noisy) ...
-NOISE_CORR=${NOISE_CORR:-0}  # ... and its correlation time in steps (8 with 0.03: data/noisy_corr)
+NOISE=${NOISE:-0.03}       # rad, the recovery demonstrations' noise (AR(1), decided in results/recipe.md) ...
+NOISE_CORR=${NOISE_CORR:-8}  # ... and its correlation time in steps (NOISE=0.02 NOISE_CORR=0: white, data/noisy)
 ROOT=${ROOT:-runs/scaling}
 RESULTS=${RESULTS:-results/data_scaling}
 # The recipe the study of results/recipe.md chose (KL reading, action normalisation).
