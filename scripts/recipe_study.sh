@@ -36,12 +36,13 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [proposed_bounded]="data/noisy|proposed|--set kl_reading=literal --set min_variance=0.01 --set latent_mean_bound=3"
   [proposed_keepdir_clean]="data/kitchen|proposed|--set kl_reading=keep_direction"
   [act]="data/noisy|act|"
-  # later cells: normalisation, crop, ACT's literal task conditioning (results/recipe.md)
+  # later cells: normalisation, crop, ACT's literal task conditioning (results/recipe.md); raw, crop1
+  # and act_concat on the AR(1) data once it was kept (compare with the *_corrnoise cells)
   [proposed_within_task]="data/noisy|proposed|--set kl_reading=$KL --set action_normalisation=within_task"
-  [proposed_raw]="data/noisy|proposed|--set kl_reading=$KL --set action_normalisation=raw"
-  [proposed_crop1]="data/noisy|proposed|--set kl_reading=$KL --set crop_max_px=1"
+  [proposed_raw]="data/noisy_corr|proposed|--set kl_reading=$KL --set action_normalisation=raw"
+  [proposed_crop1]="data/noisy_corr|proposed|--set kl_reading=$KL --set crop_max_px=1"
   [proposed_crop0]="data/noisy|proposed|--set kl_reading=$KL --set crop_max_px=0"
-  [act_concat]="data/noisy|act|--set task_conditioning=concat"
+  [act_concat]="data/noisy_corr|act|--set task_conditioning=concat"
   # the schedule's length: twice the steps (a later --epochs wins over the common one)
   [proposed_long]="data/noisy|proposed|--set kl_reading=$KL --epochs 300"
   # recovery demos whose noise persists (AR(1), std 0.03 rad, 8 steps): data/noisy_corr =
