@@ -10,6 +10,7 @@ import statistics
 from pathlib import Path
 
 from benchmarks.failures import STAGE_LABELS, failure_counts
+from benchmarks.sensitivity import read_gains
 from benchmarks.stats import wilson
 
 MARKER = "## Cells"
@@ -30,8 +31,7 @@ def read_cell(folder: Path) -> dict:
     tuning = json.loads((folder / "tuning.json").read_text())
     val = json.loads((folder / "val_diagnostics.json").read_text())
     command = json.loads((folder / "train_command.json").read_text())["command"]
-    probed = folder / "sensitivity.json"  # `benchmarks.sensitivity`, where the cell was probed
-    gains = json.loads(probed.read_text())["summary"]["all"] if probed.is_file() else {}
+    gains = read_gains(folder)  # `benchmarks.sensitivity`, where the cell was probed
     second_half = [r for r in metrics if r["epoch"] > len(metrics) // 2]
     overall = tuning["summary"]["overall"]
     return {

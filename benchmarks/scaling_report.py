@@ -11,6 +11,7 @@ from pathlib import Path
 
 from benchmarks.failures import STAGE_LABELS, failure_counts
 from benchmarks.recipe_report import finished_cells, put_under_marker
+from benchmarks.sensitivity import read_gains
 from benchmarks.stats import wilson
 
 CELL_NAME = re.compile(r"^(?P<row>[a-z_]+)-(?P<kind>clean|noisy)-(?P<n>\d+)-s(?P<seed>\d+)$")
@@ -37,6 +38,7 @@ def read_cell(folder: Path) -> dict:
         "tasks": {t: (s["k"], s["n"]) for t, s in scores["summary"]["tasks"].items()},
         "failures": failure_counts(scores["rollouts"]), "command": command,
         "train_minutes": summary["train_seconds"] / 60,
+        **{f"{k}_gain": read_gains(folder).get(f"{k}_gain") for k in ("object", "arm")},
     }
 
 
@@ -68,12 +70,13 @@ def markdown(cells: list[dict], pts: list[dict]) -> str:
                      f"({100 * p['rate']:.0f} %) | [{100 * p['low']:.0f}, {100 * p['high']:.0f}] | {spread} |")
     tasks = list(cells[0]["tasks"]) if cells else []
     lines += ["", "Per cell: successes per task and failures by the stage they stopped at:", "",
-              "| cell | " + " | ".join(tasks) + " | " + " | ".join(STAGE_LABELS) + " | train min |",
-              "|---" * (2 + len(tasks) + len(STAGE_LABELS)) + "|"]
+              "| cell | " + " | ".join(tasks) + " | " + " | ".join(STAGE_LABELS) + " | object gain | arm gain | train min |",
+              "|---" * (4 + len(tasks) + len(STAGE_LABELS)) + "|"]
     for c in cells:
         per_task = " | ".join(f"{k}/{n}" for k, n in (c["tasks"].get(t, (0, 0)) for t in tasks))
         stages = " | ".join(str(c["failures"][s]) for s in STAGE_LABELS)
-        lines.append(f"| `{c['cell']}` | {per_task} | {stages} | {c['train_minutes']:.0f} |")
+        gains = " | ".join("–" if c[g] is None else f"{c[g]:.2f}" for g in ("object_gain", "arm_gain"))
+        lines.append(f"| `{c['cell']}` | {per_task} | {stages} | {gains} | {c['train_minutes']:.0f} |")
     lines += ["", "Commands (each then `mgu eval --checkpoint RUN --rollouts 20 --workers 2 --out RUN/eval.json`):",
               ""]
     lines += [f"- `{c['cell']}`: `{c['command']}`" for c in cells]

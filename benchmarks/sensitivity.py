@@ -106,6 +106,12 @@ def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float) -> lis
     return rows
 
 
+def read_gains(folder: Path) -> dict[str, float]:
+    """The overall median gains a study cell's `sensitivity.json` holds (empty where it was not probed)."""
+    probed = folder / "sensitivity.json"
+    return json.loads(probed.read_text())["summary"]["all"] if probed.is_file() else {}
+
+
 def summarise(rows: list[dict]) -> dict[str, dict[str, float]]:
     """Median gains per task and over all episodes."""
     groups = {t: [r for r in rows if r["task"] == t] for t in dict.fromkeys(r["task"] for r in rows)}
