@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.engine import SHARD_ROLLOUTS, DaskEngine, import_distributed, single_threaded
+from benchmarks.engine import SHARD_ROLLOUTS, DaskEngine, local_cluster, single_threaded
 from benchmarks.perf_env import machine
 from benchmarks.train_speed import timed_steps
 
@@ -34,10 +34,7 @@ def train_steps_task(variant: str, steps: int) -> float:
 
 def measure(workers: int, run: Path, tasks: list[str], rollouts: int, train_tasks: int, steps: int) -> dict:
     """Time the rollouts and the training tasks on a fresh cluster of `workers` workers."""
-    distributed = import_distributed()
-    with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster, \
-            distributed.Client(cluster) as client, tempfile.TemporaryDirectory() as cache:
+    with local_cluster(workers) as client, tempfile.TemporaryDirectory() as cache:
         engine = DaskEngine(client)
         started = time.perf_counter()
         engine.evaluate(f"run:{run}", tasks, rollouts, ["none"], Path(cache))

@@ -329,17 +329,25 @@ def open_engine(dask: str | None, workers: int) -> Iterator[LocalEngine | DaskEn
     if dask is None:
         yield LocalEngine(workers)
         return
-    distributed = import_distributed()
     if dask == "local":
-        with distributed.LocalCluster(n_workers=local_workers(), threads_per_worker=1, processes=True,
-                                      host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster, \
-                distributed.Client(cluster) as client:
+        with local_cluster(local_workers()) as client:
             _check_workers(client, "the local cluster")
             yield DaskEngine(client)
         return
     with connect(dask) as client:
         _check_workers(client, dask)
         yield DaskEngine(client)
+
+
+@contextmanager
+def local_cluster(workers: int) -> Iterator:
+    """A `distributed.Client` of a `LocalCluster` of `workers` single-threaded worker processes, the
+    scheduler and its HTTP servers (the dashboard, where bokeh is installed) on 127.0.0.1."""
+    distributed = _import_distributed()
+    with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster, \
+            distributed.Client(cluster) as client:
+        yield client
 
 
 def local_workers() -> int:
@@ -353,7 +361,7 @@ def connect(address: str):
     Raises:
         ClusterError: no scheduler answers there within CONNECT_TIMEOUT_S seconds.
     """
-    distributed = import_distributed()
+    distributed = _import_distributed()
     try:
         return distributed.Client(address, timeout=CONNECT_TIMEOUT_S)
     except (OSError, TimeoutError) as err:
@@ -381,7 +389,7 @@ def _check_workers(client, where: str) -> None:
                            "from the same checkout")
 
 
-def import_distributed():
+def _import_distributed():
     try:
         import distributed
     except ImportError as err:

@@ -10,7 +10,6 @@ import statistics
 from pathlib import Path
 
 from benchmarks.failures import STAGE_LABELS, failure_counts
-from benchmarks.sensitivity import read_gains
 from benchmarks.stats import wilson
 
 MARKER = "## Cells"
@@ -129,6 +128,13 @@ def _floor_line(root: Path) -> str:
 def finished_cells(root: Path, result: str) -> list[Path]:
     """The cell folders under `root` that hold their `result` file (a study script's finished cells)."""
     return [p for p in sorted(root.iterdir()) if p.is_dir() and (p / result).is_file() and not p.name.endswith(".tmp")]
+
+
+def read_gains(folder: Path) -> dict[str, float]:
+    """The overall median gains of a cell's `sensitivity.json` (written by `benchmarks.sensitivity`;
+    empty where the cell was not probed)."""
+    probed = folder / "sensitivity.json"
+    return json.loads(probed.read_text())["summary"]["all"] if probed.is_file() else {}
 
 
 def put_under_marker(report: Path, body: str) -> None:

@@ -10,8 +10,7 @@ import statistics
 from pathlib import Path
 
 from benchmarks.failures import STAGE_LABELS, failure_counts
-from benchmarks.recipe_report import finished_cells, put_under_marker
-from benchmarks.sensitivity import read_gains
+from benchmarks.recipe_report import finished_cells, put_under_marker, read_gains
 from benchmarks.stats import wilson
 
 CELL_NAME = re.compile(r"^(?P<row>[a-z_]+)-(?P<kind>clean|noisy)-(?P<n>\d+)-s(?P<seed>\d+)$")
@@ -32,13 +31,14 @@ def read_cell(folder: Path) -> dict:
     summary = json.loads((folder / "summary.json").read_text())
     command = json.loads((folder / "train_command.json").read_text())["command"]
     overall = scores["summary"]["overall"]
+    gains = read_gains(folder)  # `benchmarks.sensitivity`, where the cell was probed
     return {
         "cell": folder.name, "row": match["row"], "kind": match["kind"], "per_task": int(match["n"]),
         "seed": int(match["seed"]), "k": overall["k"], "n": overall["n"],
         "tasks": {t: (s["k"], s["n"]) for t, s in scores["summary"]["tasks"].items()},
         "failures": failure_counts(scores["rollouts"]), "command": command,
         "train_minutes": summary["train_seconds"] / 60,
-        **{f"{k}_gain": read_gains(folder).get(f"{k}_gain") for k in ("object", "arm")},
+        "object_gain": gains.get("object_gain"), "arm_gain": gains.get("arm_gain"),
     }
 
 

@@ -1,9 +1,9 @@
 """Does a policy look at the object or at its own arm? Its waist command's response to each, moved in the images.
 
-    python -m benchmarks.sensitivity runs/recipe/proposed_corrnoise --out results/recipe/diagnosis/proposed_corrnoise_sensitivity
+    python -m benchmarks.sensitivity runs/recipe/proposed_corrnoise --out results/recipe/proposed_corrnoise/sensitivity
 
 The scripted expert's episode of each (task, tuning seed) is rendered again up to the step where
-the expert closes the gripper, and fed to the policy open loop, three times over: as it was, with
+the expert closes the gripper, and fed to the policy open loop, five times over: as it was, with
 the task's object moved sideways (tangentially about the waist axis) by +-`delta` metres in every
 frame, and with the arm turned about the waist by +-`delta / r` radians in every frame (r: the
 grasp point's distance from the waist axis), the object left where it is. Only the images change;
@@ -40,8 +40,8 @@ def close_step(phases: list[str]) -> int:
     return phases.index("close")
 
 
-def waist_geometry(views: ViewRenderer, qpos: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """(waist axis xy, radius, azimuth) of the tool point in the state `qpos` (kinematics only)."""
+def waist_geometry(views: ViewRenderer, qpos: np.ndarray) -> tuple[float, float]:
+    """(radius, azimuth) of the tool point about the waist axis in the state `qpos` (kinematics only)."""
     import mujoco  # here: kitchen_sim (imported above) chooses MUJOCO_GL before mujoco loads
 
     m, d = views.model, views.data
@@ -49,7 +49,7 @@ def waist_geometry(views: ViewRenderer, qpos: np.ndarray) -> tuple[np.ndarray, f
     mujoco.mj_kinematics(m, d)
     axis = d.xanchor[m.joint("waist").id][:2].copy()
     tool = d.site_xpos[m.site(C.TOOL_SITE).id][:2] - axis
-    return axis, float(np.hypot(*tool)), float(np.arctan2(tool[1], tool[0]))
+    return float(np.hypot(*tool)), float(np.arctan2(tool[1], tool[0]))
 
 
 def waist_command(policy, views: ViewRenderer, qpos: np.ndarray, qvel: np.ndarray, task_index: int) -> float:
@@ -66,7 +66,7 @@ def probe_episode(policy, views: ViewRenderer, index: SceneIndex, task: str, see
     ep = record_episode(task, seed, render=False, envs=envs)
     k = close_step(ep.phases)
     qpos, qvel = ep.sim_qpos[:k + 1].copy(), ep.sim_qvel[:k + 1]
-    _, radius, azimuth = waist_geometry(views, qpos[k])
+    radius, azimuth = waist_geometry(views, qpos[k])
     sideways = np.array([-np.sin(azimuth), np.cos(azimuth)])  # +delta turns the needed waist by +delta/r
     turn = delta / radius
     task_index = C.TASK_NAMES.index(task)
@@ -104,12 +104,6 @@ def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float) -> lis
                       flush=True)
     views.close()
     return rows
-
-
-def read_gains(folder: Path) -> dict[str, float]:
-    """The overall median gains a study cell's `sensitivity.json` holds (empty where it was not probed)."""
-    probed = folder / "sensitivity.json"
-    return json.loads(probed.read_text())["summary"]["all"] if probed.is_file() else {}
 
 
 def summarise(rows: list[dict]) -> dict[str, dict[str, float]]:

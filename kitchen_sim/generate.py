@@ -54,7 +54,7 @@ def _init_worker() -> None:
     _WORKER_ENVS = EnvPool()
 
 
-def _pool_run(job: tuple[str, str, int, float, float]) -> tuple[str, int, bool, dict, str | None]:
+def _pool_run(job: tuple[str, str, int, float, float, float]) -> tuple[str, int, bool, dict, str | None]:
     """`_run` in a pool worker, with the worker's envs."""
     return _run(job, _WORKER_ENVS)
 
