@@ -277,11 +277,12 @@ class MGUPolicy(Policy):
             "view_variances": s.view_vars[0],
             "fused_latent": s.fused_mean[0],
             "fused_variance": s.fused_var[0],
+            "hidden": s.hidden[0],
         }
         return action.float().cpu().numpy()
 
     def telemetry(self) -> dict[str, np.ndarray]:
         """The last ``act`` step: ``gate_weights`` (V, D), ``view_latents`` and
-        ``view_variances`` (V, D), ``fused_latent`` and ``fused_variance`` (D,); empty before
-        the first step."""
+        ``view_variances`` (V, D), ``fused_latent`` and ``fused_variance`` (D,), the GRU state
+        ``hidden`` (H,) after the step; empty before the first step."""
         return {k: v.float().cpu().numpy() for k, v in self._telemetry.items()}
