@@ -35,12 +35,13 @@ from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
 from benchmarks.cli_convert import add_convert
 from benchmarks.cli_errors import close_progress_bars, expected_errors, problem
 from benchmarks.cli_rerender import add_rerender
-from benchmarks.cli_robustness import add_robustness, add_scoring_options
+from benchmarks.cli_robustness import add_robustness
+from benchmarks.cli_table import add_table
 from benchmarks.conditions import condition_names, visual_condition_names
-from benchmarks.plugin_cli import add_extra_options, add_policy_options, eval_plugin_spec
+from benchmarks.plugin_cli import add_policy_options, eval_plugin_spec
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
-from mgu_policy.rows import KEEP_RULES, TABLE_ROWS, VARIANT_NAMES
+from mgu_policy.rows import KEEP_RULES, VARIANT_NAMES
 
 VARIANTS = VARIANT_NAMES  # the Table I rows and the extra variants, from the one registry
 
@@ -146,22 +147,6 @@ def _beside(out: Path, label: str) -> Path:
     """`results/table1` -> `results/table1_<label>.json`: where a command's arguments go."""
     out = Path(out)
     return out.with_name(f"{out.stem if out.suffix else out.name}_{label}.json")
-
-
-def cmd_table(args) -> int:
-    from benchmarks.table_run import run_table
-
-    code = run_table(args, args.command_line)
-    _write_config(_beside(args.out, "config"), args)  # after: a refused command leaves the last record
-    return code
-
-
-def cmd_occlusion(args) -> int:
-    from benchmarks.occlusion import run_occlusion
-
-    code = run_occlusion(args, args.command_line)
-    _write_config(_beside(args.out, "config"), args)  # after: a refused command leaves the last record
-    return code
 
 
 def cmd_video(args) -> int:
@@ -295,38 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", type=file_arg, required=True, help="results JSON")
     s.set_defaults(func=cmd_eval)
 
-    s = sub.add_parser("table", help="train + evaluate the Table I rows, write results/table1.{md,csv,json}")
-    s.add_argument("--data", type=Path, required=True)
-    s.add_argument("--out", type=Path, default=Path("results/table1"), help="output prefix")
-    s.add_argument("--runs", type=folder_arg, default=Path("runs/table1"), help="where the trained models live")
-    s.add_argument("--variants", nargs="+", default=list(TABLE_ROWS), choices=VARIANTS,
-                   help="default: the seven Table I rows")
-    # upper bound: see kitchen_sim.seeds
-    s.add_argument("--rollouts", type=positive_int, default=10, help="per task per model (default 10)")
-    s.add_argument("--train-seeds", type=positive_int, default=1, help="models trained per row (default 1)")
-    s.add_argument("--epochs", type=positive_int, help="override the epochs of every MGU-family row")
-    s.add_argument("--act-epochs", type=positive_int, help="override the epochs of the act row (default: --epochs)")
-    # upper bound: see kitchen_sim.seeds
-    s.add_argument("--selection-rollouts", type=nonneg_int, default=2, help="as in `mgu train` (default 2)")
-    s.add_argument("--eval-every", type=positive_int, default=25, help="as in `mgu train` (default 25)")
-    s.add_argument("--keep", choices=KEEP_RULES, default="best", help="as in `mgu train` (default best)")
-    s.add_argument("--set", action="append", metavar="FIELD=VALUE",
-                   help="a config field for every requested row that has it, e.g. --set lr_schedule=cosine (repeatable)")
-    s.add_argument("--cells", type=folder_arg, help="where each finished (row, seed) keeps its results, to commit; "
-                   "a later run reuses those made by the same recipe on the same data (default: OUT_cells)")
-    s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
-    s.add_argument("--device", type=device_arg, default="cpu", help="cpu (default), cuda or cuda:N")
-    s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
-    s.add_argument("--dask", type=dask_arg, metavar="local|tcp://HOST:PORT",
-                   help="run every training and shard of rollouts as a Dask task: `local` starts one "
-                        "single-threaded worker per core on 127.0.0.1, tcp://HOST:PORT submits to a running "
-                        "scheduler (workers share --data, --runs and --cache); --workers is then unused")
-    add_extra_options(s)
-    s.set_defaults(func=cmd_table)
-
-    s = sub.add_parser("occlusion", help="evaluate trained rows under blanked/occluded/noisy cameras")
-    add_scoring_options(s, condition_names(), Path("results/occlusion"))
-    s.set_defaults(func=cmd_occlusion)
+    add_table(sub)  # mgu table, mgu occlusion (benchmarks/cli_table.py)
 
     s = sub.add_parser("video", help="video of a demo episode or of a policy rollout")
     s.add_argument("--episode", type=Path, help="an episode .hdf5 file")

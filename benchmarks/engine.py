@@ -76,6 +76,7 @@ class Study:
     tasks: tuple[str, ...] = C.TASK_NAMES
     keep: str = "best"  # the checkpoint evaluated: "best" (selected) or "final" (`train_row`)
     overrides: dict = dataclasses.field(default_factory=dict)  # `--set` config fields, for every row that has them
+    occlusion_rollouts: int = 0  # per task and condition, scored after each training (`table_run`); 0: none
 
     def overrides_for(self, variant: str) -> dict:
         """The `overrides` that are fields of `variant`'s config (an ACT field leaves the MGU rows alone)."""
@@ -121,7 +122,6 @@ class LocalEngine:
             started = time.perf_counter()
             results = evaluate(t.spec, study.tasks, study.rollouts, workers=self.workers, cache=study.cache)
             yield t, results, {"train_s": round(t_train), "eval_s": round(time.perf_counter() - started)}
-
 
     def evaluate(self, spec: str, tasks: list[str], rollouts: int, conditions: list[str], cache: Path) -> list[dict]:
         """`rollout.evaluate` in this machine's process pool."""
@@ -183,10 +183,10 @@ class DaskEngine:
         finally:
             bar.close()
 
-
     def evaluate(self, spec: str, tasks: list[str], rollouts: int, conditions: list[str], cache: Path) -> list[dict]:
         """`rollout.evaluate` with the uncached rollouts done on the cluster, one task per shard
-        (a condition and a task, at most SHARD_ROLLOUTS seeds), then read from the cache.
+        (a condition and a task, at most SHARD_ROLLOUTS seeds; ahead of queued trainings), then
+        read from the cache.
 
         Raises:
             ClusterError: a shard lost every worker it ran on, or the workers' files are not to
@@ -208,7 +208,7 @@ class DaskEngine:
                 piece.append([])
             piece[-1].append(job)
         tag = uuid.uuid4().hex[:8]
-        futures = [self.client.submit(rollouts_task, shard, key=f"mgu-rollouts-{cond}-{task}-{i}-{tag}")
+        futures = [self.client.submit(rollouts_task, shard, key=f"mgu-rollouts-{cond}-{task}-{i}-{tag}", priority=1)
                    for (cond, task), shards in pieces.items() for i, shard in enumerate(shards)]
         bar = progress_bar(len(futures), f"{len(jobs)} rollouts on Dask", unit="shard")
         try:

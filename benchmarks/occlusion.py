@@ -19,6 +19,7 @@ from benchmarks.protocol import PROTOCOL_VERSION
 from benchmarks.rollout import evaluate
 from benchmarks.stats import summarise
 from benchmarks.study_figures import mean_gates, plot_gates
+from benchmarks.table_cells import committed_occlusion
 from benchmarks.table_run import run_dir
 from kitchen_sim import constants as C
 
@@ -76,11 +77,16 @@ def score_rows(args, conditions: list[str], command: str, gates: dict | None = N
     Raises:
         ValueError: none of the requested rows has a trained model.
     """
-    trained, missing = trained_runs(args.runs, list(dict.fromkeys(args.variants)), command,
-                                    getattr(args, "train_seeds", 1))
+    variants, train_seeds = list(dict.fromkeys(args.variants)), getattr(args, "train_seeds", 1)
+    if getattr(args, "cells", None):
+        trained, missing = committed_cells(Path(args.cells), variants, command, train_seeds)
+    else:
+        trained, missing = trained_runs(args.runs, variants, command, train_seeds)
     table = {}
     for variant, folders in trained.items():
-        if engine is None:
+        if getattr(args, "cells", None):
+            per_run = [cell_rollouts(cell, args.rollouts, conditions) for cell in folders]
+        elif engine is None:
             per_run = [evaluate(f"run:{run}", C.TASK_NAMES, args.rollouts, conditions, workers=args.workers,
                                 cache=args.cache) for run in folders]
         else:
@@ -93,9 +99,54 @@ def score_rows(args, conditions: list[str], command: str, gates: dict | None = N
             summary = summarise([r for r in results if r["condition"] == c])["overall"]
             per_seed = [summarise([r for r in rs if r["condition"] == c])["overall"]["rate"] for rs in per_run]
             table[variant][c] = dict(summary, per_seed=per_seed, train_seeds=seeds)
-        if gates is not None and any(r.get("gates") for r in results):
+        if gates is not None and any(r.get("gates") or r.get("gate_mean") for r in results):
             gates[variant] = {c: g.round(4).tolist() for c, g in mean_gates(results).items()}
     return table, missing
+
+
+def committed_cells(cells: Path, variants: list[str], command: str,
+                    train_seeds: int) -> tuple[dict[str, list[Path]], dict[str, list[Path]]]:
+    """As `trained_runs`, for the cells `mgu table --occlusion-rollouts` committed in `cells`: a
+    (row, seed) is there when its cell folder holds occlusion rollouts.
+
+    Raises:
+        ValueError: none of the requested rows has a cell with occlusion rollouts.
+    """
+    found: dict[str, list[Path]] = {}
+    missing: dict[str, list[Path]] = {}
+    for variant in variants:
+        for seed in range(train_seeds):
+            cell = run_dir(cells, variant, seed)
+            (found if committed_occlusion(cells, cell.name) is not None else missing).setdefault(variant, []).append(cell)
+    for variant, folders in missing.items():
+        for cell in folders:
+            print(f"mgu {command}: no occlusion rollouts of {variant} in {cell}; make them with `mgu table ... "
+                  f"--train-seeds {train_seeds} --occlusion-rollouts N --cells {shlex.quote(str(cells))}`",
+                  file=sys.stderr)
+    if not found:
+        raise ValueError(f"none of the requested rows ({', '.join(variants)}) has a cell with occlusion "
+                         f"rollouts in {cells}; run `mgu table --occlusion-rollouts N` first, or leave out "
+                         "--cells to roll out the trained runs of --runs")
+    return found, missing
+
+
+def cell_rollouts(cell: Path, rollouts: int, conditions: list[str]) -> list[dict]:
+    """The first `rollouts` committed occlusion rollouts per task of each of `conditions` in `cell`.
+
+    Raises:
+        ValueError: the cell holds fewer rollouts of a task and condition, or none of a condition.
+    """
+    committed = committed_occlusion(cell.parent, cell.name)
+    picked = []
+    for condition in conditions:
+        for task in C.TASK_NAMES:
+            these = [r for r in committed if r["condition"] == condition and r["task"] == task]
+            if len(these) < rollouts:
+                raise ValueError(f"{cell} holds {len(these)} occlusion rollout(s) of {task} under {condition}, "
+                                 f"fewer than --rollouts {rollouts}: ask for at most {len(these)}, or redo "
+                                 "the table with a larger --occlusion-rollouts")
+            picked += sorted(these, key=lambda r: r["seed"])[:rollouts]
+    return picked
 
 
 def rollout_engine(args):

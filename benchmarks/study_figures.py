@@ -17,7 +17,8 @@ VIEW_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c")
 
 def mean_gates(results: Sequence[dict]) -> dict[str, np.ndarray]:
     """Per condition, the gate weight of each view averaged over steps, dimensions and rollouts
-    (``(V,)``, in `C.CAMERAS` order); rollouts without recorded gates are skipped.
+    (``(V,)``, in `C.CAMERAS` order); a rollout's `gates` ``(T, V, D)`` or, in a committed table
+    cell, its `gate_mean` ``(V,)``; rollouts without either are skipped.
 
     Raises:
         ValueError: no rollout has gates (not an MGU-family policy, or results slimmed of them).
@@ -26,6 +27,8 @@ def mean_gates(results: Sequence[dict]) -> dict[str, np.ndarray]:
     for r in results:
         if r.get("gates"):
             sums.setdefault(r["condition"], []).append(np.asarray(r["gates"]).mean(axis=(0, 2)))
+        elif r.get("gate_mean"):
+            sums.setdefault(r["condition"], []).append(np.asarray(r["gate_mean"]))
     if not sums:
         raise ValueError("no rollout recorded gate weights: give an MGU-family policy's full results "
                          "(from `benchmarks.rollout.evaluate`, not a slimmed results file)")

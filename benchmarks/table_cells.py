@@ -2,9 +2,13 @@
 that can be committed, and a later `mgu table` (on any machine) reuses them instead of training
 and rolling out again, provided they were made by the same recipe on the same data.
 
-    CELLS/<variant>_seed<k>/cell.json      what the cell is (the key below), its code and agent fingerprints
-                           /rollouts.json  its evaluation rollouts, without actions/latents/gates
-                           /summary.json   its training summary; metrics.jsonl, its curves
+    CELLS/<variant>_seed<k>/cell.json       what the cell is (the key below), its code and agent fingerprints
+                           /rollouts.json   its evaluation rollouts, without actions/latents/gates
+                           /occlusion.json  with `mgu table --occlusion-rollouts N`: its rollouts under every
+                                            observation condition, each with its mean gate weight per view
+                           /summary.json    its training summary; metrics.jsonl, its curves
+
+`mgu occlusion --cells CELLS` pools the occlusion rollouts of the committed cells: no checkpoint needed.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from benchmarks.protocol import PROTOCOL_VERSION
 
 CELL_FILE = "cell.json"
 ROLLOUTS_FILE = "rollouts.json"
+OCCLUSION_FILE = "occlusion.json"
 COPIED = ("summary.json", "metrics.jsonl", "config.json")  # from the run folder, when there
 
 
@@ -31,10 +36,20 @@ def cell_key(study, training) -> dict:
     from mgu_policy.data import dataset_fingerprint
 
     config = wanted_config(study.data, training.variant, training.epochs, study.overrides_for(training.variant))
-    return {"variant": training.variant, "seed": training.seed, "config": config, "keep": study.keep,
-            "selection_rollouts": study.selection_rollouts, "eval_every": study.eval_every,
-            "dataset_fingerprint": dataset_fingerprint(study.data), "rollouts_per_task": study.rollouts,
-            "tasks": list(study.tasks), "protocol_version": PROTOCOL_VERSION}
+    key = {"variant": training.variant, "seed": training.seed, "config": config, "keep": study.keep,
+           "selection_rollouts": study.selection_rollouts, "eval_every": study.eval_every,
+           "dataset_fingerprint": dataset_fingerprint(study.data), "rollouts_per_task": study.rollouts,
+           "tasks": list(study.tasks), "protocol_version": PROTOCOL_VERSION}
+    if study.occlusion_rollouts:  # only then: the cells of a table without occlusion keep their keys
+        key.update(occlusion_rollouts=study.occlusion_rollouts, occlusion_conditions=occlusion_conditions())
+    return key
+
+
+def occlusion_conditions() -> list[str]:
+    """The observation conditions a cell's occlusion rollouts cover: every one `mgu occlusion` knows."""
+    from benchmarks.conditions import condition_names
+
+    return condition_names()
 
 
 def cell_dir(cells: Path, training) -> Path:
@@ -64,9 +79,9 @@ def reuse(cells: Path, study, training) -> tuple[list[dict], str] | None:
     return json.loads((folder / ROLLOUTS_FILE).read_text()), recorded["fingerprint"]
 
 
-def commit(cells: Path, study, training, results: list[dict]) -> dict:
-    """Write the finished cell `training` (its rollouts `results`) into `cells`, atomically;
-    returns what its cell.json records."""
+def commit(cells: Path, study, training, results: list[dict], occlusion: list[dict] | None = None) -> dict:
+    """Write the finished cell `training` (its rollouts `results`, and its rollouts under every
+    condition, `occlusion`, when given) into `cells`, atomically; returns what its cell.json records."""
     from benchmarks.agents import agent_fingerprint, code_fingerprint
 
     folder = cell_dir(cells, training)
@@ -78,9 +93,29 @@ def commit(cells: Path, study, training, results: list[dict]) -> dict:
     (tmp / CELL_FILE).write_text(json.dumps(record, indent=1) + "\n")
     slim = [{k: v for k, v in r.items() if k not in BULKY} for r in results]
     (tmp / ROLLOUTS_FILE).write_text(json.dumps(slim) + "\n")
+    if occlusion is not None:
+        (tmp / OCCLUSION_FILE).write_text(json.dumps([slim_with_gates(r) for r in occlusion]) + "\n")
     for name in COPIED:
         if (Path(training.run) / name).is_file():
             shutil.copy2(Path(training.run) / name, tmp / name)
     shutil.rmtree(folder, ignore_errors=True)
     os.replace(tmp, folder)
     return record
+
+
+def slim_with_gates(result: dict) -> dict:
+    """A rollout without its bulky arrays, but with its gate weight per view averaged over steps
+    and dimensions (`gate_mean`, `C.CAMERAS` order) where it recorded gates: what the occlusion
+    gate figure needs."""
+    import numpy as np
+
+    slim = {k: v for k, v in result.items() if k not in BULKY}
+    if result.get("gates"):
+        slim["gate_mean"] = np.asarray(result["gates"]).mean(axis=(0, 2)).round(5).tolist()
+    return slim
+
+
+def committed_occlusion(cells: Path, training_name: str) -> list[dict] | None:
+    """The occlusion rollouts committed in cell `training_name` (e.g. proposed_seed0), or None."""
+    path = Path(cells) / training_name / OCCLUSION_FILE
+    return json.loads(path.read_text()) if path.is_file() else None

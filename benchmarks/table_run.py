@@ -23,7 +23,7 @@ from benchmarks.protocol import PROTOCOL_VERSION
 from benchmarks.rollout import evaluate
 from benchmarks.stats import summarise
 from benchmarks.table import row_summary, write_table
-from benchmarks.table_cells import cell_dir, commit, reuse
+from benchmarks.table_cells import cell_dir, commit, occlusion_conditions, reuse
 from kitchen_sim.lock import folder_lock
 
 
@@ -67,9 +67,10 @@ def table_overrides(pairs: list[str] | None, variants: list[str]) -> dict:
 def _run_table(args, command: str, engine, variants: list[str], extras: dict[str, str], overrides: dict) -> int:
     started = time.perf_counter()
     study = Study(args.data, args.device, args.selection_rollouts, args.eval_every, args.rollouts, args.cache,
-                  keep=args.keep, overrides=overrides)
+                  keep=args.keep, overrides=overrides, occlusion_rollouts=getattr(args, "occlusion_rollouts", 0) or 0)
+    # seed 0 of every row first: a study cut short still has every row
     trainings = [Training(variant, seed, run_dir(args.runs, variant, seed), _epochs(args, variant))
-                 for variant in variants for seed in range(args.train_seeds)]
+                 for seed in range(args.train_seeds) for variant in variants]
     external = {name: external_row(spec, study, args.workers) for name, spec in extras.items()}
     cells = cells_folder(args)
     committed = {t: reuse(cells, study, t) for t in trainings}
@@ -79,7 +80,8 @@ def _run_table(args, command: str, engine, variants: list[str], extras: dict[str
     per_seed, timings = {}, {}
     for done, results, timing in chain(finished, engine.run(study, to_run)):
         if "reused" not in timing:
-            fingerprints[done] = commit(cells, study, done, results)["fingerprint"]
+            occluded = occlusion_rollouts(engine, study, done, timing)
+            fingerprints[done] = commit(cells, study, done, results, occluded)["fingerprint"]
         per_seed[done], timings[done.name] = summarise(results), timing
         if any(t not in per_seed for t in trainings if t.variant == done.variant):
             continue
@@ -97,6 +99,19 @@ def _run_table(args, command: str, engine, variants: list[str], extras: dict[str
         write_table(rows, Path(args.out), command, meta)  # after every row: partial results survive
     print(Path(args.out).with_suffix(".md").read_text())
     return 0
+
+
+def occlusion_rollouts(engine, study: Study, training: Training, timing: dict) -> list[dict] | None:
+    """With `--occlusion-rollouts N`: `training`'s rollouts under every observation condition (N
+    per task and condition; those of "none" are its first evaluation rollouts, from the cache),
+    done while its checkpoint is at hand, their seconds added to `timing`; else None."""
+    if not study.occlusion_rollouts:
+        return None
+    started = time.perf_counter()
+    results = engine.evaluate(training.spec, list(study.tasks), study.occlusion_rollouts, occlusion_conditions(),
+                              study.cache)
+    timing["occlusion_s"] = round(time.perf_counter() - started)
+    return results
 
 
 def cells_folder(args) -> Path:

@@ -11,6 +11,7 @@ import pytest
 import mgu_policy.train
 from benchmarks import rollout
 from benchmarks.table_run import run_table
+from kitchen_sim import TASK_NAMES
 from tests.benchmarks.test_table import _args
 
 
@@ -117,3 +118,64 @@ def test_a_refused_table_leaves_the_last_config_record_alone(tmp_path, capsys):
                  "--variants", "mgu_only", "--set", "chunk_size=3"])
     assert code == 2 and "no requested row (mgu_only) has a config field 'chunk_size'" in capsys.readouterr().err
     assert record.read_text() == '{"command": "the last good run"}'
+
+
+def test_occlusion_rollouts_are_committed_per_cell_and_pooled_without_a_checkpoint(tmp_path, small_dataset,
+                                                                                     monkeypatch, capsys):
+    from benchmarks import table_cells, table_run
+    from benchmarks.cli import main
+
+    conditions = ["none", "blank_top"]  # two of the eleven: the machinery, not the cost
+    monkeypatch.setattr(table_cells, "occlusion_conditions", lambda: conditions)
+    monkeypatch.setattr(table_run, "occlusion_conditions", lambda: conditions)
+    args = _args(tmp_path, small_dataset)
+    args.occlusion_rollouts = 1
+    assert run_table(args, "mgu table (test)") == 0
+    cell = tmp_path / "results" / "table1_cells" / "mgu_only_seed0"
+    key = json.loads((cell / "cell.json").read_text())["key"]
+    assert key["occlusion_rollouts"] == 1 and key["occlusion_conditions"] == conditions
+    committed = json.loads((cell / "occlusion.json").read_text())
+    assert sorted({(r["condition"], r["task"]) for r in committed}) == sorted(
+        (c, t) for c in conditions for t in TASK_NAMES)
+    assert all(len(r["gate_mean"]) == 3 and "gates" not in r for r in committed)  # top, side, hand
+    none = {r["task"]: r["success"] for r in committed if r["condition"] == "none"}
+    evaluated = {r["task"]: r["success"] for r in json.loads((cell / "rollouts.json").read_text())}
+    assert none == evaluated  # the same seeds: "none" is the evaluation's first rollout per task
+
+    # a fresh machine: the occlusion table comes from the committed cells alone
+    shutil.rmtree(args.runs)
+    shutil.rmtree(args.cache)
+
+    def must_not_run(*a, **k):
+        raise AssertionError("rolled out again")
+
+    monkeypatch.setattr(rollout, "run_rollout", must_not_run)
+    out = tmp_path / "results" / "occlusion"
+    base = ["occlusion", "--cells", str(cell.parent), "--variants", "mgu_only", "proposed", "--conditions",
+            *conditions, "--out", str(out)]
+    assert main([*base, "--rollouts", "1"]) == 0
+    record = json.loads(out.with_suffix(".json").read_text())
+    assert record["rows"]["mgu_only"]["blank_top"]["n"] == len(TASK_NAMES)
+    assert record["rows"]["mgu_only"]["none"]["k"] == sum(none.values())
+    assert len(record["gates"]["mgu_only"]["blank_top"]) == 3
+    assert "no occlusion rollouts of proposed in" in capsys.readouterr().err  # the row not in the table
+    assert main([*base, "--rollouts", "2"]) == 2
+    assert "holds 1 occlusion rollout(s) of lid_opening under none, fewer than --rollouts 2" in capsys.readouterr().err
+
+
+def test_without_occlusion_rollouts_a_cell_key_is_as_before(tmp_path, small_dataset):
+    from benchmarks.engine import Study, Training
+    from benchmarks.table_cells import cell_key
+
+    study = Study(small_dataset, "cpu", 0, 1, 1, tmp_path / "cache")
+    key = cell_key(study, Training("mgu_only", 0, tmp_path / "run", 1))
+    assert not any(name.startswith("occlusion") for name in key)
+
+
+def test_seed_zero_of_every_row_trains_before_any_seed_one(tmp_path, small_dataset, monkeypatch):
+    args = _args(tmp_path, small_dataset)
+    args.variants, args.train_seeds = ["mgu_only", "mgu_recon"], 2
+    calls = _counting_train(monkeypatch, fail_on=3)
+    with pytest.raises(KeyboardInterrupt):
+        run_table(args, "mgu table (test)")
+    assert calls == ["mgu_only_seed0", "mgu_recon_seed0", "mgu_only_seed1"]
