@@ -31,7 +31,6 @@ def read_cell(folder: Path) -> dict:
     val = json.loads((folder / "val_diagnostics.json").read_text())
     command = json.loads((folder / "train_command.json").read_text())["command"]
     gains = read_gains(folder)  # `benchmarks.sensitivity`, where the cell was probed
-    second_half = [r for r in metrics if r["epoch"] > len(metrics) // 2]
     overall = tuning["summary"]["overall"]
     return {
         "cell": folder.name, "command": command, "variant": summary["variant"],
@@ -39,14 +38,23 @@ def read_cell(folder: Path) -> dict:
         "k": overall["k"], "n": overall["n"],
         "tasks": {t: (s["k"], s["n"]) for t, s in tuning["summary"]["tasks"].items()},
         "failures": failure_counts(tuning["rollouts"]),
-        "below_alpha": _median(second_half, lambda r: r.get("kl_below_alpha_fraction")),
-        "grad_ratio": _median(second_half, _grad_ratio),
+        **kl_activity(metrics),
         "val_action": val.get("action"), "view_gap": val.get("view_gap_relative_median"),
         "selection_curve": [(r["epoch"], r["success_rate"]) for r in metrics if "success_rate" in r],
         "uses_kl": summary["config"].get("use_kl", False),
         "normalisation": summary["config"].get("action_normalisation", "global"),
         "object_gain": gains.get("object_gain"), "arm_gain": gains.get("arm_gain"),
     }
+
+
+def kl_activity(metrics: list[dict]) -> dict[str, float | None]:
+    """Is a run's KL term active: over the second half of its epochs (`metrics.jsonl` records),
+    the median share of (sample, step) pairs below alpha (`below_alpha`) and the median ratio of
+    the KL term's gradient norm on the encoders to the action term's (`grad_ratio`); None where
+    the run has no KL term."""
+    second_half = [r for r in metrics if r["epoch"] > len(metrics) // 2]
+    return {"below_alpha": _median(second_half, lambda r: r.get("kl_below_alpha_fraction")),
+            "grad_ratio": _median(second_half, _grad_ratio)}
 
 
 def _grad_ratio(record: dict) -> float | None:
