@@ -1,0 +1,158 @@
+"""The three-seed study's report, from the committed cells of `mgu table` alone: each row's
+success per training seed, paired comparisons against `proposed`, failure stages, KL activity.
+
+    python -m benchmarks.study_report --cells results/table1_cells --out results/study_results
+
+writes OUT.md, OUT.json and OUT_failures.png (the failures of each row, stacked by stage). The
+verdicts follow the rule written in results/study.md before the runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from benchmarks.failures import STAGE_LABELS, failure_counts
+from benchmarks.paired import outcomes_of, paired_bootstrap
+from benchmarks.paper import ROW_LABELS
+from benchmarks.recipe_report import kl_activity
+from benchmarks.stats import summarise
+from benchmarks.study_figures import plot_failure_stages
+from benchmarks.table import row_summary
+from benchmarks.table_cells import ROLLOUTS_FILE
+from mgu_policy.rows import TABLE_ROWS
+
+REFERENCE = "proposed"
+ALPHA = 0.05  # a difference holds at p < ALPHA / comparisons (Bonferroni); "nominal only" below ALPHA
+MATCH = 0.10  # a row matches the reference when the interval includes 0 and lies within +-MATCH
+
+
+def read_cells(cells: Path, variants: list[str]) -> dict[str, dict[int, dict]]:
+    """variant -> training seed -> {"rollouts", "metrics"} for every committed cell in `cells`."""
+    found: dict[str, dict[int, dict]] = {}
+    for variant in variants:
+        for folder in sorted(Path(cells).glob(f"{variant}_seed*")):
+            seed = folder.name[len(variant) + len("_seed"):]
+            if not seed.isdigit() or not (folder / ROLLOUTS_FILE).is_file():
+                continue
+            metrics = folder / "metrics.jsonl"
+            found.setdefault(variant, {})[int(seed)] = {
+                "rollouts": json.loads((folder / ROLLOUTS_FILE).read_text()),
+                "metrics": [json.loads(x) for x in metrics.read_text().splitlines() if x.strip()]
+                if metrics.is_file() else []}
+    return found
+
+
+def verdict(comparison: dict, comparisons: int) -> str:
+    """The rule of results/study.md for one paired comparison (row minus reference)."""
+    if comparison["p_value"] < ALPHA / comparisons:
+        return "holds: " + ("better" if comparison["difference"] > 0 else "worse")
+    if comparison["p_value"] < ALPHA:
+        return "nominal only: " + ("better" if comparison["difference"] > 0 else "worse")
+    if -MATCH <= comparison["low"] and comparison["high"] <= MATCH:
+        return "matches"
+    return "not settled"
+
+
+def study(cells: Path, variants: list[str], draws: int = 10_000) -> dict:
+    """Everything the report shows, as JSON values."""
+    found = read_cells(cells, variants)
+    if not found:
+        raise ValueError(f"no committed cell of {', '.join(variants)} in {cells}; run `mgu table` first")
+    rows = {}
+    for variant, seeds in found.items():
+        pooled_rollouts = [r for cell in seeds.values() for r in cell["rollouts"]]
+        failures = failure_counts(pooled_rollouts)
+        rows[variant] = {
+            "seeds": sorted(seeds),
+            **row_summary([summarise(seeds[s]["rollouts"]) for s in sorted(seeds)]),
+            "failures": failures, "failures_total": sum(failures.values()),
+            "kl_activity": {s: kl_activity(seeds[s]["metrics"]) for s in sorted(seeds) if seeds[s]["metrics"]},
+        }
+    comparisons = {}
+    if REFERENCE in found:
+        reference = outcomes_of({s: c["rollouts"] for s, c in found[REFERENCE].items()})
+        others = [v for v in found if v != REFERENCE]
+        for variant in others:
+            result = paired_bootstrap(outcomes_of({s: c["rollouts"] for s, c in found[variant].items()}),
+                                      reference, draws=draws)
+            comparisons[variant] = dict(result, verdict=verdict(result, len(others)))
+    return {"cells": str(cells), "reference": REFERENCE, "rows": rows, "comparisons": comparisons,
+            "rule": {"alpha": ALPHA, "bonferroni_over": len(comparisons), "match_within": MATCH}}
+
+
+def markdown(record: dict, command: str) -> str:
+    rows, comparisons = record["rows"], record["comparisons"]
+    label = lambda v: ROW_LABELS.get(v, v)  # noqa: E731
+    lines = ["# The three-seed study: results\n", f"Command: `{command}` (reads only the committed cells)\n",
+             "## Success per row\n",
+             "Evaluation seeds, pooled over training seeds: k/n and the Wilson 95 % interval; then each "
+             "training seed's overall rate, and their mean ± sd.\n",
+             "| Row | seeds | overall | 95 % CI | per seed | mean ± sd |", "|---|---|---|---|---|---|"]
+    for v, r in rows.items():
+        lo, hi = r["overall"]["wilson95"]
+        per_seed = " / ".join(f"{100 * x:.0f}" for x in r["overall_rate_per_seed"])
+        lines.append(f"| {label(v)} | {len(r['seeds'])} | {r['overall']['k']}/{r['overall']['n']} "
+                     f"({100 * r['overall']['rate']:.0f} %) | [{100 * lo:.0f}, {100 * hi:.0f}] | {per_seed} | "
+                     f"{100 * r['overall_mean']:.0f} ± {100 * r['overall_sd']:.0f} |")
+    if comparisons:
+        lines += ["", f"## Against `{record['reference']}`: paired two-level bootstrap\n",
+                  "Difference in success rate (row minus proposed) on the shared evaluation episodes, "
+                  "training seeds and episodes resampled (`benchmarks/paired.py`); verdicts by the rule of "
+                  f"[`study.md`](study.md) (holds at p < {ALPHA}/{record['rule']['bonferroni_over']}).\n",
+                  "| Row | difference | 95 % interval | p | verdict |", "|---|---|---|---|---|"]
+        for v, c in comparisons.items():
+            lines.append(f"| {label(v)} | {100 * c['difference']:+.1f} | [{100 * c['low']:+.1f}, "
+                         f"{100 * c['high']:+.1f}] | {c['p_value']:.4f} | {c['verdict']} |")
+    lines += ["", "## Where the failures stopped\n", "| Row | failures | " + " | ".join(STAGE_LABELS) + " |",
+              "|---|---|" + "---|" * len(STAGE_LABELS)]
+    for v, r in rows.items():
+        lines.append(f"| {label(v)} | {r['failures_total']} | " + " | ".join(str(r["failures"][s]) for s in STAGE_LABELS)
+                     + " |")
+    kl_rows = {v: r["kl_activity"] for v, r in rows.items() if any(a["below_alpha"] is not None
+                                                                  for a in r["kl_activity"].values())}
+    if kl_rows:
+        lines += ["", "## Is the KL term active (second half of training)?\n",
+                  "Median share of (sample, step) pairs below alpha, and median ratio of the KL term's gradient "
+                  "norm on the encoders to the action term's, per training seed.\n",
+                  "| Row | below alpha | KL / action gradient |", "|---|---|---|"]
+        for v, per_seed in kl_rows.items():
+            below = " / ".join(_fmt(a["below_alpha"]) for a in per_seed.values())
+            ratio = " / ".join(_fmt(a["grad_ratio"]) for a in per_seed.values())
+            lines.append(f"| {label(v)} | {below} | {ratio} |")
+    return "\n".join(lines) + "\n"
+
+
+def _fmt(value: float | None) -> str:
+    return "–" if value is None else f"{value:.3g}"
+
+
+def write_report(cells: Path, out: Path, variants: list[str], command: str, draws: int = 10_000) -> dict:
+    """Write OUT.md, OUT.json and OUT_failures.png; returns the record."""
+    record = study(cells, variants, draws)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".json").write_text(json.dumps(dict(record, command=command), indent=1) + "\n")
+    out.with_suffix(".md").write_text(markdown(record, command))
+    found = read_cells(cells, variants)
+    plot_failure_stages({ROW_LABELS.get(v, v): [r for c in seeds.values() for r in c["rollouts"]]
+                         for v, seeds in found.items()},
+                        out.with_name(out.name + "_failures.png"), "Failures by the stage they stopped at")
+    return record
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--cells", type=Path, default=Path("results/table1_cells"))
+    p.add_argument("--out", type=Path, default=Path("results/study_results"))
+    p.add_argument("--variants", nargs="+", default=list(TABLE_ROWS))
+    p.add_argument("--draws", type=int, default=10_000, help="bootstrap draws (default 10000)")
+    args = p.parse_args(argv)
+    command = " ".join(["python -m benchmarks.study_report", *(sys.argv[1:] if argv is None else argv)])
+    write_report(args.cells, args.out, args.variants, command, args.draws)
+    print(args.out.with_suffix(".md").read_text())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,68 @@
+"""The three-seed study's report from committed cells: per-seed rates, the paired verdicts of the
+rule in results/study.md, and failure stages that add up to the failures."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from benchmarks.study_report import study, verdict, write_report
+from kitchen_sim import TASK_NAMES
+
+STAGES_OF = {  # a failure's latched stages -> where it stopped
+    "never reached": {"reached": False, "grasped": False, "lifted": False, "placed": False, "released": False},
+    "grasped, not lifted": {"reached": True, "grasped": True, "lifted": False, "placed": False, "released": False},
+}
+
+
+def _cell(cells, name, rate, rng, kl=None):
+    folder = cells / name
+    folder.mkdir(parents=True)
+    rollouts = []
+    for task in TASK_NAMES:
+        for seed in range(20):
+            success = bool(rng.random() < rate)
+            stopped = "never reached" if seed % 2 else "grasped, not lifted"
+            stages = {k: True for k in STAGES_OF["never reached"]} if success else STAGES_OF[stopped]
+            rollouts.append({"task": task, "seed": 1_000_000 + seed, "success": success, "stages": stages,
+                             "condition": "none"})
+    (folder / "rollouts.json").write_text(json.dumps(rollouts))
+    metrics = [{"epoch": e, **({"kl_below_alpha_fraction": kl, "grad_norm_encoder_kl": 1.0,
+                                "grad_norm_encoder_action": 4.0} if kl is not None else {})} for e in range(1, 11)]
+    (folder / "metrics.jsonl").write_text("\n".join(json.dumps(m) for m in metrics) + "\n")
+    return rollouts
+
+
+def test_verdicts_failures_and_kl_activity_from_fixed_random_cells(tmp_path):
+    rng = np.random.default_rng(7)
+    cells = tmp_path / "cells"
+    failures = {}
+    for seed in range(3):
+        _cell(cells, f"proposed_seed{seed}", 0.8, rng, kl=0.25)
+        worse = _cell(cells, f"mgu_only_seed{seed}", 0.3, rng)
+        failures[seed] = sum(not r["success"] for r in worse)
+    record = study(cells, ["proposed", "mgu_only", "act"], draws=2000)
+    assert set(record["rows"]) == {"proposed", "mgu_only"}  # act has no cell: not a row
+    mgu_only = record["rows"]["mgu_only"]
+    assert mgu_only["seeds"] == [0, 1, 2] and mgu_only["overall"]["n"] == 300
+    assert mgu_only["failures_total"] == sum(failures.values()) == 300 - mgu_only["overall"]["k"]
+    assert mgu_only["failures"]["never reached"] + mgu_only["failures"]["grasped, not lifted"] == mgu_only["failures_total"]
+    comparison = record["comparisons"]["mgu_only"]
+    assert comparison["difference"] < -0.3 and comparison["verdict"] == "holds: worse"
+    assert record["rows"]["proposed"]["kl_activity"][0] == {"below_alpha": 0.25, "grad_ratio": 0.25}
+    assert record["rows"]["mgu_only"]["kl_activity"][0]["below_alpha"] is None
+
+    out = tmp_path / "results" / "study_results"
+    write_report(cells, out, ["proposed", "mgu_only"], "test", draws=500)
+    md = out.with_suffix(".md").read_text()
+    assert "| MGU only |" in md and "holds: worse" in md and "Is the KL term active" in md
+    assert out.with_name("study_results_failures.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_rule_of_study_md():
+    c = {"difference": 0.02, "low": -0.05, "high": 0.08, "p_value": 0.5}
+    assert verdict(c, 6) == "matches"
+    assert verdict(dict(c, low=-0.15), 6) == "not settled"
+    assert verdict(dict(c, difference=0.1, p_value=0.03), 6) == "nominal only: better"  # 0.05/6 < p < 0.05
+    assert verdict(dict(c, difference=-0.2, p_value=0.001), 6) == "holds: worse"
