@@ -251,10 +251,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--selection-rollouts", type=nonneg_int, default=2,
                    help="closed-loop rollouts per task (selection seeds) to pick the best checkpoint; 0 = by val loss")
     s.add_argument("--eval-every", type=positive_int, default=25, help="epochs between closed-loop checks")
-    s.add_argument("--keep", choices=KEEP_RULES, default="best",
-                   help="the checkpoint evaluated later (RUN/best): best = selected by success on the "
-                        "selection rollouts (by val loss with --selection-rollouts 0; default), final = "
-                        "the last epoch's weights (selection rollouts then only record the curve)")
+    s.add_argument("--keep", choices=KEEP_RULES, default="final",
+                   help="the checkpoint evaluated later (RUN/best): final = the last epoch's weights, the "
+                        "decayed schedule's end (default; selection rollouts then only record the curve), "
+                        "best = selected by success on the selection rollouts (by val loss with "
+                        "--selection-rollouts 0)")
     s.add_argument("--set", action="append", metavar="FIELD=VALUE",
                    help="change a config field, e.g. --set chunk_size=20 (repeatable; JSON values)")
     s.set_defaults(func=cmd_train)

@@ -29,7 +29,7 @@ def add_table(sub: argparse._SubParsersAction) -> None:
     # upper bound: see kitchen_sim.seeds
     s.add_argument("--selection-rollouts", type=nonneg_int, default=2, help="as in `mgu train` (default 2)")
     s.add_argument("--eval-every", type=positive_int, default=25, help="as in `mgu train` (default 25)")
-    s.add_argument("--keep", choices=KEEP_RULES, default="best", help="as in `mgu train` (default best)")
+    s.add_argument("--keep", choices=KEEP_RULES, default="final", help="as in `mgu train` (default final)")
     s.add_argument("--set", action="append", metavar="FIELD=VALUE",
                    help="a config field for every requested row that has it, e.g. --set lr_schedule=cosine (repeatable)")
     s.add_argument("--occlusion-rollouts", type=nonneg_int, default=0, metavar="N",

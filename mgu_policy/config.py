@@ -82,17 +82,16 @@ class MGUConfig:
       Only every ``recon_every``-th (4th) step is decoded: full-resolution decoding of all 60
       frames tripled the step time on CPU; one frame in four keeps the recon rows at about
       1.1-1.2x the time of ``proposed``.
-    - Training: ``epochs`` 300, i.e. 2400 AdamW steps on 160 sequences, chosen by the time
-      budget (a run within 30 min on a 2-core laptop): a step of 20 x 60 frames x 3 views
-      costs about 0.65 s of CPU time on one thread (augmentation included), so 300 epochs
-      take about 27 min on one free core, less on two. ``weight_decay`` 0.01 (AdamW default),
-      no gradient clipping; the loss is checked for NaN/inf at every step.
+    - Training: ``epochs`` 150, i.e. 1200 AdamW steps on 160 sequences, the recipe study's
+      (``results/recipe.md``, issue #13): 300 epochs scored +7 on the tuning seeds, under
+      its 10-point bar, and began to overfit 32 demonstrations per task. ``weight_decay`` 0.01
+      (AdamW default), no gradient clipping; the loss is checked for NaN/inf at every step.
     - Learning rate (:func:`mgu_policy.schedule.lr_at`, per optimiser step): a linear warm-up
-      over ``warmup_steps`` (0: none) from lr / warmup_steps to ``lr``, then ``lr_schedule``
-      ``constant`` (the default, the paper's single lr) or ``cosine``, a half cosine from
-      ``lr`` at the end of the warm-up to ``lr * lr_final_fraction`` (0.01) at the run's last
-      step (epochs x batches per epoch). Raising ``epochs`` on resume re-times the cosine from
-      that point on.
+      over ``warmup_steps`` (50, at most a quarter of the run; 0: none) up to ``lr``, then
+      ``lr_schedule`` ``cosine`` (the default, the recipe study's), a half cosine from ``lr``
+      at the end of the warm-up to ``lr * lr_final_fraction`` (0.01) at the run's last step
+      (epochs x batches per epoch), or ``constant`` (the paper's single lr; Table I of the
+      first sittings). Raising ``epochs`` on resume re-times the cosine from that point on.
     - Action targets (``action_normalisation``, :func:`mgu_policy.data.action_stats`):
       ``global`` z-scores each joint over every training step of every task (the default);
       ``within_task`` divides by the pooled within-task std instead (the waist's global std is
@@ -143,12 +142,12 @@ class MGUConfig:
 
     # training
     lr: float = 2e-3
-    lr_schedule: LRSchedule = "constant"
-    warmup_steps: int = 0
+    lr_schedule: LRSchedule = "cosine"
+    warmup_steps: int = 50
     lr_final_fraction: float = 0.01
     action_normalisation: ActionNormalisation = "global"
     batch_size: int = 20
-    epochs: int = 300
+    epochs: int = 150
     weight_decay: float = 0.01
     crop_max_px: int = 3
     brightness_range: tuple[float, float] = (0.8, 1.2)

@@ -7,11 +7,14 @@ from typing import Any
 
 import torch
 
+MAX_WARMUP_SHARE = 4  # the warm-up takes at most 1/4 of a run's steps
+
 
 def lr_at(step: int, total_steps: int, config: Any) -> float:
     """The learning rate of optimiser step ``step`` (0-based) of a run of ``total_steps``.
 
-    With W = ``config.warmup_steps``, lr = ``config.lr`` and f = ``config.lr_final_fraction``:
+    With W = ``config.warmup_steps`` (at most a quarter of the run, so that a short run, a
+    smoke test, still reaches lr and decays), lr = ``config.lr`` and f = ``config.lr_final_fraction``:
 
     - warm-up, step < W: lr * (step + 1) / W (reaches lr at step W - 1);
     - ``lr_schedule == "constant"``: lr afterwards;
@@ -20,7 +23,7 @@ def lr_at(step: int, total_steps: int, config: Any) -> float:
       step W, lr_end at the last step, total_steps - 1.
     """
     lr = config.lr
-    warmup = config.warmup_steps
+    warmup = min(config.warmup_steps, total_steps // MAX_WARMUP_SHARE)
     if step < warmup:
         return lr * (step + 1) / warmup
     if config.lr_schedule == "constant":
@@ -36,13 +39,6 @@ def make_scheduler(optimizer: torch.optim.Optimizer, total_steps: int,
 
     Step it after every ``optimizer.step()``; its ``state_dict`` (the step count) belongs in
     the training state, so that a resumed run continues the same schedule.
-
-    Raises:
-        ValueError: the warm-up is not shorter than the run.
     """
-    if config.warmup_steps and config.warmup_steps >= total_steps:
-        raise ValueError(f"warmup_steps ({config.warmup_steps}) must be fewer than the run's "
-                         f"optimiser steps ({total_steps} = epochs x batches per epoch); lower "
-                         "warmup_steps or train for more epochs")
     return torch.optim.lr_scheduler.LambdaLR(
         optimizer, lambda step: lr_at(step, total_steps, config) / config.lr)

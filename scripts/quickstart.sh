@@ -9,7 +9,7 @@ OUT=${OUT:-out/quickstart}
 EPOCHS=${EPOCHS:-60}
 mgu=.venv/bin/mgu
 $mgu doctor
-$mgu demos --out "$OUT/data" --per-task 36 --workers 2
+$mgu demos --out "$OUT/data" --per-task 36 --noise 0.03 --noise-corr 8 --workers 2  # recovery demos (results/recipe.md)
 $mgu validate "$OUT/data"
 $mgu table --data "$OUT/data" --variants proposed --epochs "$EPOCHS" --rollouts 10 \
      --runs "$OUT/runs" --cache "$OUT/rollout_cache" --out "$OUT/table1"

@@ -57,8 +57,8 @@ class ACTConfig:
       7 (act#25, act#52) and LeRobot sets 1; 2 costs little with 15 queries.
     - Transformer layers: torch's pre-norm layers (GELU, dropout 0.1, final LayerNorm) with
       positional embeddings added once at the input; ACT adds them to queries and keys in
-      every post-norm layer (DETR style). Pre-norm trains stably without warm-up (the
-      shared training loop offers one, ``warmup_steps``, off by default).
+      every post-norm layer (DETR style). Pre-norm trains stably without warm-up; the
+      shared recipe has one anyway (``warmup_steps`` 50, below).
     - Style encoder: ``n_vae_encoder_layers`` 4 over [CLS, a_t .. a_t+k-1] (padded steps
       masked from attention), 32-D latent, ``kl_weight`` (beta) 10, all as ACT.
     - Chunk size: ACT uses k = 100 for 400-step episodes (a quarter of the episode); ours have
@@ -83,13 +83,12 @@ class ACTConfig:
       m = ``ensemble_decay`` = 0.01 and i = 0 for the oldest prediction (ACT's choice);
       ``temporal_ensemble=False`` executes each chunk open loop, querying every k steps.
     - Optimiser: AdamW, ``weight_decay`` 1e-4 as ACT; ``lr`` 1e-4 rather than ACT's 1e-5
-      since nothing is pretrained here; batch 20 sequences as the paper; constant lr by
-      default. ``lr_schedule``, ``warmup_steps`` and ``lr_final_fraction`` are the MGU
-      config's (warm-up, then constant or cosine decay; see
-      :func:`mgu_policy.schedule.lr_at`), since the training loop is shared.
-      ``epochs`` 400 by default: 3200 steps of 40 samples (128 k samples, 13 visits per
-      training frame; ACT's sim runs drew ~80 k), about 24 min on 2 idle cores (3.6 s per
-      epoch with validation and checkpoints). Table I ran 200 (``--act-epochs 200``).
+      since nothing is pretrained here; batch 20 sequences as the paper. ``lr_schedule``,
+      ``warmup_steps`` and ``lr_final_fraction`` are the MGU config's (see
+      :func:`mgu_policy.schedule.lr_at`), since the training loop is shared, and so are their
+      defaults and ``epochs``: the recipe of every row (``results/recipe.md``), 50 warm-up
+      steps, then a half cosine to 1 % over 150 epochs = 1200 steps of 40 samples. The
+      first sittings' Table I ran 200 epochs at a constant lr (``--act-epochs 200``).
     - Augmentation: the same kinds and amounts as the multi-view gating unit (MGU) rows
       (symmetric crop up to 3 px, brightness x U(0.8, 1.2), one view blanked with probability
       0.2, action noise std 0.01), so that the comparison isolates the model; ACT itself used
@@ -136,12 +135,12 @@ class ACTConfig:
 
     # training
     lr: float = 1e-4
-    lr_schedule: LRSchedule = "constant"
-    warmup_steps: int = 0
+    lr_schedule: LRSchedule = "cosine"
+    warmup_steps: int = 50
     lr_final_fraction: float = 0.01
     action_normalisation: ActionNormalisation = "global"  # as MGUConfig's
     batch_size: int = 20
-    epochs: int = 400
+    epochs: int = 150
     weight_decay: float = 1e-4
     aug_crop_max_px: int = 3
     aug_brightness_range: tuple[float, float] = (0.8, 1.2)

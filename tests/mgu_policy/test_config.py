@@ -16,9 +16,9 @@ def test_defaults_are_the_papers_values():
     assert (c.lr, c.batch_size) == (0.002, 20)
     assert c.camera_names == ("top", "side", "hand")
     assert c.image_shapes == {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
-    # Eq. (11) as written, free latents and a constant lr until experiments choose otherwise
+    # the recipe study's choices (results/recipe.md): the KL reading, free latents, the schedule
     assert (c.kl_reading, c.latent_mean_bound, c.min_variance) == ("keep_direction", 0.0, 1e-4)
-    assert (c.lr_schedule, c.warmup_steps) == ("constant", 0)
+    assert (c.lr_schedule, c.warmup_steps, c.epochs) == ("cosine", 50, 150)
 
 
 @pytest.mark.parametrize("field, value, match", [

@@ -65,8 +65,8 @@ def test_the_scheduler_gives_the_optimiser_lr_at_every_step(schedule):
     assert seen[-1] == pytest.approx(config.lr * (0.1 if schedule == "cosine" else 1.0))
 
 
-def test_the_default_schedule_leaves_the_lr_exactly_as_configured():
-    config = MGUConfig()
+def test_a_constant_lr_without_warm_up_is_exactly_the_configured_one():
+    config = MGUConfig(lr_schedule="constant", warmup_steps=0)
     param = torch.nn.Parameter(torch.zeros(1))
     optimizer = torch.optim.AdamW([param], lr=config.lr)
     scheduler = make_scheduler(optimizer, 5, config)
@@ -77,11 +77,12 @@ def test_the_default_schedule_leaves_the_lr_exactly_as_configured():
         scheduler.step()
 
 
-def test_a_warm_up_as_long_as_the_run_is_refused():
-    optimizer = torch.optim.AdamW([torch.nn.Parameter(torch.zeros(1))], lr=1e-3)
-    with pytest.raises(ValueError, match=r"warmup_steps \(8\) must be fewer than the run's "
-                                         r"optimiser steps \(8 = epochs x batches"):
-        make_scheduler(optimizer, 8, MGUConfig(warmup_steps=8))
+def test_the_warm_up_takes_at_most_a_quarter_of_a_short_run():
+    c = _config(warmup_steps=50)
+    assert lr_at(0, 1200, c) == pytest.approx(2e-3 / 50)  # the recipe's run: the full 50 steps
+    assert lr_at(49, 1200, c) == pytest.approx(2e-3)
+    assert lr_at(0, 8, c) == pytest.approx(1e-3)  # 8 steps: a warm-up of 2, then the cosine
+    assert lr_at(2, 8, c) == pytest.approx(2e-3) and lr_at(7, 8, c) == pytest.approx(2e-5)
 
 
 @pytest.mark.parametrize("cls", [MGUConfig, ACTConfig])
@@ -93,4 +94,4 @@ def test_a_warm_up_as_long_as_the_run_is_refused():
 def test_both_configs_validate_the_schedule_fields(cls, field, value, match):
     with pytest.raises(ValueError, match=match):
         cls(**{field: value})
-    assert (cls().lr_schedule, cls().warmup_steps) == ("constant", 0)
+    assert (cls().lr_schedule, cls().warmup_steps, cls().epochs) == ("cosine", 50, 150)  # one recipe for every row

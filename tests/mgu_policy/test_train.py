@@ -47,14 +47,15 @@ def test_run_folder_holds_checkpoints_metrics_and_summary(tiny_dataset, tmp_path
     assert isinstance(checkpoint.load(run / "best"), MGUPolicy)
 
 
-@pytest.mark.parametrize("schedule", [{}, {"lr_schedule": "cosine", "warmup_steps": 3}],
+@pytest.mark.parametrize("schedule", [{"lr_schedule": "constant", "warmup_steps": 0},
+                                      {"lr_schedule": "cosine", "warmup_steps": 3}],
                          ids=["constant", "warmup_cosine"])
 def test_resume_after_a_crash_gives_the_same_parameters(tiny_dataset, tmp_path, monkeypatch,
                                                         schedule):
     _train(tiny_dataset, tmp_path / "straight", epochs=3, overrides=schedule)
 
-    if not schedule:  # a finished run, then more epochs (a cosine would be re-timed by them)
-        _train(tiny_dataset, tmp_path / "crashed", epochs=1)
+    if schedule["lr_schedule"] == "constant":  # a finished run, then more epochs (a cosine would be re-timed)
+        _train(tiny_dataset, tmp_path / "crashed", epochs=1, overrides=schedule)
     calls = {"n": 0}
     real_augment = train_module.augment_batch
 
