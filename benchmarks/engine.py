@@ -140,7 +140,10 @@ class DaskEngine:
         self.client = client
 
     def run(self, study: Study, trainings: list[Training]) -> Iterator[tuple[Training, list[dict], dict]]:
-        """Submit every training and its shards at once; the scheduler runs them as workers free up.
+        """Submit the trainings in their order, no more at a time than the cluster has workers, each
+        with its shards of rollouts, which run before any training submitted after them: a worker
+        never starts another training while a finished one's rollouts wait, so each cell completes
+        (and `mgu table` commits it) as soon as its own work is done.
 
         Yields:
             As `LocalEngine.run`, in the order the trainings' last shards finish.
@@ -155,22 +158,31 @@ class DaskEngine:
 
         study = dataclasses.replace(study, data=Path(study.data).absolute(), cache=Path(study.cache).absolute())
         tag = uuid.uuid4().hex[:8]  # one `mgu table`: its task keys differ from any other's
-        there = {t: dataclasses.replace(t, run=Path(t.run).absolute()) for t in trainings}
-        trained, shards = {}, {}
-        for t, at in there.items():
-            key = f"mgu-train-{t.name}-{tag}"
-            trained[t] = self.client.submit(train_task, study, at, key, key=key)
-            shards[t] = [self.client.submit(shard_task, study, at, task, seeds, trained[t],
-                                            key=f"mgu-eval-{t.name}-{task}-{i}-{tag}")
-                         for task, i, seeds in _shards(study)]
-        owner = {f.key: t for t, fs in shards.items() for f in fs}
-        left = {t: len(fs) for t, fs in shards.items()}
-        bar = progress_bar(len(owner), f"{len(trainings)} trainings on Dask", unit="shard")
+        pending = [(t, dataclasses.replace(t, run=Path(t.run).absolute())) for t in trainings]
+        there, trained, shards, owner, done = dict(pending), {}, {}, {}, as_completed()
+
+        def submit_while_a_worker_is_free() -> None:
+            while pending and sum(not f.done() for f in trained.values()) < max(1, len(self.client.scheduler_info()["workers"])):
+                t, at = pending.pop(0)
+                key = f"mgu-train-{t.name}-{tag}"
+                trained[t] = self.client.submit(train_task, study, at, key, key=key, priority=-len(trained))
+                shards[t] = [self.client.submit(shard_task, study, at, task, seeds, trained[t], priority=1,
+                                                key=f"mgu-eval-{t.name}-{task}-{i}-{tag}")
+                             for task, i, seeds in _shards(study)]
+                owner.update({f.key: t for f in (trained[t], *shards[t])})
+                done.update([trained[t], *shards[t]])
+
+        submit_while_a_worker_is_free()
+        left = {t: len(list(_shards(study))) for t in trainings}
+        bar = progress_bar(sum(left.values()), f"{len(trainings)} trainings on Dask", unit="shard")
         try:
-            for future in as_completed([f for fs in shards.values() for f in fs]):
+            for future in done:
                 future.result()  # a task's exception is raised here
-                bar.update()
                 t = owner[future.key]
+                if future.key == trained[t].key:
+                    submit_while_a_worker_is_free()
+                    continue
+                bar.update()
                 left[t] -= 1
                 if left[t] == 0:
                     timings = {"train_s": round(trained[t].result()),
@@ -244,34 +256,17 @@ def rollouts_task(jobs: list[tuple[str, str, int, str, str]]) -> int:
 
 
 def train_task(study: Study, t: Training, attempt_of: str) -> float:
-    """A Dask task: `study.train(t)` single-threaded, without a progress bar.
-
-    Args:
-        study: what the trainings share (absolute paths).
-        t: the training (absolute run folder).
-        attempt_of: the task's key, written into the run's lock: a later attempt takes it over.
-
-    Returns:
-        The seconds it took.
-    """
+    """A Dask task: `study.train(t)` (`t.run` absolute) single-threaded, without a progress bar;
+    `attempt_of`, the task's key, goes into the run's lock, which a later attempt takes over.
+    Returns the seconds it took."""
     single_threaded()
     return study.train(t, progress=False, attempt_of=attempt_of)
 
 
 def shard_task(study: Study, t: Training, task: str, seeds: list[int], _trained: float) -> float:
-    """A Dask task: the rollouts of `task`'s `seeds` not yet in the cache, each written to its
-    own file there, as `evaluate` would.
-
-    Args:
-        study: what the trainings share (absolute paths).
-        t: the training whose checkpoint is rolled out.
-        task: the kitchen task.
-        seeds: evaluation seeds of `task`.
-        _trained: the result of `t`'s training task, which makes this task wait for it.
-
-    Returns:
-        The seconds it took.
-    """
+    """A Dask task: the rollouts of `task`'s evaluation `seeds` by `t`'s checkpoint not yet in the
+    cache, each written to its own file there, as `evaluate` would; `_trained`, the result of
+    `t`'s training task, makes it wait for that. Returns the seconds it took."""
     started = time.perf_counter()
     jobs, _ = plan_rollouts(t.spec, [task], study.rollouts, cache=study.cache)
     rollouts_task([job for job in jobs if job[2] in seeds])

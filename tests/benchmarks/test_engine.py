@@ -146,3 +146,29 @@ def test_occlusion_takes_the_dask_option(tmp_path, capsys):
     code = main(["occlusion", "--runs", str(tmp_path / "runs"), "--variants", "proposed", "--dask", "tcp://127.0.0.1:9",
                  "--out", str(tmp_path / "occlusion")])
     assert code == 2 and "no Dask scheduler answers at tcp://127.0.0.1:9" in capsys.readouterr().err
+
+
+def test_a_finished_trainings_rollouts_run_before_the_trainings_still_queued(tmp_path, monkeypatch):
+    log = tmp_path / "order.log"  # the tasks are serialised, even in process: they write their order here
+
+    def fake_train(study, t, key):
+        with open(log, "a") as f:
+            f.write(f"train {t.name}\n")
+        return 0.0
+
+    def fake_shard(study, t, task, seeds, trained):
+        with open(log, "a") as f:
+            f.write(f"rollouts {t.name}\n")
+        return 0.0
+
+    monkeypatch.setattr(engine, "train_task", fake_train)
+    monkeypatch.setattr(engine, "shard_task", fake_shard)
+    monkeypatch.setattr(engine, "_read_results", lambda study, t: [])
+    study = engine.Study(tmp_path / "data", "cpu", 0, 1, 1, tmp_path / "cache", tasks=("lid_opening",))
+    trainings = [engine.Training("mgu_only", s, tmp_path / f"run{s}", 1) for s in range(3)]
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,  # in-process: no socket
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as c:
+        finished = [t.name for t, _, _ in engine.DaskEngine(c).run(study, trainings)]
+    assert finished == ["mgu_only_seed0", "mgu_only_seed1", "mgu_only_seed2"]
+    order = log.read_text().splitlines()
+    assert order == [f"{what} mgu_only_seed{s}" for s in range(3) for what in ("train", "rollouts")]
