@@ -112,11 +112,8 @@ class LocalEngine:
         self.workers = workers
 
     def run(self, study: Study, trainings: list[Training]) -> Iterator[tuple[Training, list[dict], dict]]:
-        """Train and evaluate every training, in their order.
-
-        Yields:
-            (training, its rollouts in `evaluate`'s order, {"train_s", "eval_s"}) as each finishes.
-        """
+        """Train and evaluate every training, in their order; yields (training, its rollouts in
+        `evaluate`'s order, {"train_s", "eval_s"}) as each finishes."""
         for t in trainings:
             t_train = study.train(t)
             started = time.perf_counter()
@@ -166,9 +163,9 @@ class DaskEngine:
                 t, at = pending.pop(0)
                 key = f"mgu-train-{t.name}-{tag}"
                 trained[t] = self.client.submit(train_task, study, at, key, key=key, priority=-len(trained))
-                shards[t] = [self.client.submit(shard_task, study, at, task, seeds, trained[t], priority=1,
-                                                key=f"mgu-eval-{t.name}-{task}-{i}-{tag}")
-                             for task, i, seeds in _shards(study)]
+                shards[t] = [self.client.submit(shard_task, study, at, task, seeds, trained[t], condition, priority=1,
+                                                key=f"mgu-eval-{t.name}-{condition}-{task}-{i}-{tag}")
+                             for task, condition, i, seeds in _shards(study)]
                 owner.update({f.key: t for f in (trained[t], *shards[t])})
                 done.update([trained[t], *shards[t]])
 
@@ -263,12 +260,13 @@ def train_task(study: Study, t: Training, attempt_of: str) -> float:
     return study.train(t, progress=False, attempt_of=attempt_of)
 
 
-def shard_task(study: Study, t: Training, task: str, seeds: list[int], _trained: float) -> float:
-    """A Dask task: the rollouts of `task`'s evaluation `seeds` by `t`'s checkpoint not yet in the
-    cache, each written to its own file there, as `evaluate` would; `_trained`, the result of
-    `t`'s training task, makes it wait for that. Returns the seconds it took."""
+def shard_task(study: Study, t: Training, task: str, seeds: list[int], _trained: float,
+               condition: str = "none") -> float:
+    """A Dask task: the rollouts of `task`'s evaluation `seeds` under `condition` by `t`'s checkpoint
+    not yet in the cache, each written to its own file there, as `evaluate` would; `_trained`, the
+    result of `t`'s training task, makes it wait for that. Returns the seconds it took."""
     started = time.perf_counter()
-    jobs, _ = plan_rollouts(t.spec, [task], study.rollouts, cache=study.cache)
+    jobs, _ = plan_rollouts(t.spec, [task], max(seeds) - EVALUATION.first(task) + 1, [condition], study.cache)
     rollouts_task([job for job in jobs if job[2] in seeds])
     return time.perf_counter() - started
 
@@ -281,12 +279,20 @@ def single_threaded() -> None:
     torch.set_num_threads(1)
 
 
-def _shards(study: Study) -> Iterator[tuple[str, int, list[int]]]:
-    """(task, index, seeds): each task's evaluation seeds in pieces of at most SHARD_ROLLOUTS."""
-    for task in study.tasks:
-        seeds = EVALUATION.seeds(task, study.rollouts)
-        for i in range(0, len(seeds), SHARD_ROLLOUTS):
-            yield task, i // SHARD_ROLLOUTS, seeds[i:i + SHARD_ROLLOUTS]
+def _shards(study: Study) -> Iterator[tuple[str, str, int, list[int]]]:
+    """(task, condition, index, seeds): each task's evaluation seeds in pieces of at most
+    SHARD_ROLLOUTS, `study.rollouts` of them, and with `study.occlusion_rollouts` that many under
+    every occlusion condition too (`table_cells.occlusion_conditions`; "none" is the evaluation's)."""
+    from benchmarks import table_cells
+
+    wanted = {"none": max(study.rollouts, study.occlusion_rollouts)}
+    if study.occlusion_rollouts:
+        wanted.update({c: study.occlusion_rollouts for c in table_cells.occlusion_conditions() if c != "none"})
+    for condition, rollouts in wanted.items():
+        for task in study.tasks:
+            seeds = EVALUATION.seeds(task, rollouts)
+            for i in range(0, len(seeds), SHARD_ROLLOUTS):
+                yield task, condition, i // SHARD_ROLLOUTS, seeds[i:i + SHARD_ROLLOUTS]
 
 
 def _read_results(study: Study, t: Training) -> list[dict]:

@@ -148,7 +148,10 @@ def test_occlusion_takes_the_dask_option(tmp_path, capsys):
     assert code == 2 and "no Dask scheduler answers at tcp://127.0.0.1:9" in capsys.readouterr().err
 
 
-def test_a_finished_trainings_rollouts_run_before_the_trainings_still_queued(tmp_path, monkeypatch):
+@pytest.mark.parametrize("occlusion", [0, 1])
+def test_a_finished_trainings_rollouts_run_before_the_trainings_still_queued(tmp_path, monkeypatch, occlusion):
+    from benchmarks import table_cells
+
     log = tmp_path / "order.log"  # the tasks are serialised, even in process: they write their order here
 
     def fake_train(study, t, key):
@@ -156,19 +159,26 @@ def test_a_finished_trainings_rollouts_run_before_the_trainings_still_queued(tmp
             f.write(f"train {t.name}\n")
         return 0.0
 
-    def fake_shard(study, t, task, seeds, trained):
+    def fake_shard(study, t, task, seeds, trained, condition):
         with open(log, "a") as f:
-            f.write(f"rollouts {t.name}\n")
+            f.write(f"rollouts {t.name} {condition}\n")
         return 0.0
 
     monkeypatch.setattr(engine, "train_task", fake_train)
     monkeypatch.setattr(engine, "shard_task", fake_shard)
     monkeypatch.setattr(engine, "_read_results", lambda study, t: [])
-    study = engine.Study(tmp_path / "data", "cpu", 0, 1, 1, tmp_path / "cache", tasks=("lid_opening",))
+    monkeypatch.setattr(table_cells, "occlusion_conditions", lambda: ["none", "blank_top"])
+    study = engine.Study(tmp_path / "data", "cpu", 0, 1, 1, tmp_path / "cache", tasks=("lid_opening",),
+                         occlusion_rollouts=occlusion)
     trainings = [engine.Training("mgu_only", s, tmp_path / f"run{s}", 1) for s in range(3)]
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,  # in-process: no socket
                                   dashboard_address=None) as cluster, distributed.Client(cluster) as c:
         finished = [t.name for t, _, _ in engine.DaskEngine(c).run(study, trainings)]
     assert finished == ["mgu_only_seed0", "mgu_only_seed1", "mgu_only_seed2"]
     order = log.read_text().splitlines()
-    assert order == [f"{what} mgu_only_seed{s}" for s in range(3) for what in ("train", "rollouts")]
+    shards = ["none", "blank_top"] if occlusion else ["none"]  # with --occlusion-rollouts: those too, in the cell
+    per_cell = 1 + len(shards)  # each cell's training, then its shards (in any order), then the next cell
+    for s, start in enumerate(range(0, len(order), per_cell)):
+        assert order[start] == f"train mgu_only_seed{s}"
+        assert sorted(order[start + 1:start + per_cell]) == sorted(f"rollouts mgu_only_seed{s} {c}" for c in shards)
+    assert len(order) == 3 * per_cell
