@@ -137,10 +137,11 @@ class DaskEngine:
         self.client = client
 
     def run(self, study: Study, trainings: list[Training]) -> Iterator[tuple[Training, list[dict], dict]]:
-        """Submit the trainings in their order, no more at a time than the cluster has workers, each
-        with its shards of rollouts, which run before any training submitted after them: a worker
-        never starts another training while a finished one's rollouts wait, so each cell completes
-        (and `mgu table` commits it) as soon as its own work is done.
+        """Submit the trainings in their order, each with its shards of rollouts, and no more cells
+        (a training and its shards) at a time than the cluster has workers: a training is submitted
+        only when a cell has finished, so a worker never starts a training while a finished one's
+        rollouts wait (the scheduler may hold queued shards back), and each cell completes (and
+        `mgu table` commits it) as soon as its own work is done.
 
         Yields:
             As `LocalEngine.run`, in the order the trainings' last shards finish.
@@ -156,32 +157,31 @@ class DaskEngine:
         study = dataclasses.replace(study, data=Path(study.data).absolute(), cache=Path(study.cache).absolute())
         tag = uuid.uuid4().hex[:8]  # one `mgu table`: its task keys differ from any other's
         pending = [(t, dataclasses.replace(t, run=Path(t.run).absolute())) for t in trainings]
-        there, trained, shards, owner, done = dict(pending), {}, {}, {}, as_completed()
+        there, trained, shards, owner, left, done = dict(pending), {}, {}, {}, {}, as_completed()
 
         def submit_while_a_worker_is_free() -> None:
-            while pending and sum(not f.done() for f in trained.values()) < max(1, len(self.client.scheduler_info()["workers"])):
+            while pending and sum(n > 0 for n in left.values()) < max(1, len(self.client.scheduler_info()["workers"])):
                 t, at = pending.pop(0)
                 key = f"mgu-train-{t.name}-{tag}"
                 trained[t] = self.client.submit(train_task, study, at, key, key=key, priority=-len(trained))
                 shards[t] = [self.client.submit(shard_task, study, at, task, seeds, trained[t], condition, priority=1,
                                                 key=f"mgu-eval-{t.name}-{condition}-{task}-{i}-{tag}")
                              for task, condition, i, seeds in _shards(study)]
-                owner.update({f.key: t for f in (trained[t], *shards[t])})
-                done.update([trained[t], *shards[t]])
+                owner.update({f.key: t for f in shards[t]})
+                left[t] = len(shards[t])
+                done.update(shards[t])  # a training's exception comes with its shards'
 
         submit_while_a_worker_is_free()
-        left = {t: len(list(_shards(study))) for t in trainings}
-        bar = progress_bar(sum(left.values()), f"{len(trainings)} trainings on Dask", unit="shard")
+        bar = progress_bar(len(trainings) * len(list(_shards(study))), f"{len(trainings)} trainings on Dask",
+                           unit="shard")
         try:
             for future in done:
                 future.result()  # a task's exception is raised here
-                t = owner[future.key]
-                if future.key == trained[t].key:
-                    submit_while_a_worker_is_free()
-                    continue
                 bar.update()
+                t = owner[future.key]
                 left[t] -= 1
                 if left[t] == 0:
+                    submit_while_a_worker_is_free()
                     timings = {"train_s": round(trained[t].result()),
                                "eval_s": round(sum(f.result() for f in shards[t]))}
                     yield t, _read_results(study, there[t]), timings
