@@ -16,7 +16,7 @@ from pathlib import Path
 
 from benchmarks.failures import STAGE_LABELS, failure_counts
 from benchmarks.paired import outcomes_of, paired_bootstrap
-from benchmarks.paper import ROW_LABELS
+from benchmarks.paper import ROW_LABELS, TASK_ORDER
 from benchmarks.recipe_report import kl_activity
 from benchmarks.stats import summarise
 from benchmarks.study_figures import plot_failure_stages
@@ -65,9 +65,11 @@ def study(cells: Path, variants: list[str], draws: int = 10_000) -> dict:
     for variant, seeds in found.items():
         pooled_rollouts = [r for cell in seeds.values() for r in cell["rollouts"]]
         failures = failure_counts(pooled_rollouts)
+        per_seed = {s: summarise(seeds[s]["rollouts"]) for s in sorted(seeds)}
         rows[variant] = {
             "seeds": sorted(seeds),
-            **row_summary([summarise(seeds[s]["rollouts"]) for s in sorted(seeds)]),
+            **row_summary(list(per_seed.values())),
+            "tasks_per_seed": {s: {t: x["k"] for t, x in summary["tasks"].items()} for s, summary in per_seed.items()},
             "failures": failures, "failures_total": sum(failures.values()),
             "kl_activity": {s: kl_activity(seeds[s]["metrics"]) for s in sorted(seeds) if seeds[s]["metrics"]},
         }
@@ -94,9 +96,16 @@ def markdown(record: dict, command: str) -> str:
     for v, r in rows.items():
         lo, hi = r["overall"]["wilson95"]
         per_seed = " / ".join(f"{100 * x:.0f}" for x in r["overall_rate_per_seed"])
+        spread = f"{100 * r['overall_mean']:.0f} ± {100 * r['overall_sd']:.0f}" if len(r["seeds"]) > 1 else "–"
         lines.append(f"| {label(v)} | {len(r['seeds'])} | {r['overall']['k']}/{r['overall']['n']} "
-                     f"({100 * r['overall']['rate']:.0f} %) | [{100 * lo:.0f}, {100 * hi:.0f}] | {per_seed} | "
-                     f"{100 * r['overall_mean']:.0f} ± {100 * r['overall_sd']:.0f} |")
+                     f"({100 * r['overall']['rate']:.0f} %) | [{100 * lo:.0f}, {100 * hi:.0f}] | {per_seed} | {spread} |")
+    lines += ["", "Per task: successes pooled over training seeds, then each seed's (of its rollouts per task).\n",
+              "| Row | " + " | ".join(TASK_ORDER) + " |", "|---|" + "---|" * len(TASK_ORDER)]
+    for v, r in rows.items():
+        cells = [f"{r['tasks'][t]['k']}/{r['tasks'][t]['n']} ("
+                 + " / ".join(str(r["tasks_per_seed"][s].get(t, 0)) for s in r["seeds"]) + ")"
+                 if t in r["tasks"] else "–" for t in TASK_ORDER]
+        lines.append(f"| {label(v)} | " + " | ".join(cells) + " |")
     if comparisons:
         lines += ["", f"## Against `{record['reference']}`: paired two-level bootstrap\n",
                   "Difference in success rate (row minus proposed) on the shared evaluation episodes, "
