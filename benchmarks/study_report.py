@@ -76,13 +76,14 @@ def study(cells: Path, variants: list[str], draws: int = 10_000) -> dict:
     comparisons = {}
     if REFERENCE in found:
         reference = outcomes_of({s: c["rollouts"] for s, c in found[REFERENCE].items()})
-        others = [v for v in found if v != REFERENCE]
-        for variant in others:
+        tests = len([v for v in variants if v != REFERENCE])  # every planned comparison, run yet or not
+        for variant in (v for v in found if v != REFERENCE):
             result = paired_bootstrap(outcomes_of({s: c["rollouts"] for s, c in found[variant].items()}),
                                       reference, draws=draws)
-            comparisons[variant] = dict(result, verdict=verdict(result, len(others)))
+            comparisons[variant] = dict(result, verdict=verdict(result, tests))
     return {"cells": str(cells), "reference": REFERENCE, "rows": rows, "comparisons": comparisons,
-            "rule": {"alpha": ALPHA, "bonferroni_over": len(comparisons), "match_within": MATCH}}
+            "rule": {"alpha": ALPHA, "bonferroni_over": len([v for v in variants if v != REFERENCE]),
+                     "match_within": MATCH}}
 
 
 def markdown(record: dict, command: str) -> str:
