@@ -239,8 +239,9 @@ def plot_occlusion(table: dict, conditions: list[str], path: Path) -> None:
     x = np.arange(len(conditions))
     for i, (variant, row) in enumerate(table.items()):
         rates = np.array([row[c]["rate"] for c in conditions])
-        lo = rates - np.array([row[c]["wilson95"][0] for c in conditions])
-        hi = np.array([row[c]["wilson95"][1] for c in conditions]) - rates
+        # clipped at 0: at k = 0 (or k = n) the Wilson bound lies a rounding error past the rate
+        lo = np.clip(rates - np.array([row[c]["wilson95"][0] for c in conditions]), 0, None)
+        hi = np.clip(np.array([row[c]["wilson95"][1] for c in conditions]) - rates, 0, None)
         ax.bar(x + i * width, rates, width, yerr=[lo, hi], capsize=2, label=variant)
     ax.set_xticks(x + width * (len(table) - 1) / 2, conditions, rotation=30, ha="right")
     ax.set_ylabel("success rate")

@@ -32,3 +32,9 @@ def test_summarise_counts_per_task_and_overall():
     assert a["k"] == 1 and a["n"] == 2 and a["rate"] == 0.5
     assert s["tasks"]["a"]["wilson95"] == wilson(1, 2)
     assert s["overall"]["k"] == 2 and s["overall"]["n"] == 3
+
+
+def test_the_interval_touches_the_rate_exactly_at_none_and_at_all():
+    from benchmarks.stats import wilson
+
+    assert wilson(0, 50)[0] == 0.0 and wilson(50, 50)[1] == 1.0  # no rounding past the rate (plots' error bars)
