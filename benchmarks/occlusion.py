@@ -177,11 +177,12 @@ def cell(summary: dict) -> str:
     return text
 
 
-def missing_line(missing: dict) -> list[str]:
-    """The table's closing line naming the rows without a trained model (none if there are none)."""
+def missing_line(missing: dict, what: str = "no trained model") -> list[str]:
+    """The table's closing line naming the rows without a trained model, or `what` they lack
+    (none if there are none)."""
     if not missing:
         return []
-    return ["\nMissing (no trained model): " + ", ".join(
+    return [f"\nMissing ({what}): " + ", ".join(
         f"{ROW_LABELS.get(v, v)} (`{run}`)" for v, runs in missing.items() for run in runs)]
 
 
@@ -210,6 +211,9 @@ def run_occlusion(args, command: str) -> int:
     record = dict(scoring_record(command, args, conditions, table, missing), gates=gates)
     out.with_suffix(".json").write_text(json.dumps(record, indent=1))
     for variant, by_condition in gates.items():  # what the gate does when a camera is lost
+        weights = [w for g in by_condition.values() for w in g]
+        if max(weights) - min(weights) < 1e-6:
+            continue  # a fixed fusion (concatenation, the uniform gate): no gate to draw
         plot_gates(by_condition, out.with_name(f"{out.stem}_gates_{variant}.png"),
                    f"{ROW_LABELS.get(variant, variant)}: mean gate weight per view")
     lines = ["# Occlusion robustness\n", f"Command: `{command}`\n",
@@ -219,7 +223,7 @@ def run_occlusion(args, command: str) -> int:
              "| Model | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
     for variant, row in table.items():
         lines.append(f"| {ROW_LABELS.get(variant, variant)} | " + " | ".join(cell(r) for r in row.values()) + " |")
-    lines += missing_line(missing)
+    lines += missing_line(missing, "no committed occlusion rollouts" if getattr(args, "cells", None) else "no trained model")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     plot_occlusion(table, conditions, out.with_suffix(".png"))
     print("\n".join(lines))

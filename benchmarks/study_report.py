@@ -113,6 +113,9 @@ def markdown(record: dict, command: str) -> str:
                   "training seeds and episodes resampled (`benchmarks/paired.py`); verdicts by the rule of "
                   f"[`study.md`](study.md) (holds at p < {ALPHA}/{record['rule']['bonferroni_over']}).\n",
                   "| Row | difference | 95 % interval | p | verdict |", "|---|---|---|---|---|"]
+        if any(len(r["seeds"]) < 2 for r in rows.values()):
+            lines.insert(-2, "Where a row has one training seed, resampling it changes nothing: the interval then "
+                             "holds the episodes' noise only, not the training run's, and is too narrow.\n")
         for v, c in comparisons.items():
             lines.append(f"| {label(v)} | {100 * c['difference']:+.1f} | [{100 * c['low']:+.1f}, "
                          f"{100 * c['high']:+.1f}] | {c['p_value']:.4f} | {c['verdict']} |")
