@@ -15,6 +15,14 @@ STAGE_COLOURS = ("#4c4c4c", "#d62728", "#ff7f0e", "#bcbd22", "#1f77b4")
 VIEW_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c")
 
 
+def gate_mean(result: dict) -> np.ndarray | None:
+    """One rollout's gate weight per view averaged over steps and dimensions, ``(V,)``: from its
+    `gates` ``(T, V, D)``, else its committed `gate_mean`; None when it has neither."""
+    if result.get("gates"):
+        return np.asarray(result["gates"]).mean(axis=(0, 2))
+    return np.asarray(result["gate_mean"]) if result.get("gate_mean") else None
+
+
 def mean_gates(results: Sequence[dict]) -> dict[str, np.ndarray]:
     """Per condition, the gate weight of each view averaged over steps, dimensions and rollouts
     (``(V,)``, in `C.CAMERAS` order); a rollout's `gates` ``(T, V, D)`` or, in a committed table
@@ -25,10 +33,9 @@ def mean_gates(results: Sequence[dict]) -> dict[str, np.ndarray]:
     """
     sums: dict[str, list[np.ndarray]] = {}
     for r in results:
-        if r.get("gates"):
-            sums.setdefault(r["condition"], []).append(np.asarray(r["gates"]).mean(axis=(0, 2)))
-        elif r.get("gate_mean"):
-            sums.setdefault(r["condition"], []).append(np.asarray(r["gate_mean"]))
+        mean = gate_mean(r)
+        if mean is not None:
+            sums.setdefault(r["condition"], []).append(mean)
     if not sums:
         raise ValueError("no rollout recorded gate weights: give an MGU-family policy's full results "
                          "(from `benchmarks.rollout.evaluate`, not a slimmed results file)")

@@ -56,9 +56,9 @@ def verdict(comparison: dict, comparisons: int) -> str:
     return "not settled"
 
 
-def study(cells: Path, variants: list[str], draws: int = 10_000) -> dict:
-    """Everything the report shows, as JSON values."""
-    found = read_cells(cells, variants)
+def study(cells: Path, variants: list[str], draws: int = 10_000, found: dict | None = None) -> dict:
+    """Everything the report shows, as JSON values (from `found`, `read_cells`' answer, when given)."""
+    found = read_cells(cells, variants) if found is None else found
     if not found:
         raise ValueError(f"no committed cell of {', '.join(variants)} in {cells}; run `mgu table` first")
     rows = {}
@@ -74,16 +74,15 @@ def study(cells: Path, variants: list[str], draws: int = 10_000) -> dict:
             "kl_activity": {s: kl_activity(seeds[s]["metrics"]) for s in sorted(seeds) if seeds[s]["metrics"]},
         }
     comparisons = {}
+    tests = len([v for v in variants if v != REFERENCE])  # every planned comparison, run yet or not
     if REFERENCE in found:
         reference = outcomes_of({s: c["rollouts"] for s, c in found[REFERENCE].items()})
-        tests = len([v for v in variants if v != REFERENCE])  # every planned comparison, run yet or not
         for variant in (v for v in found if v != REFERENCE):
             result = paired_bootstrap(outcomes_of({s: c["rollouts"] for s, c in found[variant].items()}),
                                       reference, draws=draws)
             comparisons[variant] = dict(result, verdict=verdict(result, tests))
     return {"cells": str(cells), "reference": REFERENCE, "rows": rows, "comparisons": comparisons,
-            "rule": {"alpha": ALPHA, "bonferroni_over": len([v for v in variants if v != REFERENCE]),
-                     "match_within": MATCH}}
+            "rule": {"alpha": ALPHA, "bonferroni_over": tests, "match_within": MATCH}}
 
 
 def markdown(record: dict, command: str) -> str:
@@ -144,11 +143,11 @@ def _fmt(value: float | None) -> str:
 
 def write_report(cells: Path, out: Path, variants: list[str], command: str, draws: int = 10_000) -> dict:
     """Write OUT.md, OUT.json and OUT_failures.png; returns the record."""
-    record = study(cells, variants, draws)
+    found = read_cells(cells, variants)
+    record = study(cells, variants, draws, found)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(dict(record, command=command), indent=1) + "\n")
     out.with_suffix(".md").write_text(markdown(record, command))
-    found = read_cells(cells, variants)
     plot_failure_stages({ROW_LABELS.get(v, v): [r for c in seeds.values() for r in c["rollouts"]]
                          for v, seeds in found.items()},
                         out.with_name(out.name + "_failures.png"), "Failures by the stage they stopped at")

@@ -107,11 +107,11 @@ def slim_with_gates(result: dict) -> dict:
     """A rollout without its bulky arrays, but with its gate weight per view averaged over steps
     and dimensions (`gate_mean`, `C.CAMERAS` order) where it recorded gates: what the occlusion
     gate figure needs."""
-    import numpy as np
+    from benchmarks.study_figures import gate_mean
 
     slim = {k: v for k, v in result.items() if k not in BULKY}
     if result.get("gates"):
-        slim["gate_mean"] = np.asarray(result["gates"]).mean(axis=(0, 2)).round(5).tolist()
+        slim["gate_mean"] = gate_mean(result).round(5).tolist()
     return slim
 
 

@@ -104,7 +104,8 @@ def _run_table(args, command: str, engine, variants: list[str], extras: dict[str
 def occlusion_rollouts(engine, study: Study, training: Training, timing: dict) -> list[dict] | None:
     """With `--occlusion-rollouts N`: `training`'s rollouts under every observation condition (N
     per task and condition; those of "none" are its first evaluation rollouts, from the cache),
-    done while its checkpoint is at hand, their seconds added to `timing`; else None."""
+    their seconds added to `timing`; else None. The local engine rolls them out here, while the
+    checkpoint is at hand; the Dask engine did them already as shards of the cell, so this reads them."""
     if not study.occlusion_rollouts:
         return None
     started = time.perf_counter()
