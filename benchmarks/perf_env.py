@@ -13,6 +13,7 @@ from kitchen_sim import render  # noqa: F401  (chooses MUJOCO_GL first)
 import mujoco
 import numpy as np
 
+from benchmarks.host import cpu_model
 from kitchen_sim import constants as C
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.experts import ScriptedExpert
@@ -21,14 +22,7 @@ from kitchen_sim.experts import ScriptedExpert
 def machine() -> dict:
     """Platform, CPU count and model, and GL renderer ("unavailable" if none) of this machine."""
     info = {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-            "cpus": os.cpu_count()}
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                info["cpu_model"] = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+            "cpus": os.cpu_count(), "cpu_model": cpu_model()}
     try:
         info["gl_renderer"] = render.gl_info()["renderer"]
     except Exception:  # noqa: BLE001

@@ -1,6 +1,12 @@
 """Committed cells of `mgu table`: each finished (row, seed) keeps its small results in a folder
 that can be committed, and a later `mgu table` (on any machine) reuses them instead of training
-and rolling out again, provided they were made by the same recipe on the same data.
+and rolling out again, provided they were made by the same recipe on data of the same recipe.
+
+The key pins the dataset's recipe (`mgu_policy.data.dataset_recipe`: the `mgu demos` settings and
+the episodes per task), not its bits: the same command gives files that differ in their last
+digits on another kind of CPU, and a study that outlasts one machine would otherwise redo every
+cell. Each cell records the bits it was trained on (`dataset_fingerprint`) and the machine, and
+a cell reused on other bits says so on stderr, as one made by other code does.
 
     CELLS/<variant>_seed<k>/cell.json       what the cell is (the key below), its code and agent fingerprints
                            /rollouts.json   its evaluation rollouts, without actions/latents/gates
@@ -29,16 +35,17 @@ COPIED = ("summary.json", "metrics.jsonl", "config.json")  # from the run folder
 
 
 def cell_key(study, training) -> dict:
-    """Everything a cell's results depend on besides the code: the variant, its training seed,
-    its whole config (`benchmarks.table.wanted_config`), the checkpoint rule, the
-    selection schedule, the dataset's fingerprint, the rollouts and tasks, the protocol version."""
+    """Everything a cell's results depend on besides the code and the data's last bits: the
+    variant, its training seed, its whole config (`benchmarks.table.wanted_config`), the
+    checkpoint rule, the selection schedule, the dataset's recipe, the rollouts and tasks, the
+    protocol version."""
     from benchmarks.table import wanted_config
-    from mgu_policy.data import dataset_fingerprint
+    from mgu_policy.data import dataset_recipe
 
     config = wanted_config(study.data, training.variant, training.epochs, study.overrides_for(training.variant))
     key = {"variant": training.variant, "seed": training.seed, "config": config, "keep": study.keep,
            "selection_rollouts": study.selection_rollouts, "eval_every": study.eval_every,
-           "dataset_fingerprint": dataset_fingerprint(study.data), "rollouts_per_task": study.rollouts,
+           "dataset": dataset_recipe(study.data), "rollouts_per_task": study.rollouts,
            "tasks": list(study.tasks), "protocol_version": PROTOCOL_VERSION}
     if study.occlusion_rollouts:  # only then: the cells of a table without occlusion keep their keys
         key.update(occlusion_rollouts=study.occlusion_rollouts, occlusion_conditions=occlusion_conditions())
@@ -60,10 +67,12 @@ def reuse(cells: Path, study, training) -> tuple[list[dict], str] | None:
     """The rollouts and agent fingerprint of a committed cell made with this key, or None (no
     cell, or another key).
 
-    A cell made by other code (another `code_fingerprint`) is reused with a warning on stderr:
-    the key pins the recipe and the data; the code moves on between sittings.
+    A cell made by other code (another `code_fingerprint`) or on other bits of the same dataset
+    recipe (another `dataset_fingerprint`, e.g. generated on another kind of CPU) is reused with
+    a warning on stderr: the key pins the recipes; code and machines change between sittings.
     """
     from benchmarks.agents import code_fingerprint
+    from mgu_policy.data import dataset_fingerprint
 
     folder = cell_dir(cells, training)
     if not (folder / CELL_FILE).is_file() or not (folder / ROLLOUTS_FILE).is_file():
@@ -76,6 +85,10 @@ def reuse(cells: Path, study, training) -> tuple[list[dict], str] | None:
     if recorded.get("code") != code_fingerprint():
         print(f"mgu table: reusing {folder}, made by other code (fingerprint {recorded.get('code')}, "
               f"now {code_fingerprint()}); delete it to redo that cell", file=sys.stderr)
+    if recorded.get("dataset_fingerprint") != dataset_fingerprint(study.data):
+        print(f"mgu table: reusing {folder}, trained on other files of this dataset recipe (fingerprint "
+              f"{recorded.get('dataset_fingerprint')} on {recorded.get('machine', 'an unrecorded machine')}, "
+              f"now {dataset_fingerprint(study.data)}); delete it to redo that cell", file=sys.stderr)
     return json.loads((folder / ROLLOUTS_FILE).read_text()), recorded["fingerprint"]
 
 
@@ -83,13 +96,16 @@ def commit(cells: Path, study, training, results: list[dict], occlusion: list[di
     """Write the finished cell `training` (its rollouts `results`, and its rollouts under every
     condition, `occlusion`, when given) into `cells`, atomically; returns what its cell.json records."""
     from benchmarks.agents import agent_fingerprint, code_fingerprint
+    from benchmarks.host import describe
+    from mgu_policy.data import dataset_fingerprint
 
     folder = cell_dir(cells, training)
     tmp = folder.with_name(f".{folder.name}.{os.getpid()}.tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     record = {"key": cell_key(study, training), "code": code_fingerprint(),
-              "fingerprint": agent_fingerprint(training.spec)}
+              "fingerprint": agent_fingerprint(training.spec),
+              "dataset_fingerprint": dataset_fingerprint(study.data), "machine": describe()}
     (tmp / CELL_FILE).write_text(json.dumps(record, indent=1) + "\n")
     slim = [{k: v for k, v in r.items() if k not in BULKY} for r in results]
     (tmp / ROLLOUTS_FILE).write_text(json.dumps(slim) + "\n")

@@ -91,6 +91,23 @@ def dataset_fingerprint(data_dir: str | os.PathLike) -> str:
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def dataset_recipe(data_dir: str | os.PathLike) -> dict:
+    """What a dataset was made from rather than its bits: its manifest without the episode list
+    (tasks, cameras, actions, the generator's noise and layout settings) and its episode count
+    per task and split.
+
+    The same `mgu demos` command gives the same recipe on every machine, while the files'
+    bits (`dataset_fingerprint`) can differ between kinds of CPU in the last floating-point
+    digits of the physics, and then every trajectory after them.
+    """
+    manifest = read_manifest(data_dir)
+    counts: dict[str, dict[str, int]] = {}
+    for e in manifest["episodes"]:
+        split = counts.setdefault(e["task"], {})
+        split[e.get("split", "train")] = split.get(e.get("split", "train"), 0) + 1
+    return {**{k: v for k, v in manifest.items() if k != "episodes"}, "episodes_per_task": counts}
+
+
 def read_meta(data_dir: str | os.PathLike) -> DatasetMeta:
     """Cameras (in order), image shapes, action names and task names of a dataset."""
     manifest = read_manifest(data_dir)

@@ -83,6 +83,49 @@ def test_a_cell_made_another_way_is_redone(tmp_path, small_dataset, monkeypatch,
     assert cell["key"]["rollouts_per_task"] == 2 and _rows(args)["mgu_only"]["overall"]["n"] == 10
 
 
+def _regenerated_elsewhere(src, dst):
+    """`src` as the same `mgu demos` command writes it on another kind of CPU: one episode's
+    actions differ in their last digits (so its sha256 and the dataset fingerprint differ)."""
+    import h5py
+
+    from kitchen_sim.dataset import sha256
+
+    shutil.copytree(src, dst)
+    manifest = json.loads((dst / "manifest.json").read_text())
+    entry = manifest["episodes"][0]
+    with h5py.File(dst / entry["file"], "r+") as f:
+        f["action"][0, 0] += 1e-7
+    entry["sha256"] = sha256(dst / entry["file"])
+    (dst / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    return dst
+
+
+def test_a_cell_is_reused_on_other_bits_of_the_same_dataset_recipe_and_says_so(tmp_path, small_dataset,
+                                                                              monkeypatch, capsys):
+    from mgu_policy.data import dataset_fingerprint
+
+    args = _args(tmp_path, small_dataset)
+    assert run_table(args, "mgu table (test)") == 0
+    cell = tmp_path / "results" / "table1_cells" / "mgu_only_seed0" / "cell.json"
+    recorded = json.loads(cell.read_text())
+    assert recorded["dataset_fingerprint"] == dataset_fingerprint(small_dataset) and "CPUs" in recorded["machine"]
+
+    args.data = _regenerated_elsewhere(small_dataset, tmp_path / "elsewhere")
+    assert dataset_fingerprint(args.data) != recorded["dataset_fingerprint"]
+    shutil.rmtree(args.runs)  # a fresh machine: only the committed cells
+    calls = _counting_train(monkeypatch)
+    capsys.readouterr()
+    assert run_table(args, "mgu table (test)") == 0
+    assert calls == [] and "trained on other files of this dataset recipe" in capsys.readouterr().err
+
+    manifest = json.loads((args.data / "manifest.json").read_text())
+    manifest["action_noise_std"] = 0.03  # another recipe: recovery demonstrations
+    (args.data / "manifest.json").write_text(json.dumps(manifest))
+    assert run_table(args, "mgu table (test)") == 0
+    assert calls == ["mgu_only_seed0"]  # redone
+    assert json.loads(cell.read_text())["key"]["dataset"]["action_noise_std"] == 0.03
+
+
 def test_set_reaches_every_row_that_has_the_field_and_is_part_of_the_cell_key(tmp_path, small_dataset, capsys):
     args = _args(tmp_path, small_dataset)
     args.set = ["crop_max_px=0", "lr_schedule=\"cosine\""]
