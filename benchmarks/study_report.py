@@ -21,7 +21,7 @@ from benchmarks.recipe_report import kl_activity
 from benchmarks.stats import summarise
 from benchmarks.study_figures import plot_failure_stages
 from benchmarks.table import row_summary
-from benchmarks.table_cells import ROLLOUTS_FILE
+from benchmarks.table_cells import CELL_FILE, ROLLOUTS_FILE
 from mgu_policy.rows import TABLE_ROWS
 
 REFERENCE = "proposed"
@@ -30,16 +30,18 @@ MATCH = 0.10  # a row matches the reference when the interval includes 0 and lie
 
 
 def read_cells(cells: Path, variants: list[str]) -> dict[str, dict[int, dict]]:
-    """variant -> training seed -> {"rollouts", "metrics"} for every committed cell in `cells`."""
+    """variant -> training seed -> {"rollouts", "metrics", "cell"} for every committed cell in
+    `cells` ("cell": its cell.json)."""
     found: dict[str, dict[int, dict]] = {}
     for variant in variants:
         for folder in sorted(Path(cells).glob(f"{variant}_seed*")):
             seed = folder.name[len(variant) + len("_seed"):]
             if not seed.isdigit() or not (folder / ROLLOUTS_FILE).is_file():
                 continue
-            metrics = folder / "metrics.jsonl"
+            metrics, record = folder / "metrics.jsonl", folder / CELL_FILE
             found.setdefault(variant, {})[int(seed)] = {
                 "rollouts": json.loads((folder / ROLLOUTS_FILE).read_text()),
+                "cell": json.loads(record.read_text()) if record.is_file() else {},
                 "metrics": [json.loads(x) for x in metrics.read_text().splitlines() if x.strip()]
                 if metrics.is_file() else []}
     return found
@@ -72,6 +74,8 @@ def study(cells: Path, variants: list[str], draws: int = 10_000, found: dict | N
             "tasks_per_seed": {s: {t: x["k"] for t, x in summary["tasks"].items()} for s, summary in per_seed.items()},
             "failures": failures, "failures_total": sum(failures.values()),
             "kl_activity": {s: kl_activity(seeds[s]["metrics"]) for s in sorted(seeds) if seeds[s]["metrics"]},
+            "made_on": {s: {k: seeds[s]["cell"].get(k) for k in ("dataset_fingerprint", "machine")}
+                        for s in sorted(seeds)},
         }
     comparisons = {}
     tests = len([v for v in variants if v != REFERENCE])  # every planned comparison, run yet or not
@@ -134,6 +138,13 @@ def markdown(record: dict, command: str) -> str:
             below = " / ".join(_fmt(a["below_alpha"]) for a in per_seed.values())
             ratio = " / ".join(_fmt(a["grad_ratio"]) for a in per_seed.values())
             lines.append(f"| {label(v)} | {below} | {ratio} |")
+    lines += ["", "## Where each cell was made\n",
+              "The dataset's files it trained on (`mgu_policy.data.dataset_fingerprint`; the same `mgu demos` "
+              "command gives other last digits on another kind of CPU) and the machine.\n",
+              "| Cell | dataset fingerprint | machine |", "|---|---|---|"]
+    for v, r in rows.items():
+        for s, made in r["made_on"].items():
+            lines.append(f"| {v}_seed{s} | {made['dataset_fingerprint'] or '–'} | {made['machine'] or '–'} |")
     return "\n".join(lines) + "\n"
 
 
