@@ -16,7 +16,7 @@ from pathlib import Path
 
 from benchmarks.failures import STAGE_LABELS, failure_counts
 from benchmarks.paired import outcomes_of, paired_bootstrap
-from benchmarks.paper import ROW_LABELS, TASK_ORDER
+from benchmarks.paper import PAPER_TABLE1, ROW_LABELS, TASK_ORDER
 from benchmarks.recipe_report import kl_activity
 from benchmarks.stats import summarise
 from benchmarks.study_figures import plot_failure_stages
@@ -58,6 +58,19 @@ def verdict(comparison: dict, comparisons: int) -> str:
     return "not settled"
 
 
+def paper_reading(variant: str, comparison: dict) -> str:
+    """How this study reads the paper's ordering of `variant` against proposed (Table I):
+    reproduced (the difference holds with the paper's sign), reversed (holds with the other
+    sign), or not settled."""
+    paper = sum(PAPER_TABLE1[variant]) - sum(PAPER_TABLE1[REFERENCE])
+    if not comparison["verdict"].startswith("holds"):
+        return "not settled"
+    here = comparison["difference"]
+    if paper == 0:
+        return "differs (the paper has a tie)"
+    return "reproduced" if (here > 0) == (paper > 0) else "reversed"
+
+
 def study(cells: Path, variants: list[str], draws: int = 10_000, found: dict | None = None) -> dict:
     """Everything the report shows, as JSON values (from `found`, `read_cells`' answer, when given)."""
     found = read_cells(cells, variants) if found is None else found
@@ -85,6 +98,8 @@ def study(cells: Path, variants: list[str], draws: int = 10_000, found: dict | N
             result = paired_bootstrap(outcomes_of({s: c["rollouts"] for s, c in found[variant].items()}),
                                       reference, draws=draws)
             comparisons[variant] = dict(result, verdict=verdict(result, tests))
+            if variant in PAPER_TABLE1:
+                comparisons[variant]["paper_reading"] = paper_reading(variant, comparisons[variant])
     return {"cells": str(cells), "reference": REFERENCE, "rows": rows, "comparisons": comparisons,
             "rule": {"alpha": ALPHA, "bonferroni_over": tests, "match_within": MATCH}}
 
@@ -122,6 +137,18 @@ def markdown(record: dict, command: str) -> str:
         for v, c in comparisons.items():
             lines.append(f"| {label(v)} | {100 * c['difference']:+.1f} | [{100 * c['low']:+.1f}, "
                          f"{100 * c['high']:+.1f}] | {c['p_value']:.4f} | {c['verdict']} |")
+    if any("paper_reading" in c for c in comparisons.values()):
+        lines += ["", "## The paper's orderings\n",
+                  "The paper's Table I (real robot, 10 trials per task) against this study's paired verdicts: "
+                  "*reproduced* where the difference holds with the paper's sign, *reversed* where it holds "
+                  "with the other, *not settled* otherwise.\n",
+                  "| Row | paper: row / proposed (of 50) | here: row / proposed | reading |", "|---|---|---|---|"]
+        reference = rows[record["reference"]]["overall"]
+        for v, c in comparisons.items():
+            if "paper_reading" in c:
+                lines.append(f"| {label(v)} | {sum(PAPER_TABLE1[v])} / {sum(PAPER_TABLE1[record['reference']])} | "
+                             f"{100 * rows[v]['overall']['rate']:.0f} % / {100 * reference['rate']:.0f} % | "
+                             f"{c['paper_reading']} |")
     lines += ["", "## Where the failures stopped\n", "| Row | failures | " + " | ".join(STAGE_LABELS) + " |",
               "|---|---|" + "---|" * len(STAGE_LABELS)]
     for v, r in rows.items():

@@ -51,15 +51,25 @@ def test_verdicts_failures_and_kl_activity_from_fixed_random_cells(tmp_path):
     assert mgu_only["failures"]["never reached"] + mgu_only["failures"]["grasped, not lifted"] == mgu_only["failures_total"]
     comparison = record["comparisons"]["mgu_only"]
     assert comparison["difference"] < -0.3 and comparison["verdict"] == "holds: worse"
+    assert comparison["paper_reading"] == "reproduced"  # the paper: mgu_only 34/50 below proposed's 42/50
     assert record["rows"]["proposed"]["kl_activity"][0] == {"below_alpha": 0.25, "grad_ratio": 0.25}
     assert record["rows"]["mgu_only"]["kl_activity"][0]["below_alpha"] is None
 
     out = tmp_path / "results" / "study_results"
     write_report(cells, out, ["proposed", "mgu_only"], "test", draws=500)
     md = out.with_suffix(".md").read_text()
-    assert "| MGU only |" in md and "holds: worse" in md and "Is the KL term active" in md
+    assert "| MGU only | 34 / 42 |" in md and "holds: worse" in md and "Is the KL term active" in md
     assert "| mgu_only_seed2 | data0 | a VM |" in md and "| proposed_seed0 | data0 | a VM |" in md
     assert out.with_name("study_results_failures.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_papers_orderings_are_read_from_the_verdicts():
+    from benchmarks.study_report import paper_reading
+
+    assert paper_reading("act", {"verdict": "holds: better", "difference": 0.1}) == "reversed"
+    assert paper_reading("act", {"verdict": "holds: worse", "difference": -0.1}) == "reproduced"
+    assert paper_reading("act", {"verdict": "nominal only: worse", "difference": -0.1}) == "not settled"
+    assert paper_reading("act", {"verdict": "matches", "difference": 0.0}) == "not settled"
 
 
 def test_the_rule_of_study_md():
