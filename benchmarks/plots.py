@@ -1,7 +1,9 @@
 """`mgu plots`: the paper's Fig. 4 and Fig. 5, from rollouts of the trained MGU-family rows.
 
 Fig. 4 shows the gate weights of `proposed` over one rollout, Fig. 5 a PCA of the per-view and
-fused latents of each row in FIG5_VARIANTS that has a trained model.
+fused latents of each row in FIG5_VARIANTS that has a trained model. Each row's model is that
+of its lowest training seed with one (`RUNS/<row>_seed<k>/best`): a `mgu table` run folder, or
+the committed cells (`results/table1_cells`), which keep one seed's weights per Fig. 5 row.
 """
 
 from __future__ import annotations
@@ -20,12 +22,21 @@ FIG5_VARIANTS = ("proposed", "mgu_recon", "mgu_kl_recon", "mgu_only")
 VIEW_COLOURS = ("tab:blue", "tab:orange", "tab:green")
 
 
+def trained_run(runs: Path, variant: str) -> Path | None:
+    """The run folder of `variant`'s lowest training seed that has a trained model in `runs`."""
+    seeds = sorted(int(f.name.rsplit("_seed", 1)[1]) for f in Path(runs).glob(f"{variant}_seed*")
+                   if f.name.rsplit("_seed", 1)[1].isdigit() and (f / "best").is_dir())
+    return run_dir(runs, variant, seeds[0]) if seeds else None
+
+
 def _rollout(runs: Path, variant: str, env: KitchenEnv, seed: int) -> dict | None:
-    run = run_dir(runs, variant, 0)
-    if not (run / "best").is_dir():
-        print(f"skipping {variant}: no trained model in {run}")
+    run = trained_run(runs, variant)
+    if run is None:
+        print(f"skipping {variant}: no trained model in {runs}")
         return None
-    return run_rollout(make_agent(f"run:{run}"), env, seed)
+    result = run_rollout(make_agent(f"run:{run}"), env, seed)
+    result["run"] = run.name
+    return result
 
 
 def fig4(result: dict, path: Path, title: str) -> None:
@@ -83,7 +94,7 @@ def fig5(results: dict[str, dict], path: Path, task: str) -> None:
         ax.scatter(proj[-t:, 0], proj[-t:, 1], s=8, color="tab:red", label="fused z")
         ax.set_xlabel(f"PC1 ({100 * ratio[0]:.0f} %)")
         ax.set_ylabel(f"PC2 ({100 * ratio[1]:.0f} %)")
-        ax.set_title(variant)
+        ax.set_title(result.get("run", variant))
     axes[0][0].legend(fontsize=7)
     fig.suptitle(f"Latents during {task} (steps 6 to T-10)")
     fig.tight_layout()
@@ -110,7 +121,7 @@ def _plots(args, out: Path, env: KitchenEnv) -> int:
     if proposed is None:
         raise FileNotFoundError(f"no trained `proposed` model under {args.runs}; run `mgu table` first")
     outcome = "success" if proposed["success"] else "failure"
-    fig4(proposed, out / "fig4_gates.png", f"proposed, {args.task}, seed {args.seed} ({outcome})")
+    fig4(proposed, out / "fig4_gates.png", f"{proposed['run']}, {args.task}, seed {args.seed} ({outcome})")
     results = {"proposed": proposed}
     for v in FIG5_VARIANTS[1:]:
         r = _rollout(args.runs, v, env, args.seed)

@@ -13,6 +13,8 @@ a cell reused on other bits says so on stderr, as one made by other code does.
                            /occlusion.json  with `mgu table --occlusion-rollouts N`: its rollouts under every
                                             observation condition, each with its mean gate weight per view
                            /summary.json    its training summary; metrics.jsonl, its curves
+                           /best/           the evaluated weights and config, for the first committed
+                                            seed of each row in WEIGHT_ROWS (~2.7 MB each; not ACT's 20 MB)
 
 `mgu occlusion --cells CELLS` pools the occlusion rollouts of the committed cells: no checkpoint needed.
 """
@@ -32,6 +34,8 @@ CELL_FILE = "cell.json"
 ROLLOUTS_FILE = "rollouts.json"
 OCCLUSION_FILE = "occlusion.json"
 COPIED = ("summary.json", "metrics.jsonl", "config.json")  # from the run folder, when there
+WEIGHTS = "best"  # the run's evaluated checkpoint (`mgu_policy.checkpoint`): config.json + model.safetensors
+WEIGHT_ROWS = ("proposed", "mgu_recon", "mgu_kl_recon", "mgu_only")  # what `mgu plots` (Figs. 4, 5) needs
 
 
 def cell_key(study, training) -> dict:
@@ -114,9 +118,21 @@ def commit(cells: Path, study, training, results: list[dict], occlusion: list[di
     for name in COPIED:
         if (Path(training.run) / name).is_file():
             shutil.copy2(Path(training.run) / name, tmp / name)
+    if needs_weights(cells, training) and (Path(training.run) / WEIGHTS).is_dir():
+        shutil.copytree(Path(training.run) / WEIGHTS, tmp / WEIGHTS)
     shutil.rmtree(folder, ignore_errors=True)
     os.replace(tmp, folder)
     return record
+
+
+def needs_weights(cells: Path, training) -> bool:
+    """Whether cell `training` commits its weights: its row is in WEIGHT_ROWS and no other seed
+    of that row in `cells` holds weights yet (one model per row is enough for the figures,
+    videos and export, and keeps the repository small)."""
+    if training.variant not in WEIGHT_ROWS:
+        return False
+    others = [f for f in Path(cells).glob(f"{training.variant}_seed*") if f.name != cell_dir(cells, training).name]
+    return not any((f / WEIGHTS).is_dir() for f in others)
 
 
 def slim_with_gates(result: dict) -> dict:

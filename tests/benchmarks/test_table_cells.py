@@ -52,6 +52,8 @@ def test_cells_resume_a_killed_study_and_a_fresh_machine(tmp_path, small_dataset
     rollouts = json.loads((cells / "mgu_only_seed1" / "rollouts.json").read_text())
     assert len(rollouts) == 5 and "actions" not in rollouts[0]
     assert (cells / "mgu_only_seed1" / "metrics.jsonl").is_file()
+    assert (cells / "mgu_only_seed0" / "best" / "model.safetensors").is_file()  # one seed's weights per row
+    assert not (cells / "mgu_only_seed1" / "best").exists()
 
     # a fresh machine: no run folders, no rollout cache; only the committed cells
     shutil.rmtree(args.runs)
@@ -71,6 +73,21 @@ def test_cells_resume_a_killed_study_and_a_fresh_machine(tmp_path, small_dataset
     calls = _counting_train(monkeypatch)
     assert run_table(args, "mgu table (test)") == 0
     assert calls == ["mgu_only_seed0"]
+
+
+def test_the_committed_weights_make_figs_4_and_5_on_a_fresh_machine(tmp_path, small_dataset, capsys):
+    from benchmarks.cli import main
+
+    args = _args(tmp_path, small_dataset)
+    args.variants = ["proposed", "act"]
+    assert run_table(args, "mgu table (test)") == 0
+    cells = tmp_path / "results" / "table1_cells"
+    assert (cells / "proposed_seed0" / "best").is_dir() and not (cells / "act_seed0" / "best").exists()
+    shutil.rmtree(args.runs)  # only the committed cells
+    out = tmp_path / "figures"
+    assert main(["plots", "--runs", str(cells), "--task", "lid_opening", "--out", str(out)]) == 0
+    assert (out / "fig4_gates.png").read_bytes()[:4] == b"\x89PNG" and (out / "fig5_latents_pca.png").is_file()
+    assert "skipping mgu_only: no trained model in" in capsys.readouterr().out
 
 
 def test_a_cell_made_another_way_is_redone(tmp_path, small_dataset, monkeypatch, capsys):
