@@ -219,7 +219,7 @@ class DaskEngine:
         tag = uuid.uuid4().hex[:8]
         futures = [self.client.submit(rollouts_task, shard, key=f"mgu-rollouts-{cond}-{task}-{i}-{tag}", priority=1)
                    for (cond, task), shards in pieces.items() for i, shard in enumerate(shards)]
-        bar = progress_bar(len(futures), f"{len(jobs)} rollouts on Dask", unit="shard")
+        bar = progress_bar(len(futures), f"{len(jobs)} rollouts on Dask", unit="shard", disable=not futures)
         try:
             for future in as_completed(futures):
                 future.result()

@@ -2,22 +2,25 @@
 
 from __future__ import annotations
 
+import re
 import sys
 from typing import Any, TextIO
 
 from tqdm import tqdm
 
 LOG_STEPS = 20  # in a log, one line per 1/LOG_STEPS of the work (every 5 %)
+_CURSOR_MOVES = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")  # what tqdm writes to stack bars on a terminal
 
 
 class _Lines:
-    """A stream for tqdm that turns its carriage-return redraws into one plain line each."""
+    """A stream for tqdm that turns its carriage-return redraws into one plain line each (and
+    drops the cursor moves it uses to stack two bars, meaningless in a log)."""
 
     def __init__(self, stream: TextIO):
         self.stream = stream
 
     def write(self, text: str) -> None:
-        text = text.replace("\r", "").strip()
+        text = _CURSOR_MOVES.sub("", text.replace("\r", "")).strip()
         if text:
             self.stream.write(text + "\n")
 

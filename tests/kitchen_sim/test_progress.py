@@ -48,3 +48,16 @@ def test_a_slow_bar_keeps_its_five_percent_lines(monkeypatch):
         monitor.exit()
     assert bar.miniters == 50
     bar.close()
+
+
+def test_two_open_bars_in_a_log_write_no_cursor_moves(monkeypatch):
+    log = io.StringIO()
+    monkeypatch.setattr("sys.stderr", log)
+    outer = progress_bar(10, "trainings", unit="shard")
+    inner = progress_bar(4, "rollouts", unit="shard")  # tqdm stacks it under the first with cursor moves
+    inner.update(4)
+    inner.close()
+    outer.update(10)
+    outer.close()
+    assert "\x1b" not in log.getvalue()
+    assert any(line.startswith("rollouts: 100%") for line in log.getvalue().splitlines())
