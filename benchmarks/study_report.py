@@ -154,7 +154,7 @@ def markdown(record: dict, command: str) -> str:
     for v, r in rows.items():
         lines.append(f"| {label(v)} | {r['failures_total']} | " + " | ".join(str(r["failures"][s]) for s in STAGE_LABELS)
                      + " |")
-    kl_rows = {v: r["kl_activity"] for v, r in rows.items() if any(a["below_alpha"] is not None
+    kl_rows = {v: r["kl_activity"] for v, r in rows.items() if any(a["grad_ratio"] is not None
                                                                   for a in r["kl_activity"].values())}
     if kl_rows:
         lines += ["", "## Is the KL term active (second half of training)?\n",

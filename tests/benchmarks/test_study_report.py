@@ -63,6 +63,20 @@ def test_verdicts_failures_and_kl_activity_from_fixed_random_cells(tmp_path):
     assert out.with_name("study_results_failures.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_a_row_without_a_kl_term_is_not_in_the_kl_table(tmp_path):
+    rng = np.random.default_rng(3)
+    cells = tmp_path / "cells"
+    _cell(cells, "proposed_seed0", 0.5, rng, kl=0.25)
+    _cell(cells, "mgu_recon_seed0", 0.5, rng, kl=0.0)
+    metrics = cells / "mgu_recon_seed0" / "metrics.jsonl"  # the KL is measured, but is not in its loss
+    rows = [json.loads(x) for x in metrics.read_text().splitlines()]
+    metrics.write_text("\n".join(json.dumps({k: v for k, v in m.items() if k != "grad_norm_encoder_kl"}) for m in rows))
+    out = tmp_path / "study_results"
+    write_report(cells, out, ["proposed", "mgu_recon"], "test", draws=200)
+    kl_section = out.with_suffix(".md").read_text().split("Is the KL term active")[1].split("##")[0]
+    assert "| Proposed (MGU + KL alignment) |" in kl_section and "Reconstruction" not in kl_section
+
+
 def test_the_papers_orderings_are_read_from_the_verdicts():
     from benchmarks.study_report import paper_reading
 
