@@ -111,13 +111,15 @@ def markdown(record: dict, command: str) -> str:
              "## Success per row\n",
              "Evaluation seeds, pooled over training seeds: k/n and the Wilson 95 % interval; then each "
              "training seed's overall rate, and their mean ± sd.\n",
-             "| Row | seeds | overall | 95 % CI | per seed | mean ± sd |", "|---|---|---|---|---|---|"]
+             "| Row | seeds | overall | 95 % CI | per seed | mean ± sd | paper (real robot) |",
+             "|---|---|---|---|---|---|---|"]
     for v, r in rows.items():
         lo, hi = r["overall"]["wilson95"]
         per_seed = " / ".join(f"{100 * x:.0f}" for x in r["overall_rate_per_seed"])
         spread = f"{100 * r['overall_mean']:.0f} ± {100 * r['overall_sd']:.0f}" if len(r["seeds"]) > 1 else "–"
         lines.append(f"| {label(v)} | {len(r['seeds'])} | {r['overall']['k']}/{r['overall']['n']} "
-                     f"({100 * r['overall']['rate']:.0f} %) | [{100 * lo:.0f}, {100 * hi:.0f}] | {per_seed} | {spread} |")
+                     f"({100 * r['overall']['rate']:.0f} %) | [{100 * lo:.0f}, {100 * hi:.0f}] | {per_seed} | {spread} | "
+                     f"{_paper_overall(v)} |")
     lines += ["", "Per task: successes pooled over training seeds, then each seed's (of its rollouts per task).\n",
               "| Row | " + " | ".join(TASK_ORDER) + " |", "|---|" + "---|" * len(TASK_ORDER)]
     for v, r in rows.items():
@@ -173,6 +175,12 @@ def markdown(record: dict, command: str) -> str:
         for s, made in r["made_on"].items():
             lines.append(f"| {v}_seed{s} | {made['dataset_fingerprint'] or '–'} | {made['machine'] or '–'} |")
     return "\n".join(lines) + "\n"
+
+
+def _paper_overall(variant: str) -> str:
+    """The paper's Table I overall for `variant` (successes of 50), or a dash."""
+    row = PAPER_TABLE1.get(variant)
+    return f"{sum(row)}/50 ({2 * sum(row)} %)" if row else "–"
 
 
 def _fmt(value: float | None) -> str:

@@ -58,7 +58,7 @@ def test_verdicts_failures_and_kl_activity_from_fixed_random_cells(tmp_path):
     out = tmp_path / "results" / "study_results"
     write_report(cells, out, ["proposed", "mgu_only"], "test", draws=500)
     md = out.with_suffix(".md").read_text()
-    assert "| MGU only | 34 / 42 |" in md and "holds: worse" in md and "Is the KL term active" in md
+    assert "| 34/50 (68 %) |" in md and "| MGU only | 34 / 42 |" in md and "holds: worse" in md and "Is the KL term active" in md
     assert "| mgu_only_seed2 | data0 | a VM |" in md and "| proposed_seed0 | data0 | a VM |" in md
     assert out.with_name("study_results_failures.png").read_bytes()[:4] == b"\x89PNG"
 
