@@ -18,10 +18,13 @@ print(min((e for e in eps if e['task'] == '$task'), key=lambda e: e['seed'])['fi
   time_it $mgu video --episode "data/kitchen/$first" --out "results/videos/demo_$task.mp4"
 done
 time_it $mgu occlusion --runs "$RUNS" --rollouts 2 --workers 2 --out results/occlusion
-time_it $mgu plots --runs "$RUNS" --task lid_opening --seed 1000000 --out results/figures
+# Figs. 4, 5 and the policy videos from the three-seed study's committed weights (one seed per Fig. 5 row)
+CELLS=${CELLS:-results/table1_cells}
+time_it $mgu plots --runs "$CELLS" --task lid_opening --seed 1000000 --out results/figures
+proposed=$(dirname "$(ls -d "$CELLS"/proposed_seed*/best | head -n 1)")
 for task in lid_opening pan_transport ball_transport lid_closing lid_transport; do
   seed=$(.venv/bin/python -c "from kitchen_sim.seeds import EVALUATION; print(EVALUATION.first('$task'))")
-  time_it $mgu video --checkpoint "$RUNS/proposed_seed0" --task "$task" --seed "$seed" \
+  time_it $mgu video --checkpoint "$proposed" --task "$task" --seed "$seed" \
       --out "results/videos/proposed_$task.mp4"
 done
 for variant in proposed act; do
