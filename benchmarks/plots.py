@@ -23,9 +23,13 @@ VIEW_COLOURS = ("tab:blue", "tab:orange", "tab:green")
 
 
 def trained_run(runs: Path, variant: str) -> Path | None:
-    """The run folder of `variant`'s lowest training seed that has a trained model in `runs`."""
-    seeds = sorted(int(f.name.rsplit("_seed", 1)[1]) for f in Path(runs).glob(f"{variant}_seed*")
-                   if f.name.rsplit("_seed", 1)[1].isdigit() and (f / "best").is_dir())
+    """The run folder of `variant`'s lowest training seed in `runs` whose training finished
+    (summary.json) and whose weights are there (best/model.safetensors), or None."""
+    from benchmarks.table_cells import holds_weights
+
+    prefix = f"{variant}_seed"
+    seeds = sorted(int(f.name[len(prefix):]) for f in Path(runs).glob(f"{prefix}*")
+                   if f.name[len(prefix):].isdigit() and holds_weights(f) and (f / "summary.json").is_file())
     return run_dir(runs, variant, seeds[0]) if seeds else None
 
 

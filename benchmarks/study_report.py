@@ -59,16 +59,16 @@ def verdict(comparison: dict, comparisons: int) -> str:
 
 
 def paper_reading(variant: str, comparison: dict) -> str:
-    """How this study reads the paper's ordering of `variant` against proposed (Table I):
-    reproduced (the difference holds with the paper's sign), reversed (holds with the other
-    sign), or not settled."""
+    """How this study reads the paper's ordering of `variant` against proposed (Table I, where
+    proposed is above every other row): reproduced (the difference holds with the paper's sign),
+    reversed (it holds with the other sign), not reproduced (the rows match within +-MATCH),
+    or not settled."""
     paper = sum(PAPER_TABLE1[variant]) - sum(PAPER_TABLE1[REFERENCE])
+    if comparison["verdict"] == "matches":
+        return f"not reproduced: equal within ±{100 * MATCH:.0f}"
     if not comparison["verdict"].startswith("holds"):
         return "not settled"
-    here = comparison["difference"]
-    if paper == 0:
-        return "differs (the paper has a tie)"
-    return "reproduced" if (here > 0) == (paper > 0) else "reversed"
+    return "reproduced" if (comparison["difference"] > 0) == (paper > 0) else "reversed"
 
 
 def study(cells: Path, variants: list[str], draws: int = 10_000, found: dict | None = None) -> dict:
@@ -143,7 +143,8 @@ def markdown(record: dict, command: str) -> str:
         lines += ["", "## The paper's orderings\n",
                   "The paper's Table I (real robot, 10 trials per task) against this study's paired verdicts: "
                   "*reproduced* where the difference holds with the paper's sign, *reversed* where it holds "
-                  "with the other, *not settled* otherwise.\n",
+                  f"with the other, *not reproduced* where the rows match within ±{100 * MATCH:.0f} points, "
+                  "*not settled* otherwise.\n",
                   "| Row | paper: row / proposed (of 50) | here: row / proposed | reading |", "|---|---|---|---|"]
         reference = rows[record["reference"]]["overall"]
         for v, c in comparisons.items():

@@ -125,14 +125,22 @@ def commit(cells: Path, study, training, results: list[dict], occlusion: list[di
     return record
 
 
+def holds_weights(folder: Path) -> bool:
+    """Whether a cell (or run) folder holds the evaluated weights, not only their config."""
+    return (Path(folder) / WEIGHTS / "model.safetensors").is_file()
+
+
 def needs_weights(cells: Path, training) -> bool:
     """Whether cell `training` commits its weights: its row is in WEIGHT_ROWS and no other seed
     of that row in `cells` holds weights yet (one model per row is enough for the figures,
-    videos and export, and keeps the repository small)."""
+    videos and export, and keeps the repository small). One `mgu table` commits its cells one
+    at a time; two tables writing one cells folder at once may both commit a row's weights."""
     if training.variant not in WEIGHT_ROWS:
         return False
-    others = [f for f in Path(cells).glob(f"{training.variant}_seed*") if f.name != cell_dir(cells, training).name]
-    return not any((f / WEIGHTS).is_dir() for f in others)
+    prefix = f"{training.variant}_seed"
+    others = [f for f in Path(cells).glob(f"{prefix}*")
+              if f.name[len(prefix):].isdigit() and f.name != cell_dir(cells, training).name]
+    return not any(holds_weights(f) for f in others)
 
 
 def slim_with_gates(result: dict) -> dict:

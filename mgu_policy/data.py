@@ -96,11 +96,14 @@ def dataset_recipe(data_dir: str | os.PathLike) -> dict:
     (tasks, cameras, actions, the generator's noise and layout settings) and its episode count
     per task and split.
 
-    The same `mgu demos` command gives the same recipe on every machine, while the files'
-    bits (`dataset_fingerprint`) can differ between kinds of CPU in the last floating-point
-    digits of the physics, and then every trajectory after them.
-    """
+    The same `mgu demos` (or `mgu rerender`) command gives the same recipe on every machine,
+    wherever the data lies, while the files' bits (`dataset_fingerprint`) can differ between
+    kinds of CPU in their last floating-point digits. A change of the expert's or the
+    simulator's code leaves the recipe as it is: that is the code fingerprint's to catch."""
     manifest = read_manifest(data_dir)
+    if "rerender" in manifest:  # a re-rendered copy: its randomisation, not where its source lay or its bits
+        manifest = {**manifest, "rerender": {k: v for k, v in manifest["rerender"].items()
+                                             if k not in ("source", "source_fingerprint")}}
     counts: dict[str, dict[str, int]] = {}
     for e in manifest["episodes"]:
         split = counts.setdefault(e["task"], {})

@@ -31,7 +31,7 @@ def _cell(cells, name, rate, rng, kl=None):
     metrics = [{"epoch": e, **({"kl_below_alpha_fraction": kl, "grad_norm_encoder_kl": 1.0,
                                 "grad_norm_encoder_action": 4.0} if kl is not None else {})} for e in range(1, 11)]
     (folder / "metrics.jsonl").write_text("\n".join(json.dumps(m) for m in metrics) + "\n")
-    (folder / "cell.json").write_text(json.dumps({"dataset_fingerprint": f"data{len(name) % 2}", "machine": "a VM"}))
+    (folder / "cell.json").write_text(json.dumps({"dataset_fingerprint": f"data-of-{name}", "machine": "a VM"}))
     return rollouts
 
 
@@ -59,7 +59,8 @@ def test_verdicts_failures_and_kl_activity_from_fixed_random_cells(tmp_path):
     write_report(cells, out, ["proposed", "mgu_only"], "test", draws=500)
     md = out.with_suffix(".md").read_text()
     assert "| 34/50 (68 %) |" in md and "| MGU only | 34 / 42 |" in md and "holds: worse" in md and "Is the KL term active" in md
-    assert "| mgu_only_seed2 | data0 | a VM |" in md and "| proposed_seed0 | data0 | a VM |" in md
+    assert "| mgu_only_seed2 | data-of-mgu_only_seed2 | a VM |" in md
+    assert "| proposed_seed0 | data-of-proposed_seed0 | a VM |" in md
     assert out.with_name("study_results_failures.png").read_bytes()[:4] == b"\x89PNG"
 
 
@@ -83,7 +84,8 @@ def test_the_papers_orderings_are_read_from_the_verdicts():
     assert paper_reading("act", {"verdict": "holds: better", "difference": 0.1}) == "reversed"
     assert paper_reading("act", {"verdict": "holds: worse", "difference": -0.1}) == "reproduced"
     assert paper_reading("act", {"verdict": "nominal only: worse", "difference": -0.1}) == "not settled"
-    assert paper_reading("act", {"verdict": "matches", "difference": 0.0}) == "not settled"
+    assert paper_reading("act", {"verdict": "not settled", "difference": 0.05}) == "not settled"
+    assert paper_reading("act", {"verdict": "matches", "difference": 0.0}) == "not reproduced: equal within ±10"
 
 
 def test_the_rule_of_study_md():

@@ -90,6 +90,21 @@ def test_the_committed_weights_make_figs_4_and_5_on_a_fresh_machine(tmp_path, sm
     assert "skipping mgu_only: no trained model in" in capsys.readouterr().out
 
 
+def test_git_keeps_every_file_a_cell_commits():
+    """What `commit` writes into results/table1_cells must not be ignored by git (weights included)."""
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    if not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    names = ["cell.json", "rollouts.json", "occlusion.json", "summary.json", "metrics.jsonl", "config.json",
+             "best/config.json", "best/model.safetensors"]
+    paths = [f"results/table1_cells/proposed_seed7/{name}" for name in names]
+    ignored = subprocess.run(["git", "check-ignore", "--no-index", *paths], cwd=root, capture_output=True, text=True)
+    assert ignored.stdout.split() == []
+
+
 def test_a_cell_made_another_way_is_redone(tmp_path, small_dataset, monkeypatch, capsys):
     args = _args(tmp_path, small_dataset)
     assert run_table(args, "mgu table (test)") == 0

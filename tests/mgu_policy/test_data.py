@@ -116,3 +116,27 @@ def test_both_configs_take_the_normalisation_and_training_uses_it(model, tiny_da
 
     policy = checkpoint.load(tmp_path / "run" / "last")
     assert torch.equal(policy.action_std, torch.ones(5)) and torch.equal(policy.action_mean, torch.zeros(5))
+
+
+def test_a_dataset_recipe_ignores_the_bits_and_where_a_rerendered_source_lay(tmp_path, tiny_dataset):
+    from mgu_policy.data import dataset_fingerprint, dataset_recipe
+
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, copy)
+    manifest = json.loads((copy / "manifest.json").read_text())
+    manifest["episodes"][0]["sha256"] = "0" * 64  # other bits, as on another kind of CPU
+    (copy / "manifest.json").write_text(json.dumps(manifest))
+    assert dataset_recipe(copy) == dataset_recipe(tiny_dataset)
+    assert dataset_fingerprint(copy) != dataset_fingerprint(tiny_dataset)
+    counts = dataset_recipe(copy)["episodes_per_task"]
+    assert sum(n for split in counts.values() for n in split.values()) == len(manifest["episodes"])
+
+    recipes = []
+    for where in ("/data/a", "/elsewhere/b"):
+        manifest["rerender"] = {"source": where, "source_fingerprint": where[-1], "seed": 0, "copies": 3}
+        (copy / "manifest.json").write_text(json.dumps(manifest))
+        recipes.append(dataset_recipe(copy))
+    assert recipes[0] == recipes[1] and recipes[0]["rerender"] == {"seed": 0, "copies": 3}
+    manifest["rerender"]["copies"] = 2  # another randomisation: another recipe
+    (copy / "manifest.json").write_text(json.dumps(manifest))
+    assert dataset_recipe(copy) != recipes[0]
