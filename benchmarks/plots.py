@@ -14,7 +14,7 @@ import numpy as np
 
 from benchmarks.agents import make_agent
 from benchmarks.rollout import run_rollout
-from benchmarks.table_run import run_dir
+from benchmarks.table_cells import holds_weights, row_seeds
 from kitchen_sim import constants as C
 from kitchen_sim.env import KitchenEnv
 
@@ -25,12 +25,8 @@ VIEW_COLOURS = ("tab:blue", "tab:orange", "tab:green")
 def trained_run(runs: Path, variant: str) -> Path | None:
     """The run folder of `variant`'s lowest training seed in `runs` whose training finished
     (summary.json) and whose weights are there (best/model.safetensors), or None."""
-    from benchmarks.table_cells import holds_weights
-
-    prefix = f"{variant}_seed"
-    seeds = sorted(int(f.name[len(prefix):]) for f in Path(runs).glob(f"{prefix}*")
-                   if f.name[len(prefix):].isdigit() and holds_weights(f) and (f / "summary.json").is_file())
-    return run_dir(runs, variant, seeds[0]) if seeds else None
+    done = [f for f in row_seeds(runs, variant).values() if holds_weights(f) and (f / "summary.json").is_file()]
+    return done[0] if done else None
 
 
 def _rollout(runs: Path, variant: str, env: KitchenEnv, seed: int) -> dict | None:

@@ -21,7 +21,7 @@ from benchmarks.recipe_report import kl_activity
 from benchmarks.stats import summarise
 from benchmarks.study_figures import plot_failure_stages
 from benchmarks.table import row_summary
-from benchmarks.table_cells import CELL_FILE, ROLLOUTS_FILE
+from benchmarks.table_cells import CELL_FILE, ROLLOUTS_FILE, row_seeds
 from mgu_policy.rows import TABLE_ROWS
 
 REFERENCE = "proposed"
@@ -34,12 +34,11 @@ def read_cells(cells: Path, variants: list[str]) -> dict[str, dict[int, dict]]:
     `cells` ("cell": its cell.json)."""
     found: dict[str, dict[int, dict]] = {}
     for variant in variants:
-        for folder in sorted(Path(cells).glob(f"{variant}_seed*")):
-            seed = folder.name[len(variant) + len("_seed"):]
-            if not seed.isdigit() or not (folder / ROLLOUTS_FILE).is_file():
+        for seed, folder in row_seeds(cells, variant).items():
+            if not (folder / ROLLOUTS_FILE).is_file():
                 continue
             metrics, record = folder / "metrics.jsonl", folder / CELL_FILE
-            found.setdefault(variant, {})[int(seed)] = {
+            found.setdefault(variant, {})[seed] = {
                 "rollouts": json.loads((folder / ROLLOUTS_FILE).read_text()),
                 "cell": json.loads(record.read_text()) if record.is_file() else {},
                 "metrics": [json.loads(x) for x in metrics.read_text().splitlines() if x.strip()]

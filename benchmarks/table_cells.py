@@ -89,10 +89,11 @@ def reuse(cells: Path, study, training) -> tuple[list[dict], str] | None:
     if recorded.get("code") != code_fingerprint():
         print(f"mgu table: reusing {folder}, made by other code (fingerprint {recorded.get('code')}, "
               f"now {code_fingerprint()}); delete it to redo that cell", file=sys.stderr)
-    if recorded.get("dataset_fingerprint") != dataset_fingerprint(study.data):
+    data_now = dataset_fingerprint(study.data)
+    if recorded.get("dataset_fingerprint") != data_now:
         print(f"mgu table: reusing {folder}, trained on other files of this dataset recipe (fingerprint "
               f"{recorded.get('dataset_fingerprint')} on {recorded.get('machine', 'an unrecorded machine')}, "
-              f"now {dataset_fingerprint(study.data)}); delete it to redo that cell", file=sys.stderr)
+              f"now {data_now}); delete it to redo that cell", file=sys.stderr)
     return json.loads((folder / ROLLOUTS_FILE).read_text()), recorded["fingerprint"]
 
 
@@ -125,6 +126,14 @@ def commit(cells: Path, study, training, results: list[dict], occlusion: list[di
     return record
 
 
+def row_seeds(folder: Path, variant: str) -> dict[int, Path]:
+    """Training seed -> subfolder for each `<variant>_seed<k>` in `folder` (a cells or runs
+    folder), lowest seed first; `proposed_seed*` does not take `proposed_literal_seed0`."""
+    prefix = f"{variant}_seed"
+    found = {int(f.name[len(prefix):]): f for f in Path(folder).glob(f"{prefix}*") if f.name[len(prefix):].isdigit()}
+    return dict(sorted(found.items()))
+
+
 def holds_weights(folder: Path) -> bool:
     """Whether a cell (or run) folder holds the evaluated weights, not only their config."""
     return (Path(folder) / WEIGHTS / "model.safetensors").is_file()
@@ -137,9 +146,7 @@ def needs_weights(cells: Path, training) -> bool:
     at a time; two tables writing one cells folder at once may both commit a row's weights."""
     if training.variant not in WEIGHT_ROWS:
         return False
-    prefix = f"{training.variant}_seed"
-    others = [f for f in Path(cells).glob(f"{prefix}*")
-              if f.name[len(prefix):].isdigit() and f.name != cell_dir(cells, training).name]
+    others = [f for seed, f in row_seeds(cells, training.variant).items() if seed != training.seed]
     return not any(holds_weights(f) for f in others)
 
 

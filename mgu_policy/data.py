@@ -106,8 +106,8 @@ def dataset_recipe(data_dir: str | os.PathLike) -> dict:
                                              if k not in ("source", "source_fingerprint")}}
     counts: dict[str, dict[str, int]] = {}
     for e in manifest["episodes"]:
-        split = counts.setdefault(e["task"], {})
-        split[e.get("split", "train")] = split.get(e.get("split", "train"), 0) + 1
+        per_split, split = counts.setdefault(e["task"], {}), e.get("split", "train")
+        per_split[split] = per_split.get(split, 0) + 1
     return {**{k: v for k, v in manifest.items() if k != "episodes"}, "episodes_per_task": counts}
 
 
