@@ -143,7 +143,7 @@ def needs_weights(cells: Path, training) -> bool:
     """Whether cell `training` commits its weights: its row is in WEIGHT_ROWS and no other seed
     of that row in `cells` holds weights yet (one model per row is enough for the figures,
     videos and export, and keeps the repository small). One `mgu table` commits its cells one
-    at a time; two tables writing one cells folder at once may both commit a row's weights."""
+    at a time, and holds the cells folder's lock while it runs, so no other table writes there."""
     if training.variant not in WEIGHT_ROWS:
         return False
     others = [f for seed, f in row_seeds(cells, training.variant).items() if seed != training.seed]

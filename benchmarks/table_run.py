@@ -35,7 +35,9 @@ def run_table(args, command: str) -> int:
     variants = list(dict.fromkeys(args.variants))  # a row named twice is one row
     extras = extra_specs(getattr(args, "extra", None), getattr(args, "extra_arg", None), variants)  # checked first
     overrides = table_overrides(getattr(args, "set", None), variants)
-    with open_engine(args.dask, args.workers) as engine, folder_lock(args.runs, f"mgu table --runs {args.runs}"):
+    cells = cells_folder(args)
+    with open_engine(args.dask, args.workers) as engine, folder_lock(args.runs, f"mgu table --runs {args.runs}"), \
+            folder_lock(cells, f"mgu table --cells {cells}"):  # one writer of a cells folder: one row's weights
         return _run_table(args, command, engine, variants, extras, overrides)
 
 

@@ -254,3 +254,15 @@ def test_seed_zero_of_every_row_trains_before_any_seed_one(tmp_path, small_datas
     with pytest.raises(KeyboardInterrupt):
         run_table(args, "mgu table (test)")
     assert calls == ["mgu_only_seed0", "mgu_recon_seed0", "mgu_only_seed1"]
+
+
+def test_a_second_table_on_the_same_cells_is_refused(tmp_path, small_dataset, monkeypatch):
+    from kitchen_sim.lock import LockedError, folder_lock
+
+    args = _args(tmp_path, small_dataset)
+    cells = tmp_path / "results" / "table1_cells"
+    calls = _counting_train(monkeypatch)
+    with folder_lock(cells, "mgu table --cells (the first table)"):
+        with pytest.raises(LockedError, match=r"the first table"):
+            run_table(args, "mgu table (test)")  # its own --runs, the same cells folder
+    assert calls == [] and not (cells / "mgu_only_seed0").exists()
