@@ -1,4 +1,4 @@
-"""Where a failed rollout stopped: the first stage of the task it never got through."""
+"""Where a failed rollout stopped: the stage after the furthest one it got through."""
 
 from __future__ import annotations
 
@@ -18,6 +18,12 @@ STAGE_LABELS = tuple(label for label, _ in FAILURE_STAGES)
 def failure_stage(result: dict) -> str | None:
     """The label of the stage a failed rollout stopped at, None for a success.
 
+    The stage after the furthest it passed, not the first flag it lacks: a later stage implies
+    the earlier ones. A grasp (both pads on the object) counts although the tool point never came
+    within `REACH_RADIUS` of the grasp point (a lid held by its rim, a pan off its handle's
+    centre); `placed` counts only after `lifted` (an object pushed to its goal is not placed, as
+    success needs the lift).
+
     Args:
         result: a rollout result of `benchmarks.rollout`, with `success` and `stages` (the
             latched `reached`, `grasped`, `lifted` and the final `placed`, `released`).
@@ -28,10 +34,11 @@ def failure_stage(result: dict) -> str | None:
     if result["success"]:
         return None
     stages = result["stages"]
-    for label, flag in FAILURE_STAGES:
-        if flag is None or not stages.get(flag, False):
-            return label
-    raise AssertionError("unreachable: the last stage has no flag")
+    passed = -1  # index into FAILURE_STAGES of the furthest stage got through
+    for i, (_, flag) in enumerate(FAILURE_STAGES[:-1]):
+        if stages.get(flag, False) and (flag != "placed" or stages.get("lifted", False)):
+            passed = i
+    return STAGE_LABELS[passed + 1]
 
 
 def failure_counts(results: list[dict]) -> dict[str, int]:

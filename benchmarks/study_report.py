@@ -151,7 +151,11 @@ def markdown(record: dict, command: str) -> str:
                 lines.append(f"| {label(v)} | {sum(PAPER_TABLE1[v])} / {sum(PAPER_TABLE1[record['reference']])} | "
                              f"{100 * rows[v]['overall']['rate']:.0f} % / {100 * reference['rate']:.0f} % | "
                              f"{c['paper_reading']} |")
-    lines += ["", "## Where the failures stopped\n", "| Row | failures | " + " | ".join(STAGE_LABELS) + " |",
+    lines += ["", "## Where the failures stopped\n",
+              "Each failure at the stage after the furthest it got through (`benchmarks/failures.py`): *reached* is "
+              "the tool point within 2 cm of the grasp point, *grasped* both finger pads on the object (which "
+              "counts without the former), *lifted* grasped and raised, *placed* at the goal after a lift.\n",
+              "| Row | failures | " + " | ".join(STAGE_LABELS) + " |",
               "|---|---|" + "---|" * len(STAGE_LABELS)]
     for v, r in rows.items():
         lines.append(f"| {label(v)} | {r['failures_total']} | " + " | ".join(str(r["failures"][s]) for s in STAGE_LABELS)

@@ -1,4 +1,4 @@
-"""Failure stages: each failed rollout is put at the first stage it did not get through."""
+"""Failure stages: each failed rollout is put at the stage after the furthest it got through."""
 
 from __future__ import annotations
 
@@ -19,6 +19,15 @@ def test_each_failure_is_placed_at_its_first_missing_stage():
     assert failure_stage(_result(reached=True, grasped=True, lifted=True, placed=True)) == \
         "placed, not released or not at rest"
     assert failure_stage(_result(success=True, reached=True, grasped=True, lifted=True, placed=True)) is None
+
+
+def test_a_later_stage_counts_without_the_earlier_flags():
+    # both pads on the object, the tool point never within 2 cm of the grasp point: a grasp
+    assert failure_stage(_result(grasped=True)) == "grasped, not lifted"
+    assert failure_stage(_result(grasped=True, lifted=True)) == "lifted, not placed"
+    # pushed to the goal without a lift: not placed (success needs the lift)
+    assert failure_stage(_result(reached=True, grasped=True, placed=True)) == "grasped, not lifted"
+    assert failure_stage(_result(placed=True)) == "never reached"
 
 
 def test_counts_cover_every_stage_and_skip_successes():
