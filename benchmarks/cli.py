@@ -1,4 +1,4 @@
-"""The `mgu` command: demos, training, evaluation, tables, videos, plots, export, speed."""
+"""The `mgu` command: one subcommand per job (demos to export; `mgu --help` lists them), bad input as a one-line error."""
 
 from __future__ import annotations
 

@@ -14,11 +14,12 @@ def add_robustness(sub: argparse._SubParsersAction) -> None:
     """Register `mgu robustness --runs RUNS --out PREFIX ...` on the `mgu` parser's subcommands."""
     s = sub.add_parser(
         "robustness", help="evaluate trained rows under visual change (camera pose, light, colours, distractors)",
-        description="Score the seed-0 run of every requested row on the evaluation seeds, nominally (none) and "
+        description="Score the trained runs of every requested row (training seeds 0..N-1 with --train-seeds N, "
+                    "pooled) on the evaluation seeds, nominally (none) and "
                     "under each named visual condition; each condition is a pure function of the rollout seed, the "
                     "same for every model. Writes PREFIX.json, PREFIX.md (Wilson 95 %% intervals) and PREFIX.png "
                     "(success against perturbation size).")
-    add_scoring_options(s, visual_condition_names(), Path("results/robustness"), "(none is always scored)")
+    add_scoring_options(s, visual_condition_names(), Path("results/robustness_suite"), "(none is always scored)")
     s.set_defaults(func=cmd_robustness)
 
 

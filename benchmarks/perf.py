@@ -110,16 +110,23 @@ def _synthetic_batch(config, batch: int, steps: int) -> dict:
             "mask": torch.ones(batch, steps, dtype=torch.bool)}
 
 
+def _measured(args) -> set[str]:
+    """The sections of perf.json this run measures."""
+    return set(args.what) | ({"runtime"} if args.export else set())
+
+
 def run_perf(args) -> int:
     """Measure what `args.what` (and `args.export`) asks for, merge it into `args.out`, print it.
 
-    Figures already in `args.out` from other `--what` runs are kept unless measured again.
+    Figures already in `args.out` from other `--what` runs are kept unless measured again;
+    `commands` records, per section, the command that measured it (`command`: the latest).
     Returns the exit code, 0.
     """
     from benchmarks.perf_env import machine, measure_env
 
-    result = {"machine": machine(), "time": time.strftime("%Y-%m-%dT%H:%M:%S"),
-              "command": "mgu perf " + " ".join(f"--{k} {v}" for k, v in vars(args).items() if k in ("out",))}
+    command = f"mgu perf --what {' '.join(args.what)}" + (f" --export {' '.join(map(str, args.export))}"
+                                                        if args.export else "") + f" --out {args.out}"
+    result = {"machine": machine(), "time": time.strftime("%Y-%m-%dT%H:%M:%S"), "command": command}
     if "env" in args.what:
         result["env"] = measure_env()
     if "demos" in args.what:
@@ -134,6 +141,8 @@ def run_perf(args) -> int:
         previous = json.loads(out.read_text())
         previous.update(result)
         result = previous
+    sections = [k for k in ("env", "demos", "policy", "runtime") if k in result and k in _measured(args)]
+    result["commands"] = {**result.get("commands", {}), **{k: command for k in sections}}
     out.write_text(json.dumps(result, indent=1))
     print(json.dumps(result, indent=1))
     return 0

@@ -1,4 +1,4 @@
-"""`mgu table`: train (or reuse) every Table I row on one dataset, evaluate, write the table."""
+"""What `mgu table` (`table_run`) is made of: train or reuse one row's run (`train_row`), summarise a row, write the table."""
 
 from __future__ import annotations
 

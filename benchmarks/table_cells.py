@@ -1,6 +1,7 @@
 """Committed cells of `mgu table`: each finished (row, seed) keeps its small results in a folder
 that can be committed, and a later `mgu table` (on any machine) reuses them instead of training
-and rolling out again, provided they were made by the same recipe on data of the same recipe.
+and rolling out again, provided they were made by the same recipe on data of the same recipe. A
+cell made another way is never replaced: the table refuses to start (`check_no_other_cells`).
 
 The key pins the dataset's recipe (`mgu_policy.data.dataset_recipe`: the `mgu demos` settings and
 the episodes per task), not its bits: the same command gives files that differ in their last
@@ -67,9 +68,45 @@ def cell_dir(cells: Path, training) -> Path:
     return Path(cells) / training.name
 
 
+def check_no_other_cells(cells: Path, study, trainings) -> None:
+    """Refuse to run where a committed cell of one of `trainings` was made with another key: the
+    table would replace it, and a study's committed results are not lost to another experiment
+    that names the same --out.
+
+    Raises:
+        ValueError: naming every such cell, the fields its key differs in, and the fixes.
+    """
+    others = []
+    for training in trainings:
+        folder = cell_dir(cells, training)
+        if (folder / CELL_FILE).is_file():
+            recorded = json.loads((folder / CELL_FILE).read_text()).get("key") or {}
+            differ = key_differences(recorded, cell_key(study, training))
+            if differ:
+                others.append(f"{folder} ({', '.join(differ[:4])}{', ...' if len(differ) > 4 else ''})")
+    if others:
+        raise ValueError(f"{len(others)} committed cell(s) were made with another recipe, data or protocol: "
+                         f"{'; '.join(others)}. Give this table its own --out (or --cells), or delete those "
+                         "folders to redo them")
+
+
+def key_differences(recorded: dict, wanted: dict) -> list[str]:
+    """The fields two cell keys differ in, one level into `config` and `dataset` (e.g. `config.crop_max_px`)."""
+    differ = []
+    for name in sorted(set(recorded) | set(wanted)):
+        a, b = recorded.get(name), wanted.get(name)
+        if a == b:
+            continue
+        if isinstance(a, dict) and isinstance(b, dict):
+            differ += [f"{name}.{k}" for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+        else:
+            differ.append(name)
+    return differ
+
+
 def reuse(cells: Path, study, training) -> tuple[list[dict], str] | None:
     """The rollouts and agent fingerprint of a committed cell made with this key, or None (no
-    cell, or another key).
+    cell, or another key: `check_no_other_cells` refuses those first).
 
     A cell made by other code (another `code_fingerprint`) or on other bits of the same dataset
     recipe (another `dataset_fingerprint`, e.g. generated on another kind of CPU) is reused with
@@ -83,8 +120,6 @@ def reuse(cells: Path, study, training) -> tuple[list[dict], str] | None:
         return None
     recorded = json.loads((folder / CELL_FILE).read_text())
     if recorded.get("key") != cell_key(study, training):
-        print(f"mgu table: {folder} was made with another recipe, data or protocol; redoing that cell",
-              file=sys.stderr)
         return None
     if recorded.get("code") != code_fingerprint():
         print(f"mgu table: reusing {folder}, made by other code (fingerprint {recorded.get('code')}, "

@@ -23,7 +23,7 @@ from benchmarks.protocol import PROTOCOL_VERSION
 from benchmarks.rollout import evaluate
 from benchmarks.stats import summarise
 from benchmarks.table import row_summary, write_table
-from benchmarks.table_cells import cell_dir, commit, occlusion_conditions, reuse
+from benchmarks.table_cells import cell_dir, check_no_other_cells, commit, occlusion_conditions, reuse
 from kitchen_sim.lock import folder_lock
 
 
@@ -73,8 +73,9 @@ def _run_table(args, command: str, engine, variants: list[str], extras: dict[str
     # seed 0 of every row first: a study cut short still has every row
     trainings = [Training(variant, seed, run_dir(args.runs, variant, seed), _epochs(args, variant))
                  for seed in range(args.train_seeds) for variant in variants]
-    external = {name: external_row(spec, study, args.workers) for name, spec in extras.items()}
     cells = cells_folder(args)
+    check_no_other_cells(cells, study, trainings)
+    external = {name: external_row(spec, study, args.workers) for name, spec in extras.items()}
     committed = {t: reuse(cells, study, t) for t in trainings}
     to_run = [t for t in trainings if committed[t] is None]
     finished = [(t, committed[t][0], {"reused": str(cell_dir(cells, t))}) for t in trainings if committed[t]]

@@ -1,4 +1,4 @@
-"""The five tasks, registered once in DESIGN.md's order; Gymnasium ids derive from this registry."""
+"""The five tasks, registered once in the paper's Table I order; Gymnasium ids derive from this registry."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The single `mgu` command: every subcommand of DESIGN.md exists and answers --help."""
+"""The single `mgu` command: every subcommand of the design exists and answers --help."""
 
 from __future__ import annotations
 
@@ -77,3 +77,18 @@ def test_argument_record_holds_paths_inside_lists(tmp_path):
     assert record["args"]["export"] == ["runs/a", "runs/b"]
     assert record["command"] == f"mgu perf --export runs/a runs/b --out '{tmp_path / 'my p.json'}'"
     assert "command_line" not in record["args"] and "func" not in record["args"]
+
+
+def test_perf_json_says_which_command_measured_each_section(tmp_path, monkeypatch, capsys):
+    from benchmarks import perf, perf_env
+
+    monkeypatch.setattr(perf_env, "measure_env", lambda: {"env_steps_per_s": 1.0})
+    monkeypatch.setattr(perf, "policy_figures", lambda: {"act_ms": 2.0})
+    out = tmp_path / "perf.json"
+    assert main(["perf", "--what", "env", "--out", str(out)]) == 0
+    assert main(["perf", "--what", "policy", "--out", str(out)]) == 0
+    record = json.loads(out.read_text())
+    assert record["env"] == {"env_steps_per_s": 1.0} and record["policy"] == {"act_ms": 2.0}
+    assert record["commands"] == {"env": f"mgu perf --what env --out {out}",
+                                  "policy": f"mgu perf --what policy --out {out}"}
+    assert record["command"] == f"mgu perf --what policy --out {out}"

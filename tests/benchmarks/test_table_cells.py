@@ -1,5 +1,5 @@
 """Committed cells: `mgu table` resumes from what a finished (row, seed) committed, on a fresh
-machine too, redoing only the cells that are missing or were made another way."""
+machine too, redoing only the cells that are missing, and refusing to replace one made another way."""
 
 from __future__ import annotations
 
@@ -105,14 +105,19 @@ def test_git_keeps_every_file_a_cell_commits():
     assert ignored.stdout.split() == []
 
 
-def test_a_cell_made_another_way_is_redone(tmp_path, small_dataset, monkeypatch, capsys):
+def test_a_cell_made_another_way_is_refused_until_deleted(tmp_path, small_dataset, monkeypatch):
     args = _args(tmp_path, small_dataset)
     assert run_table(args, "mgu table (test)") == 0
+    cell = tmp_path / "results" / "table1_cells" / "mgu_only_seed0" / "cell.json"
+    before = cell.read_text()
     args.rollouts = 2  # another protocol: the cell's key differs
+    calls = _counting_train(monkeypatch)
+    with pytest.raises(ValueError, match=r"mgu_only_seed0 \(rollouts_per_task\).*own --out.*delete those folders"):
+        run_table(args, "mgu table (test)")
+    assert calls == [] and cell.read_text() == before  # nothing trained, the committed cell kept
+    shutil.rmtree(cell.parent)
     assert run_table(args, "mgu table (test)") == 0
-    assert "was made with another recipe, data or protocol; redoing that cell" in capsys.readouterr().err
-    cell = json.loads((tmp_path / "results" / "table1_cells" / "mgu_only_seed0" / "cell.json").read_text())
-    assert cell["key"]["rollouts_per_task"] == 2 and _rows(args)["mgu_only"]["overall"]["n"] == 10
+    assert json.loads(cell.read_text())["key"]["rollouts_per_task"] == 2 and _rows(args)["mgu_only"]["overall"]["n"] == 10
 
 
 def _regenerated_elsewhere(src, dst):
@@ -153,8 +158,11 @@ def test_a_cell_is_reused_on_other_bits_of_the_same_dataset_recipe_and_says_so(t
     manifest = json.loads((args.data / "manifest.json").read_text())
     manifest["action_noise_std"] = 0.03  # another recipe: recovery demonstrations
     (args.data / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ValueError, match=r"mgu_only_seed0 \(dataset.action_noise_std\)"):
+        run_table(args, "mgu table (test)")
+    shutil.rmtree(cell.parent)
     assert run_table(args, "mgu table (test)") == 0
-    assert calls == ["mgu_only_seed0"]  # redone
+    assert calls == ["mgu_only_seed0"]  # redone once deleted
     assert json.loads(cell.read_text())["key"]["dataset"]["action_noise_std"] == 0.03
 
 
