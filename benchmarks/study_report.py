@@ -86,6 +86,8 @@ def study(cells: Path, variants: list[str], draws: int = 10_000, found: dict | N
             "tasks_per_seed": {s: {t: x["k"] for t, x in summary["tasks"].items()} for s, summary in per_seed.items()},
             "failures": failures, "failures_total": sum(failures.values()),
             "kl_activity": {s: kl_activity(seeds[s]["metrics"]) for s in sorted(seeds) if seeds[s]["metrics"]},
+            "view_gap": {s: seeds[s]["metrics"][-1].get("view_gap_median") for s in sorted(seeds)
+                         if seeds[s]["metrics"] and seeds[s]["metrics"][-1].get("view_gap_median") is not None},
             "made_on": {s: {k: seeds[s]["cell"].get(k) for k in ("dataset_fingerprint", "machine")}
                         for s in sorted(seeds)},
         }
@@ -171,6 +173,14 @@ def markdown(record: dict, command: str) -> str:
             below = " / ".join(_fmt(a["below_alpha"]) for a in per_seed.values())
             ratio = " / ".join(_fmt(a["grad_ratio"]) for a in per_seed.values())
             lines.append(f"| {label(v)} | {below} | {ratio} |")
+    gap_rows = {v: r["view_gap"] for v, r in rows.items() if r.get("view_gap")}
+    if gap_rows:
+        lines += ["", "## Are the views' latents aligned (last epoch)?\n",
+                  "Distance from a view's latent mean to the fused latent mean (averaged over the views; "
+                  "the median over the last epoch's training samples, `view_gap_median` of `metrics.jsonl`), "
+                  "per training seed: what the KL term pulls together (Fig. 5 shows one rollout's latents).\n",
+                  "| Row | view-to-fused distance |", "|---|---|"]
+        lines += [f"| {label(v)} | {' / '.join(_fmt(g) for g in gaps.values())} |" for v, gaps in gap_rows.items()]
     lines += ["", "## Where each cell was made\n",
               "The dataset's files it trained on (`mgu_policy.data.dataset_fingerprint`; the same `mgu demos` "
               "command gives other last digits on another kind of CPU) and the machine.\n",

@@ -28,8 +28,9 @@ def _cell(cells, name, rate, rng, kl=None):
             rollouts.append({"task": task, "seed": 1_000_000 + seed, "success": success, "stages": stages,
                              "condition": "none"})
     (folder / "rollouts.json").write_text(json.dumps(rollouts))
-    metrics = [{"epoch": e, **({"kl_below_alpha_fraction": kl, "grad_norm_encoder_kl": 1.0,
-                                "grad_norm_encoder_action": 4.0} if kl is not None else {})} for e in range(1, 11)]
+    metrics = [{"epoch": e, "view_gap_median": 2.0 if kl is not None else 10.0 + e,
+                **({"kl_below_alpha_fraction": kl, "grad_norm_encoder_kl": 1.0,
+                    "grad_norm_encoder_action": 4.0} if kl is not None else {})} for e in range(1, 11)]
     (folder / "metrics.jsonl").write_text("\n".join(json.dumps(m) for m in metrics) + "\n")
     (folder / "cell.json").write_text(json.dumps({"dataset_fingerprint": f"data-of-{name}", "machine": "a VM"}))
     return rollouts
@@ -54,11 +55,13 @@ def test_verdicts_failures_and_kl_activity_from_fixed_random_cells(tmp_path):
     assert comparison["paper_reading"] == "reproduced"  # the paper: mgu_only 34/50 below proposed's 42/50
     assert record["rows"]["proposed"]["kl_activity"][0] == {"below_alpha": 0.25, "grad_ratio": 0.25}
     assert record["rows"]["mgu_only"]["kl_activity"][0]["below_alpha"] is None
+    assert record["rows"]["mgu_only"]["view_gap"] == {0: 20.0, 1: 20.0, 2: 20.0}  # the last epoch's
 
     out = tmp_path / "results" / "study_results"
     write_report(cells, out, ["proposed", "mgu_only"], "test", draws=500)
     md = out.with_suffix(".md").read_text()
     assert "| 34/50 (68 %) |" in md and "| MGU only | 34 / 42 |" in md and "holds: worse" in md and "Is the KL term active" in md
+    assert "| MGU only | 20 / 20 / 20 |" in md and "| Proposed (MGU + KL alignment) | 2 / 2 / 2 |" in md
     assert "| mgu_only_seed2 | data-of-mgu_only_seed2 | a VM |" in md
     assert "| proposed_seed0 | data-of-proposed_seed0 | a VM |" in md
     assert out.with_name("study_results_failures.png").read_bytes()[:4] == b"\x89PNG"
