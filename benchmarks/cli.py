@@ -114,8 +114,9 @@ def cmd_train(args) -> int:
     overrides = _overrides(args.set)
     check_overrides(args.variant, overrides)
     done = finished_run(Path(args.out))
-    if done is None or (args.epochs is not None and done.get("epochs") != args.epochs):
-        _write_config(Path(args.out) / "train_command.json", args)  # a reused run keeps its record
+    record = Path(args.out) / "train_command.json"
+    if done is None or (args.epochs is not None and done.get("epochs") != args.epochs) or not record.is_file():
+        _write_config(record, args)  # a reused run keeps its record; one copied from `mgu table` gets this one
     run = train_row(args.data, args.variant, Path(args.out), args.epochs, args.seed, args.device,
                     args.selection_rollouts, args.eval_every, overrides=overrides, keep=args.keep)
     print((run / "summary.json").read_text())

@@ -57,6 +57,12 @@ recipe_twin() {  # CELL -> the recipe study's cell whose training is the same co
   esac
 }
 
+table_twin() {  # CELL -> the three-seed table's run of the same training (results/study.md), if any
+  # at 36 per task on the study's AR(1) data `mgu table` trains ROW_seedK by the same command
+  [ "$NOISE" = 0.03 ] && [ "$NOISE_CORR" = 8 ] || return 0
+  case "$1" in *-noisy-36-s*) echo "${TABLE_RUNS:-runs/table1}/${1%%-*}_seed${1##*-s}" ;; esac
+}
+
 if [ $# -eq 0 ] && [ -n "${SHARD:-}" ]; then
   IFS='/' read -r shard shards <<<"$SHARD"
   picked=()
@@ -79,6 +85,11 @@ for cell in "${@:-${ORDER[@]}}"; do
     # cell's (it refuses to resume a run of another config) and finds nothing left to train
     mkdir -p "$ROOT" && cp -r "${RECIPE_RUNS:-runs/recipe}/$twin" "$run"
     echo "cell $cell: training copied from the recipe study's cell $twin (the same command)"
+  fi
+  twin=$(table_twin "$cell")
+  if [ -n "$twin" ] && [ ! -e "$run" ] && [ -f "$twin/summary.json" ]; then  # checked by `mgu train` as above
+    mkdir -p "$ROOT" && cp -r "$twin" "$run" && rm -f "$run/.mgu.lock"
+    echo "cell $cell: training copied from the three-seed table's run $twin (the same command)"
   fi
   echo "cell $cell: demonstrations $data ($(date -u +%H:%M))"
   $mgu demos --out "$data" --per-task "$n" "${noise[@]}" --workers 2
