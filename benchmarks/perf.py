@@ -110,11 +110,6 @@ def _synthetic_batch(config, batch: int, steps: int) -> dict:
             "mask": torch.ones(batch, steps, dtype=torch.bool)}
 
 
-def _measured(args) -> set[str]:
-    """The sections of perf.json this run measures."""
-    return set(args.what) | ({"runtime"} if args.export else set())
-
-
 def run_perf(args) -> int:
     """Measure what `args.what` (and `args.export`) asks for, merge it into `args.out`, print it.
 
@@ -141,8 +136,8 @@ def run_perf(args) -> int:
         previous = json.loads(out.read_text())
         previous.update(result)
         result = previous
-    sections = [k for k in ("env", "demos", "policy", "runtime") if k in result and k in _measured(args)]
-    result["commands"] = {**result.get("commands", {}), **{k: command for k in sections}}
+    measured = [*args.what, *(["runtime"] if args.export else [])]  # the sections this run wrote
+    result["commands"] = {**result.get("commands", {}), **dict.fromkeys(measured, command)}
     out.write_text(json.dumps(result, indent=1))
     print(json.dumps(result, indent=1))
     return 0

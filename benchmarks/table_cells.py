@@ -91,7 +91,8 @@ def check_no_other_cells(cells: Path, study, trainings) -> None:
 
 
 def key_differences(recorded: dict, wanted: dict) -> list[str]:
-    """The fields two cell keys differ in, one level into `config` and `dataset` (e.g. `config.crop_max_px`)."""
+    """The fields two cell keys differ in, one level into a field that is a dict in both (`config`,
+    `dataset`: e.g. `config.crop_max_px`)."""
     differ = []
     for name in sorted(set(recorded) | set(wanted)):
         a, b = recorded.get(name), wanted.get(name)

@@ -38,7 +38,7 @@ def run_table(args, command: str) -> int:
     cells = cells_folder(args)
     with open_engine(args.dask, args.workers) as engine, folder_lock(args.runs, f"mgu table --runs {args.runs}"), \
             folder_lock(cells, f"mgu table --cells {cells}"):  # one writer of a cells folder: one row's weights
-        return _run_table(args, command, engine, variants, extras, overrides)
+        return _run_table(args, command, engine, variants, extras, overrides, cells)
 
 
 def table_overrides(pairs: list[str] | None, variants: list[str]) -> dict:
@@ -66,14 +66,14 @@ def table_overrides(pairs: list[str] | None, variants: list[str]) -> dict:
     return fields
 
 
-def _run_table(args, command: str, engine, variants: list[str], extras: dict[str, str], overrides: dict) -> int:
+def _run_table(args, command: str, engine, variants: list[str], extras: dict[str, str], overrides: dict,
+               cells: Path) -> int:
     started = time.perf_counter()
     study = Study(args.data, args.device, args.selection_rollouts, args.eval_every, args.rollouts, args.cache,
                   keep=args.keep, overrides=overrides, occlusion_rollouts=getattr(args, "occlusion_rollouts", 0) or 0)
     # seed 0 of every row first: a study cut short still has every row
     trainings = [Training(variant, seed, run_dir(args.runs, variant, seed), _epochs(args, variant))
                  for seed in range(args.train_seeds) for variant in variants]
-    cells = cells_folder(args)
     check_no_other_cells(cells, study, trainings)
     external = {name: external_row(spec, study, args.workers) for name, spec in extras.items()}
     committed = {t: reuse(cells, study, t) for t in trainings}
