@@ -63,8 +63,9 @@ def score_rows(args, conditions: list[str], command: str, gates: dict | None = N
     """Every trained run of `args.variants` (training seeds 0..`args.train_seeds`-1) under
     `args.runs` on `args.rollouts` seeds per task and condition, the seeds' rollouts pooled.
 
-    When `gates` is given, it receives for every row whose rollouts record gate weights (the
-    MGU family) the mean weight per view under each condition (`study_figures.mean_gates`).
+    When `gates` is given, it receives for every row whose rollouts record gate weights that vary
+    (the MGU family and the uniform gate; not concatenation, whose fixed 1/3 per view is no gate)
+    the mean weight per view under each condition (`study_figures.mean_gates`).
     The rollouts run on `engine` (`benchmarks.engine`, a local pool or a Dask cluster), by
     default this machine's pool of `args.workers` processes.
 
@@ -100,7 +101,10 @@ def score_rows(args, conditions: list[str], command: str, gates: dict | None = N
             per_seed = [summarise([r for r in rs if r["condition"] == c])["overall"]["rate"] for rs in per_run]
             table[variant][c] = dict(summary, per_seed=per_seed, train_seeds=seeds)
         if gates is not None and any(r.get("gates") or r.get("gate_mean") for r in results):
-            gates[variant] = {c: g.round(4).tolist() for c, g in mean_gates(results).items()}
+            by_condition = {c: g.round(4).tolist() for c, g in mean_gates(results).items()}
+            weights = [w for g in by_condition.values() for w in g]
+            if max(weights) - min(weights) >= 1e-6:
+                gates[variant] = by_condition
     return table, missing
 
 
@@ -211,9 +215,6 @@ def run_occlusion(args, command: str) -> int:
     record = dict(scoring_record(command, args, conditions, table, missing), gates=gates)
     out.with_suffix(".json").write_text(json.dumps(record, indent=1))
     for variant, by_condition in gates.items():  # what the gate does when a camera is lost
-        weights = [w for g in by_condition.values() for w in g]
-        if max(weights) - min(weights) < 1e-6:
-            continue  # a fixed fusion (concatenation, the uniform gate): no gate to draw
         plot_gates(by_condition, out.with_name(f"{out.stem}_gates_{variant}.png"),
                    f"{ROW_LABELS.get(variant, variant)}: mean gate weight per view")
     lines = ["# Occlusion robustness\n", f"Command: `{command}`\n",

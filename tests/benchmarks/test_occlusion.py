@@ -68,6 +68,20 @@ def test_the_gate_weights_per_view_under_each_condition_are_recorded_and_drawn(t
     assert (tmp_path / "results" / "occlusion_gates_proposed.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_a_fixed_fusion_reports_no_gate(tmp_path, monkeypatch):
+    (tmp_path / "runs" / "concat_kl_seed0" / "best").mkdir(parents=True)
+
+    def fake_evaluate(spec, tasks, rollouts, conditions, **kwargs):  # concatenation: 1/3 per view, always
+        return [{"condition": c, "task": t, "success": True, "gates": [[[1 / 3] * 2] * 3] * 3}
+                for c in conditions for t in tasks]
+
+    monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
+    assert main(_occlusion(tmp_path, "concat_kl")) == 0
+    record = json.loads((tmp_path / "results" / "occlusion.json").read_text())
+    assert record["gates"] == {} and record["rows"]["concat_kl"]
+    assert not (tmp_path / "results" / "occlusion_gates_concat_kl.png").exists()
+
+
 def test_every_training_seed_is_scored_and_pooled_and_a_missing_seed_is_named(tmp_path, capsys, monkeypatch):
     for seed in (0, 1):
         (tmp_path / "runs" / f"mgu_only_seed{seed}" / "best").mkdir(parents=True)
