@@ -4,7 +4,11 @@ success per training seed, paired comparisons against `proposed`, failure stages
     python -m benchmarks.study_report --cells results/table1_cells --out results/study_results
 
 writes OUT.md, OUT.json and OUT_failures.png (the failures of each row, stacked by stage). The
-verdicts follow the rule written in results/study.md before the runs.
+verdicts follow the rule written in results/study.md before the runs. `--cells` takes several
+folders where rows live in separate tables (`proposed_literal`'s against `proposed`):
+
+    python -m benchmarks.study_report --cells results/table1_cells results/table1_literal_cells \
+        --variants proposed proposed_literal --out results/study_literal
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from benchmarks.failures import STAGE_LABELS, failure_counts
@@ -29,21 +34,36 @@ ALPHA = 0.05  # a difference holds at p < ALPHA / comparisons (Bonferroni); "nom
 MATCH = 0.10  # a row matches the reference when the interval includes 0 and lies within +-MATCH
 
 
-def read_cells(cells: Path, variants: list[str]) -> dict[str, dict[int, dict]]:
+def read_cells(cells: Path | Sequence[Path], variants: list[str]) -> dict[str, dict[int, dict]]:
     """variant -> training seed -> {"rollouts", "metrics", "cell"} for every committed cell in
-    `cells` ("cell": its cell.json)."""
+    `cells`, one cells folder or several ("cell": its cell.json).
+
+    Raises:
+        ValueError: two of the folders hold the same (variant, seed) cell.
+    """
     found: dict[str, dict[int, dict]] = {}
+    where: dict[tuple[str, int], Path] = {}
+    roots = [cells] if isinstance(cells, Path) else list(cells)
     for variant in variants:
-        for seed, folder in row_seeds(cells, variant).items():
-            if not (folder / ROLLOUTS_FILE).is_file():
-                continue
-            metrics, record = folder / "metrics.jsonl", folder / CELL_FILE
-            found.setdefault(variant, {})[seed] = {
-                "rollouts": json.loads((folder / ROLLOUTS_FILE).read_text()),
-                "cell": json.loads(record.read_text()) if record.is_file() else {},
-                "metrics": [json.loads(x) for x in metrics.read_text().splitlines() if x.strip()]
-                if metrics.is_file() else []}
-    return found
+        for root in roots:
+            for seed, folder in row_seeds(root, variant).items():
+                if not (folder / ROLLOUTS_FILE).is_file():
+                    continue
+                if (variant, seed) in where:
+                    raise ValueError(f"{variant} seed {seed} is committed twice, in {where[variant, seed]} and "
+                                     f"{folder}; pass only one of those cells folders")
+                where[variant, seed] = folder
+                found.setdefault(variant, {})[seed] = _cell(folder)
+    return {v: dict(sorted(seeds.items())) for v, seeds in found.items()}
+
+
+def _cell(folder: Path) -> dict:
+    """One committed cell's evaluation rollouts, cell.json and training curves."""
+    metrics, record = folder / "metrics.jsonl", folder / CELL_FILE
+    return {"rollouts": json.loads((folder / ROLLOUTS_FILE).read_text()),
+            "cell": json.loads(record.read_text()) if record.is_file() else {},
+            "metrics": [json.loads(x) for x in metrics.read_text().splitlines() if x.strip()]
+            if metrics.is_file() else []}
 
 
 def verdict(comparison: dict, comparisons: int) -> str:
@@ -70,11 +90,11 @@ def paper_reading(variant: str, comparison: dict) -> str:
     return "reproduced" if (comparison["difference"] > 0) == (paper > 0) else "reversed"
 
 
-def study(cells: Path, variants: list[str], draws: int = 10_000, found: dict | None = None) -> dict:
+def study(cells: Path | Sequence[Path], variants: list[str], draws: int = 10_000, found: dict | None = None) -> dict:
     """Everything the report shows, as JSON values (from `found`, `read_cells`' answer, when given)."""
     found = read_cells(cells, variants) if found is None else found
     if not found:
-        raise ValueError(f"no committed cell of {', '.join(variants)} in {cells}; run `mgu table` first")
+        raise ValueError(f"no committed cell of {', '.join(variants)} in {_names(cells)}; run `mgu table` first")
     rows = {}
     for variant, seeds in found.items():
         pooled_rollouts = [r for cell in seeds.values() for r in cell["rollouts"]]
@@ -101,7 +121,7 @@ def study(cells: Path, variants: list[str], draws: int = 10_000, found: dict | N
             comparisons[variant] = dict(result, verdict=verdict(result, tests))
             if variant in PAPER_TABLE1:
                 comparisons[variant]["paper_reading"] = paper_reading(variant, comparisons[variant])
-    return {"cells": str(cells), "reference": REFERENCE, "rows": rows, "comparisons": comparisons,
+    return {"cells": _names(cells), "reference": REFERENCE, "rows": rows, "comparisons": comparisons,
             "rule": {"alpha": ALPHA, "bonferroni_over": tests, "match_within": MATCH}}
 
 
@@ -191,6 +211,11 @@ def markdown(record: dict, command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _names(cells: Path | Sequence[Path]) -> str:
+    """The cells folder(s), as the report names them."""
+    return str(cells) if isinstance(cells, Path) else ", ".join(map(str, cells))
+
+
 def _paper_overall(variant: str) -> str:
     """The paper's Table I overall for `variant` (successes of 50), or a dash."""
     row = PAPER_TABLE1.get(variant)
@@ -201,7 +226,7 @@ def _fmt(value: float | None) -> str:
     return "–" if value is None else f"{value:.3g}"
 
 
-def write_report(cells: Path, out: Path, variants: list[str], command: str, draws: int = 10_000) -> dict:
+def write_report(cells: Path | Sequence[Path], out: Path, variants: list[str], command: str, draws: int = 10_000) -> dict:
     """Write OUT.md, OUT.json and OUT_failures.png; returns the record."""
     found = read_cells(cells, variants)
     record = study(cells, variants, draws, found)
@@ -216,7 +241,8 @@ def write_report(cells: Path, out: Path, variants: list[str], command: str, draw
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--cells", type=Path, default=Path("results/table1_cells"))
+    p.add_argument("--cells", type=Path, nargs="+", default=[Path("results/table1_cells")],
+                   help="committed cells folder(s) of `mgu table` (default results/table1_cells)")
     p.add_argument("--out", type=Path, default=Path("results/study_results"))
     p.add_argument("--variants", nargs="+", default=list(TABLE_ROWS))
     p.add_argument("--draws", type=int, default=10_000, help="bootstrap draws (default 10000)")

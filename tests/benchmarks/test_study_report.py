@@ -97,3 +97,19 @@ def test_the_rule_of_study_md():
     assert verdict(dict(c, low=-0.15), 6) == "not settled"
     assert verdict(dict(c, difference=0.1, p_value=0.03), 6) == "nominal only: better"  # 0.05/6 < p < 0.05
     assert verdict(dict(c, difference=-0.2, p_value=0.001), 6) == "holds: worse"
+
+
+def test_rows_from_two_tables_are_compared_and_a_cell_in_both_is_refused(tmp_path):
+    import pytest
+
+    rng = np.random.default_rng(5)
+    main_cells, literal_cells = tmp_path / "table1_cells", tmp_path / "table1_literal_cells"
+    for seed in range(2):
+        _cell(main_cells, f"proposed_seed{seed}", 0.6, rng, kl=0.25)
+        _cell(literal_cells, f"proposed_literal_seed{seed}", 0.6, rng, kl=0.0)
+    record = study([main_cells, literal_cells], ["proposed", "proposed_literal"], draws=200)
+    assert record["rows"]["proposed_literal"]["seeds"] == [0, 1] and record["rule"]["bonferroni_over"] == 1
+    assert "proposed_literal" in record["comparisons"] and str(literal_cells) in record["cells"]
+    _cell(literal_cells, "proposed_seed1", 0.6, rng)
+    with pytest.raises(ValueError, match="proposed seed 1 is committed twice"):
+        study([main_cells, literal_cells], ["proposed", "proposed_literal"], draws=200)
