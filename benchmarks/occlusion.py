@@ -224,11 +224,33 @@ def run_occlusion(args, command: str) -> int:
              "| Model | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
     for variant, row in table.items():
         lines.append(f"| {ROW_LABELS.get(variant, variant)} | " + " | ".join(cell(r) for r in row.values()) + " |")
+    lines += gate_lines(gates)
     lines += missing_line(missing, "no committed occlusion rollouts" if getattr(args, "cells", None) else "no trained model")
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     plot_occlusion(table, conditions, out.with_suffix(".png"))
     print("\n".join(lines))
     return 0
+
+
+def gate_lines(gates: dict[str, dict[str, list[float]]]) -> list[str]:
+    """A Markdown table of each gated row's mean weight per view under `none` and with each
+    camera blanked, and how much the blanked view's own weight changed: whether the gate turns
+    away from a lost view (empty when no row has a gate)."""
+    blanked = {cam: f"blank_{cam}" for cam in C.CAMERAS}
+    rows = {v: g for v, g in gates.items() if "none" in g and all(c in g for c in blanked.values())}
+    if not rows:
+        return []
+    cams = " / ".join(C.CAMERAS)
+    lines = ["", "## What the gate does when a camera is lost\n",
+             f"Mean gate weight per view ({cams}) over every step of every rollout, then the blanked view's own "
+             "weight minus its weight under `none` (a gate that turns away from a lost view lowers it).\n",
+             "| Model | none | " + " | ".join(blanked.values()) + " | blanked view's change |",
+             "|---|---|" + "---|" * len(blanked) + "---|"]
+    for variant, g in rows.items():
+        weights = [" / ".join(f"{w:.2f}" for w in g[c]) for c in ("none", *blanked.values())]
+        change = " / ".join(f"{g[c][v] - g['none'][v]:+.2f}" for v, c in enumerate(blanked.values()))
+        lines.append(f"| {ROW_LABELS.get(variant, variant)} | " + " | ".join(weights) + f" | {change} |")
+    return lines
 
 
 def plot_occlusion(table: dict, conditions: list[str], path: Path) -> None:

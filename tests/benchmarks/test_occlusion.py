@@ -68,6 +68,17 @@ def test_the_gate_weights_per_view_under_each_condition_are_recorded_and_drawn(t
     assert (tmp_path / "results" / "occlusion_gates_proposed.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_the_gate_table_gives_the_blanked_views_change():
+    from benchmarks.occlusion import gate_lines
+
+    gates = {"proposed": {"none": [0.4, 0.3, 0.3], "blank_top": [0.1, 0.5, 0.4], "blank_side": [0.4, 0.3, 0.3],
+                          "blank_hand": [0.5, 0.4, 0.1]}, "mgu_only": {"none": [0.3, 0.3, 0.4]}}
+    lines = gate_lines(gates)
+    assert lines[-1] == ("| Proposed (MGU + KL alignment) | 0.40 / 0.30 / 0.30 | 0.10 / 0.50 / 0.40 | 0.40 / 0.30 / 0.30 "
+                         "| 0.50 / 0.40 / 0.10 | -0.30 / +0.00 / -0.20 |")
+    assert not any("MGU only" in x for x in lines) and gate_lines({}) == []
+
+
 def test_a_fixed_fusion_reports_no_gate(tmp_path, monkeypatch):
     (tmp_path / "runs" / "concat_kl_seed0" / "best").mkdir(parents=True)
 
