@@ -85,7 +85,7 @@ def plot_failure_stages(results_per_row: Mapping[str, Sequence[dict]], path: Pat
     ax.set_ylabel("share of rollouts that failed")
     ax.set_ylim(0, 1)
     ax.set_title(title)
-    ax.tick_params(axis="x", rotation=30)
+    ax.set_xticks(np.arange(len(rows)), rows, rotation=30, ha="right")  # long row names end at their bar
     ax.legend(fontsize=8, loc="upper right")
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
