@@ -43,9 +43,8 @@ def read_cells(cells: Path | Sequence[Path], variants: list[str]) -> dict[str, d
     """
     found: dict[str, dict[int, dict]] = {}
     where: dict[tuple[str, int], Path] = {}
-    roots = [cells] if isinstance(cells, Path) else list(cells)
     for variant in variants:
-        for root in roots:
+        for root in _roots(cells):
             for seed, folder in row_seeds(root, variant).items():
                 if not (folder / ROLLOUTS_FILE).is_file():
                     continue
@@ -211,9 +210,14 @@ def markdown(record: dict, command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _roots(cells: Path | Sequence[Path]) -> list[Path]:
+    """One cells folder or several, as a list."""
+    return [cells] if isinstance(cells, Path) else list(cells)
+
+
 def _names(cells: Path | Sequence[Path]) -> str:
     """The cells folder(s), as the report names them."""
-    return str(cells) if isinstance(cells, Path) else ", ".join(map(str, cells))
+    return ", ".join(map(str, _roots(cells)))
 
 
 def _paper_overall(variant: str) -> str:

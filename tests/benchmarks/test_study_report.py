@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from benchmarks.study_report import study, verdict, write_report
 from kitchen_sim import TASK_NAMES
@@ -100,8 +101,6 @@ def test_the_rule_of_study_md():
 
 
 def test_rows_from_two_tables_are_compared_and_a_cell_in_both_is_refused(tmp_path):
-    import pytest
-
     rng = np.random.default_rng(5)
     main_cells, literal_cells = tmp_path / "table1_cells", tmp_path / "table1_literal_cells"
     for seed in range(2):
