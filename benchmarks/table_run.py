@@ -3,7 +3,7 @@
 The work runs on an engine (`benchmarks.engine`): this machine's process pool, or a Dask cluster
 with `--dask`; either way the table is assembled from the same run folders and rollout cache.
 Each finished (row, seed) is committed as a cell (`benchmarks.table_cells`); a later run reuses
-the cells made by the same recipe on the same data, on any machine, and does only the rest.
+the cells made by the same recipe on data of the same recipe, on any machine, and does only the rest.
 External policies (`--extra`, plug-ins on the vision track) are rolled out first, on this
 machine, on the same seeds into the same cache, and join the table as rows of their own.
 """

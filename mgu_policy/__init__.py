@@ -16,8 +16,8 @@ One control step t, for N camera views (Section III of the paper)::
         |--> MLP -> a_t          |--> MLP -> a_{t+F}
     loss: l1 MSE(a_t) + l2 MSE(a_{t+F}) + l3 [sum_n KL(fused || view n) bounded at alpha]   losses.py
 
-Table I rows are named config deltas in ``variants``; ``train.train`` trains any of them;
-``checkpoint.save`` / ``checkpoint.load`` move a policy through ``config.json`` +
+Table I rows are named config deltas in ``rows`` (re-exported by ``variants``); ``train.train``
+trains any of them; ``checkpoint.save`` / ``checkpoint.load`` move a policy through ``config.json`` +
 ``model.safetensors``.
 
 The package's top level imports nothing heavy: the names below are resolved on first use
