@@ -39,7 +39,25 @@ def read_cell(folder: Path) -> dict:
         "failures": failure_counts(scores["rollouts"]), "command": command,
         "train_minutes": summary["train_seconds"] / 60,
         "object_gain": gains.get("object_gain"), "arm_gain": gains.get("arm_gain"),
+        "val_mid_over_final": mid_training_ratio(folder),
     }
+
+
+def mid_training_ratio(folder: Path) -> float | None:
+    """The plan's under-training check: the validation action loss (ACT: its L1) at the epoch where
+    the learning rate has fallen to half its peak, divided by its final value; above 1.10 the cell
+    was still learning at the fixed budget. None without per-epoch metrics or a validation loss."""
+    path = folder / "metrics.jsonl"
+    if not path.exists():
+        return None
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    key = next((k for k in ("val_action", "val_l1") if rows and k in rows[-1]), None)
+    if key is None or not all("lr" in r for r in rows):
+        return None
+    peak = max(range(len(rows)), key=lambda i: rows[i]["lr"])
+    half = rows[peak]["lr"] / 2
+    mid = min(rows[peak:], key=lambda r: abs(r["lr"] - half))
+    return mid[key] / rows[-1][key]
 
 
 def points(cells: list[dict]) -> list[dict]:
@@ -69,15 +87,20 @@ def markdown(cells: list[dict], pts: list[dict]) -> str:
         lines.append(f"| {p['row']} | {p['kind']} | {p['per_task']} | {len(p['seeds'])} | {p['k']}/{p['n']} "
                      f"({100 * p['rate']:.0f} %) | [{100 * p['low']:.0f}, {100 * p['high']:.0f}] | {spread} |")
     tasks = list(cells[0]["tasks"]) if cells else []
+    extra = ["object gain", "arm gain", "val mid / final", "train min"]
     lines += ["", "Per cell: successes per task and failures by the stage they stopped at:", "",
-              "| cell | " + " | ".join(tasks) + " | " + " | ".join(STAGE_LABELS) + " | object gain | arm gain | train min |",
-              "|---" * (4 + len(tasks) + len(STAGE_LABELS)) + "|"]
+              "| " + " | ".join(["cell", *tasks, *STAGE_LABELS, *extra]) + " |",
+              "|---" * (5 + len(tasks) + len(STAGE_LABELS)) + "|"]
     for c in cells:
         per_task = " | ".join(f"{k}/{n}" for k, n in (c["tasks"].get(t, (0, 0)) for t in tasks))
         stages = " | ".join(str(c["failures"][s]) for s in STAGE_LABELS)
         gains = " | ".join("–" if c[g] is None else f"{c[g]:.2f}" for g in ("object_gain", "arm_gain"))
-        lines.append(f"| `{c['cell']}` | {per_task} | {stages} | {gains} | {c['train_minutes']:.0f} |")
-    lines += ["", "Commands (each then `mgu eval --checkpoint RUN --rollouts 20 --workers 2 --out RUN/eval.json`):",
+        ratio = "–" if c["val_mid_over_final"] is None else f"{c['val_mid_over_final']:.2f}"
+        lines.append(f"| `{c['cell']}` | {per_task} | {stages} | {gains} | {ratio} | {c['train_minutes']:.0f} |")
+    lines += ["", "*val mid / final*: the validation action loss (ACT: L1) where the learning rate has fallen "
+              "to half its peak, over its final value; above 1.10 the plan reads the cell as still learning "
+              "at its step budget (under-trained), not saturated.",
+              "", "Commands (each then `mgu eval --checkpoint RUN --rollouts 20 --workers 2 --out RUN/eval.json`):",
               ""]
     lines += [f"- `{c['cell']}`: `{c['command']}`" for c in cells]
     return "\n".join(lines) + "\n"

@@ -22,6 +22,12 @@ def _cell(root, name, successes, n=10):
     (folder / "train_command.json").write_text(json.dumps({"command": f"mgu train --out runs/{name}"}))
 
 
+def _metrics(folder, lrs, val_action):
+    epochs = zip(lrs, val_action, strict=True)
+    (folder / "metrics.jsonl").write_text("".join(
+        json.dumps({"epoch": i + 1, "lr": lr, "val_action": v}) + "\n" for i, (lr, v) in enumerate(epochs)))
+
+
 def test_seeds_pool_into_one_point_per_row_kind_and_size(tmp_path):
     root = tmp_path / "data_scaling"
     _cell(root, "proposed-noisy-36-s0", 4)
@@ -30,6 +36,8 @@ def test_seeds_pool_into_one_point_per_row_kind_and_size(tmp_path):
     _cell(root, "act-clean-36-s0", 2)
     (root / "proposed-noisy-144-s0" / "sensitivity.json").write_text(json.dumps(
         {"summary": {"all": {"object_gain": 0.42, "arm_gain": 0.05}}}))
+    # warm-up to 1.0, then down: half the peak at the fourth epoch (0.48), whose loss is 1.5x the final
+    _metrics(root / "proposed-noisy-144-s0", [0.5, 1.0, 0.8, 0.48, 0.2, 0.01], [9, 5, 4, 3, 2.5, 2])
     (root / "proposed-noisy-72-s0").mkdir()  # no eval.json: unfinished, not a point
     report = tmp_path / "data_scaling.md"
     report.write_text("# Plan\n\nwritten before\n\n## Cells\n\nold\n")
@@ -42,8 +50,8 @@ def test_seeds_pool_into_one_point_per_row_kind_and_size(tmp_path):
     text = report.read_text()
     assert text.startswith("# Plan\n\nwritten before\n\n## Cells\n") and "old" not in text.split("## Cells")[1]
     assert "| proposed | noisy | 36 | 2 | 12/20 (60 %) |" in text and "60 ± 28 %" in text
-    assert "| `proposed-noisy-36-s0` | 4/10 | 5 | 1 | 0 | 0 | 0 | – | – | 2 |" in text  # 6 failures: 5 + 1
-    assert "| `proposed-noisy-144-s0` | 9/10 | 0 | 1 | 0 | 0 | 0 | 0.42 | 0.05 | 2 |" in text  # probed
+    assert "| `proposed-noisy-36-s0` | 4/10 | 5 | 1 | 0 | 0 | 0 | – | – | – | 2 |" in text  # 6 failures: 5 + 1
+    assert "| `proposed-noisy-144-s0` | 9/10 | 0 | 1 | 0 | 0 | 0 | 0.42 | 0.05 | 1.50 | 2 |" in text  # probed
     assert (tmp_path / "data_scaling.png").stat().st_size > 1000
     assert json.loads((root / "points.json").read_text())[0]["row"] == "act"
 
