@@ -87,10 +87,9 @@ def markdown(cells: list[dict], pts: list[dict]) -> str:
         lines.append(f"| {p['row']} | {p['kind']} | {p['per_task']} | {len(p['seeds'])} | {p['k']}/{p['n']} "
                      f"({100 * p['rate']:.0f} %) | [{100 * p['low']:.0f}, {100 * p['high']:.0f}] | {spread} |")
     tasks = list(cells[0]["tasks"]) if cells else []
-    extra = ["object gain", "arm gain", "val mid / final", "train min"]
+    header = ["cell", *tasks, *STAGE_LABELS, "object gain", "arm gain", "val mid / final", "train min"]
     lines += ["", "Per cell: successes per task and failures by the stage they stopped at:", "",
-              "| " + " | ".join(["cell", *tasks, *STAGE_LABELS, *extra]) + " |",
-              "|---" * (5 + len(tasks) + len(STAGE_LABELS)) + "|"]
+              "| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
     for c in cells:
         per_task = " | ".join(f"{k}/{n}" for k, n in (c["tasks"].get(t, (0, 0)) for t in tasks))
         stages = " | ".join(str(c["failures"][s]) for s in STAGE_LABELS)
