@@ -105,25 +105,32 @@ def markdown(cells: list[dict], pts: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot(pts: list[dict], path: Path) -> None:
+def plot(pts: list[dict], path: Path, overlay: list[dict] = (), overlay_label: str = "") -> None:
     """Success against demonstrations per task (log scale), one line per (row, kind), with the
-    pooled Wilson intervals."""
+    pooled Wilson intervals; the points of `overlay` (another budget's, say) in the same colour per
+    line, hollow and dotted, their legend entries suffixed with `overlay_label`."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    lines = sorted({(p["row"], p["kind"]) for p in pts})
-    for row, kind in lines:
-        mine = [p for p in pts if (p["row"], p["kind"]) == (row, kind)]
-        x = [p["per_task"] for p in mine]
-        y = [100 * p["rate"] for p in mine]
-        err = [[100 * (p["rate"] - p["low"]) for p in mine], [100 * (p["high"] - p["rate"]) for p in mine]]
-        ax.errorbar(x, y, yerr=err, marker="o", capsize=3, linestyle="-" if kind == "noisy" else "--",
-                    label=f"{row}, {kind} demos")
+    lines = sorted({(p["row"], p["kind"]) for p in [*pts, *overlay]})
+    colours = {line: f"C{i}" for i, line in enumerate(lines)}
+    for source, hollow in ((pts, False), (overlay, True)):
+        for row, kind in lines:
+            mine = [p for p in source if (p["row"], p["kind"]) == (row, kind)]
+            if not mine:
+                continue
+            x = [p["per_task"] * (1.04 if hollow else 1) for p in mine]  # nudged so the bars stay apart
+            y = [100 * p["rate"] for p in mine]
+            err = [[100 * (p["rate"] - p["low"]) for p in mine], [100 * (p["high"] - p["rate"]) for p in mine]]
+            style = ":" if hollow else "-" if kind == "noisy" else "--"
+            ax.errorbar(x, y, yerr=err, marker="s" if hollow else "o", capsize=3, linestyle=style,
+                        color=colours[(row, kind)], markerfacecolor="white" if hollow else colours[(row, kind)],
+                        label=f"{row}, {kind} demos" + (f", {overlay_label}" if hollow else ""))
     ax.set_xscale("log", base=2)
-    ticks = sorted({p["per_task"] for p in pts})
+    ticks = sorted({p["per_task"] for p in [*pts, *overlay]})
     ax.set_xticks(ticks, [str(t) for t in ticks])
     ax.set(xlabel="demonstrations per task (4 of them validation)", ylabel="success on evaluation seeds (%)",
            ylim=(0, 100), title="Success against data (Wilson 95 % intervals, seeds pooled)")
@@ -134,16 +141,20 @@ def plot(pts: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def write_report(root: Path, report: Path) -> list[dict]:
+def write_report(root: Path, report: Path, overlay: Path | None = None, overlay_label: str = "") -> list[dict]:
     """Put the table of the finished cells under `root` into `report` after its "## Cells" heading
-    (replacing what was there); write `root/points.json` and the plot `root.png`."""
+    (replacing what was there); write `root/points.json` and the plot `root.png`, on which the
+    finished cells under `overlay` (if given) are drawn too, labelled `overlay_label`."""
     cells = [read_cell(p) for p in finished_cells(root, "eval.json")]
     pts = points(cells)
+    extra = points([read_cell(p) for p in finished_cells(overlay, "eval.json")]) if overlay else []
     command = f"python -m benchmarks.scaling_report --root {root} --report {report}"
+    if overlay:
+        command += f" --overlay {overlay} --overlay-label '{overlay_label}'"
     put_under_marker(report, f"Written by `{command}`; plot `{root.name}.png`.\n\n{markdown(cells, pts)}")
     (root / "points.json").write_text(json.dumps(pts, indent=1) + "\n")
     if pts:
-        plot(pts, root.with_suffix(".png"))
+        plot(pts, root.with_suffix(".png"), extra, overlay_label)
     return pts
 
 
@@ -151,8 +162,12 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--root", type=Path, default=Path("results/data_scaling"))
     p.add_argument("--report", type=Path, default=Path("results/data_scaling.md"))
+    p.add_argument("--overlay", type=Path, default=None,
+                   help="also draw the finished cells of this folder on the plot (hollow markers), "
+                        "e.g. results/data_scaling_4x; its cells stay out of the table")
+    p.add_argument("--overlay-label", default="4x steps", help="legend suffix of the overlay's lines")
     args = p.parse_args(argv)
-    write_report(args.root, args.report)
+    write_report(args.root, args.report, args.overlay, args.overlay_label)
     print(args.report.read_text())
 
 

@@ -61,3 +61,18 @@ def test_a_folder_that_is_not_a_cell_is_named(tmp_path):
     with pytest.raises(ValueError, match="ROW-KIND-N-sSEED"):
         read_cell(tmp_path / "proposed_noisy_36")
     assert points([]) == []
+
+
+def test_an_overlay_is_drawn_but_stays_out_of_the_table(tmp_path):
+    root, longer = tmp_path / "data_scaling", tmp_path / "data_scaling_4x"
+    _cell(root, "proposed-noisy-144-s0", 5)
+    report = tmp_path / "data_scaling.md"
+    report.write_text("# Plan\n\n## Cells\n")
+    write_report(root, report)
+    alone = (tmp_path / "data_scaling.png").read_bytes()
+    _cell(longer, "proposed-noisy-144-s0", 8)
+    _cell(longer, "act-noisy-144-s0", 3)
+    write_report(root, report, overlay=longer, overlay_label="4x steps")
+    text = report.read_text()
+    assert "--overlay " + str(longer) in text and "| act |" not in text and "3/10" not in text
+    assert (tmp_path / "data_scaling.png").read_bytes() != alone
