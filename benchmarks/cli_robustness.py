@@ -35,7 +35,9 @@ def add_scoring_options(s: argparse.ArgumentParser, conditions: list[str], out: 
     s.add_argument("--train-seeds", type=positive_int, default=1,
                    help="score the runs of training seeds 0..N-1 of every row (RUNS/ROW_seedK), pooled (default 1)")
     s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
-    s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
+    s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"),
+                   help="finished rollouts, one file each under CACHE/<model fingerprint>/<condition>/; a rerun "
+                        "(or an interrupted one) reuses them (default runs/rollout_cache)")
     s.add_argument("--dask", type=dask_arg, metavar="local|tcp://HOST:PORT",
                    help="do the rollouts as Dask tasks (a condition and task, at most 10 seeds each): `local` "
                         "starts one single-threaded worker per core on 127.0.0.1, tcp://HOST:PORT submits to a "
