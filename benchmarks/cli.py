@@ -21,6 +21,7 @@ from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
     dask_arg,
     device_arg,
     file_arg,
+    float_in,
     folder_arg,
     int_in,
     key_values,
@@ -88,7 +89,8 @@ def cmd_demos(args) -> int:
     t = time.perf_counter()
     summary = generate(args.out, per_task=args.per_task, val_per_task=args.val_per_task,
                        tasks=_tasks(args.tasks), workers=args.workers, noise_std=args.noise,
-                       noise_corr_steps=args.noise_corr, layout_spread=args.layout_spread)
+                       noise_corr_steps=args.noise_corr, layout_spread=args.layout_spread,
+                       wait_s=args.wait)
     summary["seconds"] = round(time.perf_counter() - t, 1)
     _write_config(Path(args.out) / "demos_config.json", args)
     print(json.dumps(summary))
@@ -232,6 +234,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--noise-corr", type=noise_corr, default=0.0, metavar="STEPS",
                    help="with --noise: AR(1) noise whose correlation decays by 1/e over STEPS control steps, "
                         "so the arm stays off for a while (default 0: white noise, a new draw every step)")
+    s.add_argument("--wait", type=float_in(0, 86400, " s"), default=0.0, metavar="SECONDS",
+                   help="if another run is writing this dataset (its lock), wait up to SECONDS for it to finish "
+                        "(then complete what is missing) instead of stopping at once (default 0)")
     s.add_argument("--layout-spread", type=layout_spread, default=1.0, metavar="S",
                    help="record on wider (S > 1) or narrower layouts: the objects' offsets drawn from S times "
                         "the benchmark's +-2.5 cm (0 to 2; default 1, the benchmark's layouts; evaluation always uses 1)")

@@ -79,7 +79,7 @@ def _run(job: tuple[str, str, int, float, float, float], envs: EnvPool) -> tuple
 
 def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterable[str] = C.TASK_NAMES,
              workers: int = 2, progress: bool = True, noise_std: float = 0.0, noise_corr_steps: float = 0.0,
-             layout_spread: float = 1.0) -> dict:
+             layout_spread: float = 1.0, wait_s: float = 0.0) -> dict:
     """Write (or complete) a dataset under `out`, holding its folder lock meanwhile.
 
     Args:
@@ -94,6 +94,8 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
             (`kitchen_sim.recording.arm_noise`); part of the noise level.
         layout_spread: the objects' position range in units of the benchmark's (0 to
             MAX_LAYOUT_SPREAD; 1, the benchmark's layouts). Like the noise, one per dataset.
+        wait_s: how long to wait for another process writing `out` to let go of its lock
+            (`kitchen_sim.lock.exclusive`); 0 refuses at once.
 
     Returns:
         The summary: `episodes`, `failures` (failed seeds per task, over all runs), `noise_std`,
@@ -104,7 +106,7 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
             [0, MAX_NOISE_STD], `layout_spread` outside [0, MAX_LAYOUT_SPREAD], or a noise level or
             layout spread other than the one already in `out`.
         RuntimeError: the expert failed on so many seeds of a task that the demo range ran out.
-        LockedError: another live process is writing into `out`.
+        LockedError: another live process is writing into `out` (still, after `wait_s`).
     """
     out = Path(out)
     tasks = list(tasks)
@@ -121,7 +123,7 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
         raise ValueError("a noise correlation needs noise: give --noise STD as well")
     if not 0 <= layout_spread <= MAX_LAYOUT_SPREAD:
         raise ValueError(f"layout spread must be in [0, {MAX_LAYOUT_SPREAD:g}], got {layout_spread}")
-    with folder_lock(out, f"mgu demos --out {out}"):
+    with folder_lock(out, f"mgu demos --out {out}", wait_s=wait_s):
         return _generate(out, per_task, val_per_task, tasks, workers, progress,
                          (float(noise_std), float(noise_corr_steps), float(layout_spread)))
 

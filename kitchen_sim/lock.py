@@ -35,19 +35,20 @@ def _holder(path: Path) -> dict | None:
         return None
 
 
-def folder_lock(folder: Path, what: str, attempt_of: str | None = None):
+def folder_lock(folder: Path, what: str, attempt_of: str | None = None, wait_s: float = 0.0):
     """The lock of `folder` (its `.mgu.lock`): one writer per dataset, run or results folder.
 
-    Returns `exclusive(folder / LOCK_NAME, what, attempt_of)`, a context manager: calling this
-    takes no lock; the lock is taken when its `with` block is entered and released when the block
-    exits. `what` and `attempt_of` are as in `exclusive`.
+    Returns `exclusive(folder / LOCK_NAME, what, attempt_of, wait_s)`, a context manager: calling
+    this takes no lock; the lock is taken when its `with` block is entered and released when the
+    block exits. `what`, `attempt_of` and `wait_s` are as in `exclusive`.
     """
-    return exclusive(Path(folder) / LOCK_NAME, what, attempt_of)
+    return exclusive(Path(folder) / LOCK_NAME, what, attempt_of, wait_s)
 
 
 @contextmanager
-def exclusive(path: Path, what: str, attempt_of: str | None = None) -> Iterator[Path]:
-    """Hold the lock file `path` while the block runs; refuse if a live process holds it.
+def exclusive(path: Path, what: str, attempt_of: str | None = None, wait_s: float = 0.0) -> Iterator[Path]:
+    """Hold the lock file `path` while the block runs; refuse if a live process holds it (after
+    waiting up to `wait_s` seconds for it to let go).
 
     A lock left by a process that no longer exists (killed with SIGKILL), or one that cannot be
     read, is taken over. Whether a process lives can only be seen on its own host, so a lock
@@ -60,25 +61,55 @@ def exclusive(path: Path, what: str, attempt_of: str | None = None) -> Iterator[
         what: names this run in the lock, for the other process's error message.
         attempt_of: the id of one piece of work that a scheduler runs again after the machine of
             its first attempt was lost (a Dask task's key); None for work that is not retried.
+        wait_s: while a live process holds the lock, look again every POLL_S seconds for this
+            long (saying once on stderr whom it waits for) before refusing; 0 refuses at once.
 
     Yields:
         `path`.
 
     Raises:
         LockedError: on entering the block, when a live process (or one on another host) holds
-            the lock, or other runs kept taking it while this one tried.
+            the lock (still, after `wait_s`), or other runs kept taking it while this one tried.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     me = {"pid": os.getpid(), "host": socket.gethostname(), "what": what,
           "command": " ".join(sys.argv), "since": time.strftime("%Y-%m-%dT%H:%M:%S"), "attempt_of": attempt_of}
+    deadline, said = time.monotonic() + max(0.0, wait_s), False
+    while True:
+        try:
+            _take(path, me)
+            break
+        except LockedError as refused:
+            if time.monotonic() + POLL_S > deadline:
+                raise
+            if not said:
+                print(f"waiting up to {wait_s:.0f} s for the lock: {refused}", file=sys.stderr, flush=True)
+                said = True
+            time.sleep(POLL_S)
+    try:
+        yield path
+    finally:
+        if (_holder(path) or {}).get("pid") == me["pid"]:
+            path.unlink(missing_ok=True)
+
+
+POLL_S = 2.0  # seconds between two looks of an `exclusive` that waits
+
+
+def _take(path: Path, me: dict) -> None:
+    """Create the lock file `path` holding `me`, taking over a stale one (see `exclusive`).
+
+    Raises:
+        LockedError: a live process (or one on another host) holds it.
+    """
     for _ in range(2):
         try:
             fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         except FileExistsError:
             other = _holder(path)
             same_host = other is not None and other.get("host") == me["host"]
-            retried = attempt_of is not None and other is not None and other.get("attempt_of") == attempt_of
+            retried = me["attempt_of"] is not None and other is not None and other.get("attempt_of") == me["attempt_of"]
             if other is not None and not retried and (not same_host or _alive(int(other.get("pid", -1)))):
                 raise LockedError(
                     f"{path.parent} is in use by {other.get('what', 'another run')} (pid {other.get('pid')} on "
@@ -88,11 +119,5 @@ def exclusive(path: Path, what: str, attempt_of: str | None = None) -> Iterator[
             continue
         with os.fdopen(fd, "w") as f:
             json.dump(me, f)
-        break
-    else:
-        raise LockedError(f"could not take {path}: another run keeps taking it; try again")
-    try:
-        yield path
-    finally:
-        if (_holder(path) or {}).get("pid") == me["pid"]:
-            path.unlink(missing_ok=True)
+        return
+    raise LockedError(f"could not take {path}: another run keeps taking it; try again")

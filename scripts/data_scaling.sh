@@ -92,7 +92,8 @@ for cell in "${@:-${ORDER[@]}}"; do
     echo "cell $cell: training copied from the three-seed table's run $twin (the same command)"
   fi
   echo "cell $cell: demonstrations $data ($(date -u +%H:%M))"
-  $mgu demos --out "$data" --per-task "$n" "${noise[@]}" --workers 2
+  # --wait: a second shell on the same dataset waits for the first to write it, then goes on
+  $mgu demos --out "$data" --per-task "$n" "${noise[@]}" --workers 2 --wait 7200
   # The same number of optimiser steps at every size: 5 tasks x (n - 4) training episodes,
   # batches of 20 sequences.
   batches=$(( (5 * (n - 4) + 19) / 20 ))

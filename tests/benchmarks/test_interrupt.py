@@ -3,6 +3,7 @@ are refused."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -63,8 +64,26 @@ def test_a_second_run_on_a_locked_folder_is_refused_naming_the_first(tmp_path):
         pass
 
 
+def test_a_run_told_to_wait_takes_the_lock_once_its_holder_lets_go(tmp_path, monkeypatch, capsys):
+    import kitchen_sim.lock as lock
+
+    monkeypatch.setattr(lock, "POLL_S", 0.1)
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from kitchen_sim.lock import folder_lock\n"
+                               "with folder_lock(sys.argv[1], 'the first run'):\n print('held', flush=True)\n"
+                               " time.sleep(1.5)", str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline() == "held\n"
+    held = time.monotonic()
+    with pytest.raises(LockedError, match="the first run"):  # too short a wait: refused, naming it
+        with folder_lock(tmp_path, "me", wait_s=0.3):
+            pass
+    with folder_lock(tmp_path, "me", wait_s=30) as path:
+        assert time.monotonic() - held > 1.0, "taken only after the holder let go (it holds it 1.5 s)"
+        assert json.loads(path.read_text())["what"] == "me"
+    assert "waiting up to 30 s for the lock" in capsys.readouterr().err
+    holder.wait()
+
+
 def test_a_lock_left_by_a_dead_process_is_taken_over(tmp_path):
-    import json
     import socket
 
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
@@ -74,7 +93,6 @@ def test_a_lock_left_by_a_dead_process_is_taken_over(tmp_path):
 
 
 def test_a_lock_from_another_host_is_taken_over_only_by_a_later_attempt_of_the_same_work(tmp_path):
-    import json
 
     lost = {"pid": 1, "host": "a-node-that-was-lost", "what": "training", "attempt_of": "mgu-train-x-1234"}
     (tmp_path / ".mgu.lock").write_text(json.dumps(lost))
