@@ -145,17 +145,17 @@ def read_gains(folder: Path) -> dict[str, float]:
     return json.loads(probed.read_text())["summary"]["all"] if probed.is_file() else {}
 
 
-def put_under_marker(report: Path, body: str) -> None:
-    """Replace what follows the MARKER heading of `report` (the text written before the runs
+def put_under_marker(report: Path, body: str, marker: str = MARKER) -> None:
+    """Replace what follows the `marker` heading of `report` (the text written before the runs
     stays) with `body`.
 
     Raises:
-        ValueError: `report` has no MARKER heading.
+        ValueError: `report` has no `marker` heading.
     """
-    head, found, _ = report.read_text().partition(MARKER)
+    head, found, _ = report.read_text().partition(marker)
     if not found:
-        raise ValueError(f"{report} has no '{MARKER}' heading to put the table under")
-    report.write_text(f"{head}{MARKER}\n\n{body}")
+        raise ValueError(f"{report} has no '{marker}' heading to put the table under")
+    report.write_text(f"{head}{marker}\n\n{body}")
 
 
 def gains_plot(cells: list[dict], path: Path) -> None:
