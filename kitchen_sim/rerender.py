@@ -107,7 +107,7 @@ def rerender(source: Path, out: Path, ranges: VisualRanges, copies: int = 1, see
 
     Returns:
         The summary: `episodes` (in `out`), `rendered` (now), `kept` (from an interrupted run),
-        `out`, and `complete` True when `out` was already this very dataset (nothing done).
+        `out`, and `already_done`: True when `out` was already this very dataset (nothing done now).
 
     Raises:
         ValueError: `copies` below 1, `source` has unsound files, `out` is `source` or inside it,
@@ -132,7 +132,7 @@ def rerender(source: Path, out: Path, ranges: VisualRanges, copies: int = 1, see
         if out.exists() and (not out.is_dir() or any(out.iterdir())):
             if _same_plan(_finished_record(out), record):
                 return {"episodes": len(read_manifest(out)["episodes"]), "rendered": 0, "kept": 0,
-                        "out": str(out), "complete": True}
+                        "out": str(out), "already_done": True}
             raise ValueError(f"{out} already holds files (and not this rerender); give --out a new folder, "
                              f"or delete {out} first")
         partial = out.with_name(out.name + PARTIAL)
@@ -140,7 +140,7 @@ def rerender(source: Path, out: Path, ranges: VisualRanges, copies: int = 1, see
         if out.is_dir():
             out.rmdir()  # empty (checked above)
         os.replace(partial, out)
-    return {**summary, "out": str(out), "complete": False}
+    return {**summary, "out": str(out), "already_done": False}
 
 
 def _finished_record(out: Path) -> dict | None:

@@ -27,7 +27,7 @@ def test_copies_are_validated_and_read_for_training(small_dataset, tmp_path, cap
     config = json.loads((out / "rerender_config.json").read_text())
     assert config["args"]["camera_deg"] == 2.0 and config["command"].startswith("mgu rerender")
     assert main(argv) == 0  # the same command again: already complete, nothing rendered
-    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["complete"] is True
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["already_done"] is True
 
 
 def test_a_short_training_run_reads_the_copies(small_dataset, tmp_path, capsys):

@@ -110,7 +110,7 @@ def test_a_killed_run_leaves_no_dataset_and_the_same_command_resumes(source, tmp
     assert (summary["kept"], summary["rendered"]) == (2, 4)
     assert validate(out) == {} and not out.with_name("out.partial").exists()
     again = rr.rerender(source, out, RANGES, copies=2, workers=1, progress=False)
-    assert again["complete"] and again["rendered"] == 0
+    assert again["already_done"] and again["rendered"] == 0
 
 
 def test_bad_input_is_refused_with_the_fix(source, tmp_path):
