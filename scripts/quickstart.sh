@@ -3,6 +3,9 @@
 # train the proposed model briefly, score it on the evaluation seeds, write a results table
 # and a rollout video. About 6 minutes on 2 cores (plus the first set-up). Everything lands in out/quickstart/.
 set -euo pipefail
+# The whole script is one { } block: bash reads it to the end before running it, so an edit of
+# this file while it runs changes the next run only, never the running one.
+{
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 OUT=${OUT:-out/quickstart}
@@ -17,3 +20,5 @@ $mgu video --checkpoint "$OUT/runs/proposed_seed0" --task lid_opening --seed 100
 echo
 echo "Results table: $OUT/table1.md   Video: $OUT/lid_opening.mp4"
 echo "The full Table I (all seven rows): .venv/bin/mgu table --data $OUT/data"
+exit
+}

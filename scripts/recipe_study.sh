@@ -11,6 +11,9 @@
 # data/noisy_corr for the *_corrnoise cells, data/noisy_corr04 and data/noisy_corr_wide for
 # proposed_corrnoise04 and proposed_wide (their lines below).
 set -euo pipefail
+# The whole script is one { } block: bash reads it to the end before running it, so an edit of
+# this file while it runs changes the next run only, never the running one.
+{
 cd "$(dirname "$0")/.."
 mgu=.venv/bin/mgu
 # One thread per training: with two, any other busy process on a 2-core machine stalls torch's
@@ -84,3 +87,5 @@ for cell in "${@:-${ORDER[@]}}"; do
   rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
   echo "cell $cell: finished ($(date -u +%H:%M))"
 done
+exit
+}

@@ -2,6 +2,9 @@
 # The commands that produced results/ (after `mgu demos --out data/kitchen` and the `mgu table`
 # command written at the top of results/table1.md). Each step reuses cached rollouts.
 set -euo pipefail
+# The whole script is one { } block: bash reads it to the end before running it, so an edit of
+# this file while it runs changes the next run only, never the running one.
+{
 cd "$(dirname "$0")/.."
 mgu=.venv/bin/mgu
 RUNS=${RUNS:-runs/table1}
@@ -34,3 +37,5 @@ time_it $mgu export --checkpoint "$RUNS/act_seed0" --out runs/export/act  # ACT'
 time_it $mgu eval --exported runs/export/proposed --rollouts 20 --workers 2 --out results/exported_proposed.json
 time_it $mgu perf --what env policy demos --export runs/export/proposed runs/export/act \
     --out benchmarks/results/perf.json
+exit
+}

@@ -4,6 +4,9 @@
 # evaluation seeds. Writes runs/tune_act/<config>/ and results/act_tuning.{md,json}.
 # Needs data/kitchen (`mgu demos --out data/kitchen`). About 7 min per config on 2 cores.
 set -euo pipefail
+# The whole script is one { } block: bash reads it to the end before running it, so an edit of
+# this file while it runs changes the next run only, never the running one.
+{
 cd "$(dirname "$0")/.."
 mgu=.venv/bin/mgu
 EPOCHS=${EPOCHS:-100}
@@ -24,3 +27,5 @@ for entry in "${CONFIGS[@]}"; do
 done
 .venv/bin/python -m benchmarks.tuning "$ROOT" --out results/act_tuning \
     --title "ACT tuning sweep ($EPOCHS epochs each, $ROLLOUTS tuning rollouts per task)"
+exit
+}
