@@ -10,6 +10,9 @@
 #   SHARD=0/2 scripts/data_scaling.sh        # every other cell of ORDER from the first (and
 #   SHARD=1/2 scripts/data_scaling.sh        #  in a second shell the others: two side by side)
 set -euo pipefail
+# The whole script is one { } block: bash reads it to the end before running it, so an edit of
+# this file while it runs changes the next run only, never the running one.
+{
 cd "$(dirname "$0")/.."
 mgu=.venv/bin/mgu
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # one thread per training, two cells side by side
@@ -114,3 +117,5 @@ for cell in "${@:-${ORDER[@]}}"; do
   rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
   echo "cell $cell: finished ($(date -u +%H:%M))"
 done
+exit
+}
