@@ -10,6 +10,9 @@
 #   SHARD=0/2 scripts/robustness_study.sh       # every other training cell (and SHARD=1/2 in a
 #                                               #  second shell); then run `... score` once
 set -euo pipefail
+# The whole script is one { } block: bash reads it to the end before running it, so an edit of
+# this file while it runs changes the next run only, never the running one.
+{
 cd "$(dirname "$0")/.."
 mgu=.venv/bin/mgu
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
@@ -76,5 +79,10 @@ for cell in "${@:-${ORDER[@]}}"; do
       --set lr_schedule=cosine --set warmup_steps=50 $extra
   mkdir -p "$RESULTS/cells/$cell"
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json} "$RESULTS/cells/$cell/"
+  if [ "$cell" = proposed-randomised-s0 ]; then  # the recommended real-robot model: its weights (~2.5 MB)
+    mkdir -p "$RESULTS/cells/$cell/best" && cp "$run"/best/* "$RESULTS/cells/$cell/best/"
+  fi
   echo "cell $cell: trained ($(date -u +%H:%M))"
 done
+exit
+}
