@@ -51,9 +51,9 @@ def run_robustness(args, command: str) -> int:
     return 0
 
 
-def plot_robustness(table: dict, sizes: dict, path: Path) -> None:
+def plot_robustness(table: dict, sizes: dict, path: Path, styles: dict | None = None) -> None:
     """Success against perturbation size, one panel per family, one line per row (size 0: `none`),
-    with Wilson 95 % intervals, into `path`."""
+    with Wilson 95 % intervals, into `path`; `styles` may give a line's matplotlib keywords by its key."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -70,7 +70,8 @@ def plot_robustness(table: dict, sizes: dict, path: Path) -> None:
             rates = [p["rate"] for p in points]
             err = [[r - p["wilson95"][0] for r, p in zip(rates, points, strict=True)],
                    [p["wilson95"][1] - r for r, p in zip(rates, points, strict=True)]]
-            ax.errorbar(xs, rates, yerr=err, marker="o", capsize=2, label=ROW_LABELS.get(variant, variant))
+            ax.errorbar(xs, rates, yerr=err, marker="o", capsize=2, label=ROW_LABELS.get(variant, variant),
+                        **(styles or {}).get(variant, {}))
         ax.set_title(family.replace("_", " "))
         ax.set_xlabel(f"size ({unit})" if unit else "count")
         ax.set_ylim(0, 1.05)

@@ -86,8 +86,9 @@ def markdown(scores: dict[str, dict]) -> str:
         if v["short_inside_interval"]:
             reading += f" ({v['short'][0]} short by {v['drops'][v['short'][0]]:.0f} points, inside the interval)"
         lines += ["", f"Rule: drops of the randomised model below its own nominal {v['nominal_of_randomised']:.0f} % "
-                      f"({worst} points; at most {WITHIN} each), nominal cost of randomising "
-                      f"{v['nominal_cost']:+.0f} points (at most {WITHIN}): randomisation {reading} for {row}.", ""]
+                      f"({worst} points, a negative drop a rise; at most {WITHIN} each), nominal cost of randomising "
+                      f"{v['nominal_cost']:+.0f} points (at most {WITHIN}; negative: the randomised model scored "
+                      f"higher): randomisation {reading} for {row}.", ""]
     missing = sorted({r for k in DATA_KINDS for r in scores[k].get("missing", {})})
     if missing:
         lines.append(f"Not scored yet (no trained model): {', '.join(missing)}.\n")
@@ -98,15 +99,18 @@ def markdown(scores: dict[str, dict]) -> str:
 def write_report(results: Path, report: Path) -> dict:
     """Put the reading of `results/{nominal,randomised}.json` under the report's "## Results"
     heading (the plan above it stays) and draw `results/compare.png`: success against perturbation
-    size, one line per (row, training data). Returns the verdicts by row."""
+    size, one colour per row, dashed and hollow for its nominal-data model. Returns the verdicts by row."""
     scores = read_scores(results)
     command = f"python -m benchmarks.robustness_report --results {results} --report {report}"
     put_under_marker(report, f"Written by `{command}`; plot `{results.name}/compare.png`.\n\n{markdown(scores)}",
                      MARKER)
     nominal, randomised = (scores[k]["rows"] for k in DATA_KINDS)
-    both = {f"{row}, {kind} data": scores[kind]["rows"][row] for row in nominal if row in randomised
-            for kind in DATA_KINDS}
-    plot_robustness(both, scores["nominal"]["sizes"], results / "compare.png")
+    rows = [row for row in nominal if row in randomised]
+    both = {f"{row}, {kind} data": scores[kind]["rows"][row] for row in rows for kind in DATA_KINDS}
+    styles = {f"{row}, {kind} data": {"color": f"C{i}", "linestyle": "--" if kind == "nominal" else "-",
+                                      "markerfacecolor": "white" if kind == "nominal" else f"C{i}"}
+              for i, row in enumerate(rows) for kind in DATA_KINDS}
+    plot_robustness(both, scores["nominal"]["sizes"], results / "compare.png", styles)
     return {row: verdict(nominal, randomised, row) for row in nominal if row in randomised}
 
 
