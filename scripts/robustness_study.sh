@@ -4,7 +4,8 @@
 # every trained model scored nominally and under the visual conditions of `mgu robustness`.
 # A training cell is ROW-DATA-sSEED (e.g. proposed-randomised-s0, DATA nominal or randomised); the
 # step `score` scores every trained model (cached rollouts are reused), the step `export` exports
-# the randomised `proposed` for the real robot (runs/export/proposed_randomised). The plan is written in
+# the randomised `proposed` for the real robot (runs/export/proposed_randomised) and scores the export
+# (ONNX) on the nominal scene. The plan is written in
 # results/robustness.md before the runs. Usage:
 #   scripts/robustness_study.sh [CELL ...]      # default: every cell of ORDER, then score
 #   SHARD=0/2 scripts/robustness_study.sh       # every other training cell (and SHARD=1/2 in a
@@ -55,6 +56,9 @@ for cell in "${@:-${ORDER[@]}}"; do
   fi
   if [ "$cell" = export ]; then  # the recommended real-robot model: proposed on randomised data
     $mgu export --checkpoint "$ROOT/randomised/proposed_seed0" --out runs/export/proposed_randomised
+    # the exported policy (ONNX) on the nominal scene: the same seeds as the suite's `none`
+    $mgu eval --exported runs/export/proposed_randomised --rollouts "$ROLLOUTS" --workers 2 \
+        --out "$RESULTS/exported_proposed_randomised.json"
     continue
   fi
   IFS='-' read -r row kind seed <<<"$cell"
