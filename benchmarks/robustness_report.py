@@ -51,21 +51,25 @@ def verdict(nominal_rows: dict, randomised_rows: dict, row: str) -> dict:
     interval, not counted against the row (as the plan says); a second one, or one beyond NOISE, is.
     """
     mine = randomised_rows[row]
-    own = _points(mine["none"])
+    own, theirs = _points(mine["none"]), _points(nominal_rows[row]["none"])
     drops = {c: own - _points(mine[c]) for c in RULE_CONDITIONS}
     short = [c for c, d in drops.items() if d > WITHIN]
     inside = len(short) == 1 and drops[short[0]] <= NOISE
-    cost = _points(nominal_rows[row]["none"]) - own
-    return {"row": row, "nominal_of_nominal": _points(nominal_rows[row]["none"]), "nominal_of_randomised": own,
-            "nominal_cost": cost, "drops": drops, "short": short, "short_inside_interval": inside,
-            "works": (not short or inside) and cost <= WITHIN}
+    return {"row": row, "nominal_of_nominal": theirs, "nominal_of_randomised": own,
+            "nominal_cost": theirs - own, "drops": drops, "short": short, "short_inside_interval": inside,
+            "works": (not short or inside) and theirs - own <= WITHIN}
+
+
+def scored_on_both(scores: dict[str, dict]) -> list[str]:
+    """The rows with a model of each data kind, in the nominal record's order."""
+    return [r for r in scores["nominal"]["rows"] if r in scores["randomised"]["rows"]]
 
 
 def markdown(scores: dict[str, dict]) -> str:
     """Per row scored on both data kinds: success per condition of the nominal-data and the
     randomised-data model, the change (points) from each one's nominal, and the rule's verdict."""
     nominal, randomised = (scores[k]["rows"] for k in DATA_KINDS)
-    rows = [r for r in nominal if r in randomised]
+    rows = scored_on_both(scores)
     conditions = scores["nominal"]["conditions"]
     lines = []
     for row in rows:
@@ -81,12 +85,12 @@ def markdown(scores: dict[str, dict]) -> str:
             mark = " (rule)" if c in RULE_CONDITIONS else ""
             lines.append(f"| {c}{mark} | " + " | ".join(cells) + " |")
         v = verdict(nominal, randomised, row)
-        worst = ", ".join(f"{c} {v['drops'][c]:.0f}" for c in RULE_CONDITIONS)
+        drops = ", ".join(f"{c} {v['drops'][c]:.0f}" for c in RULE_CONDITIONS)
         reading = "**works**" if v["works"] else "**does not work**"
         if v["short_inside_interval"]:
             reading += f" ({v['short'][0]} short by {v['drops'][v['short'][0]]:.0f} points, inside the interval)"
         lines += ["", f"Rule: drops of the randomised model below its own nominal {v['nominal_of_randomised']:.0f} % "
-                      f"({worst} points, a negative drop a rise; at most {WITHIN} each), nominal cost of randomising "
+                      f"({drops} points, a negative drop a rise; at most {WITHIN} each), nominal cost of randomising "
                       f"{v['nominal_cost']:+.0f} points (at most {WITHIN}; negative: the randomised model scored "
                       f"higher): randomisation {reading} for {row}.", ""]
     missing = sorted({r for k in DATA_KINDS for r in scores[k].get("missing", {})})
@@ -105,13 +109,13 @@ def write_report(results: Path, report: Path) -> dict:
     put_under_marker(report, f"Written by `{command}`; plot `{results.name}/compare.png`.\n\n{markdown(scores)}",
                      MARKER)
     nominal, randomised = (scores[k]["rows"] for k in DATA_KINDS)
-    rows = [row for row in nominal if row in randomised]
+    rows = scored_on_both(scores)
     both = {f"{row}, {kind} data": scores[kind]["rows"][row] for row in rows for kind in DATA_KINDS}
     styles = {f"{row}, {kind} data": {"color": f"C{i}", "linestyle": "--" if kind == "nominal" else "-",
                                       "markerfacecolor": "white" if kind == "nominal" else f"C{i}"}
               for i, row in enumerate(rows) for kind in DATA_KINDS}
     plot_robustness(both, scores["nominal"]["sizes"], results / "compare.png", styles)
-    return {row: verdict(nominal, randomised, row) for row in nominal if row in randomised}
+    return {row: verdict(nominal, randomised, row) for row in rows}
 
 
 def main(argv: list[str] | None = None) -> None:
