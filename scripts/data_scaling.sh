@@ -9,9 +9,6 @@
 #   scripts/data_scaling.sh [CELL ...]      # default: every cell of ORDER, in order
 #   SHARD=0/2 scripts/data_scaling.sh        # every other cell of ORDER from the first (and
 #   SHARD=1/2 scripts/data_scaling.sh        #  in a second shell the others: two side by side)
-#   scripts/data_scaling.sh park CELL ...    # copy an unfinished cell's training state (~8 MB for
-#                                            #  proposed) to $RESULTS/unfinished/<cell>/ to commit:
-#                                            #  a later run on a fresh machine resumes from it
 set -euo pipefail
 # The whole script is one { } block: bash reads it to the end before running it, so an edit of
 # this file while it runs changes the next run only, never the running one.
@@ -69,19 +66,6 @@ table_twin() {  # CELL -> the three-seed table's run of the same training (resul
   case "$1" in *-noisy-36-s*) echo "${TABLE_RUNS:-runs/table1}/${1%%-*}_seed${1##*-s}" ;; esac
 }
 
-if [ "${1:-}" = park ]; then  # a training longer than one session goes on in the next one
-  shift
-  for cell in "$@"; do
-    run=$ROOT/$cell
-    [ -f "$run/training_state/state.pt" ] || { echo "no training state in $run to park" >&2; exit 2; }
-    rm -rf "$RESULTS/unfinished/$cell.tmp" && mkdir -p "$RESULTS/unfinished/$cell.tmp/training_state"
-    cp "$run"/{config.json,train_command.json,metrics.jsonl} "$RESULTS/unfinished/$cell.tmp/"
-    cp "$run/training_state/state.pt" "$RESULTS/unfinished/$cell.tmp/training_state/"
-    rm -rf "$RESULTS/unfinished/$cell" && mv "$RESULTS/unfinished/$cell.tmp" "$RESULTS/unfinished/$cell"
-    echo "cell $cell: parked at epoch $(wc -l < "$run/metrics.jsonl") in $RESULTS/unfinished/$cell (commit it)"
-  done
-  exit 0
-fi
 if [ $# -eq 0 ] && [ -n "${SHARD:-}" ]; then
   IFS='/' read -r shard shards <<<"$SHARD"
   picked=()
@@ -110,11 +94,6 @@ for cell in "${@:-${ORDER[@]}}"; do
     mkdir -p "$ROOT" && cp -r "$twin" "$run" && rm -f "$run/.mgu.lock"
     echo "cell $cell: training copied from the three-seed table's run $twin (the same command)"
   fi
-  if [ ! -e "$run" ] && [ -f "$RESULTS/unfinished/$cell/training_state/state.pt" ]; then
-    # parked by `park` in an earlier session: `mgu train` checks its config and data and goes on
-    mkdir -p "$ROOT" && cp -r "$RESULTS/unfinished/$cell" "$run"
-    echo "cell $cell: resuming the training parked in $RESULTS/unfinished/$cell"
-  fi
   echo "cell $cell: demonstrations $data ($(date -u +%H:%M))"
   # --wait: a second shell on the same dataset waits for the first to write it, then goes on
   $mgu demos --out "$data" --per-task "$n" "${noise[@]}" --workers 2 --wait 7200
@@ -136,7 +115,6 @@ for cell in "${@:-${ORDER[@]}}"; do
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,eval.json,eval_config.json} \
      "$run"/{sensitivity.json,sensitivity.md} "$RESULTS/$cell.tmp/"
   rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
-  rm -rf "${RESULTS:?}/unfinished/$cell"  # a parked state is of no use once the cell is done
   echo "cell $cell: finished ($(date -u +%H:%M))"
 done
 exit
