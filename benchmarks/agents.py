@@ -13,10 +13,17 @@ from pathlib import Path
 import numpy as np
 
 from kitchen_sim import constants as C
+from kitchen_sim.image_scale import image_scale_of
 
 
 class Agent:
-    """Drives one episode: `begin(env)` after reset, then `act(obs)` and `after_step()` per step."""
+    """Drives one episode: `begin(env)` after reset, then `act(obs)` and `after_step()` per step.
+
+    `image_scale` is the size of the images it sees, in units of the benchmark's
+    (`kitchen_sim.image_scale`): the runner renders its episodes at that size.
+    """
+
+    image_scale: float = 1.0
 
     def begin(self, env) -> None:
         pass
@@ -65,7 +72,8 @@ class PolicyAgent(Agent):
     """A trained policy from `mgu_policy` (sees only the images and the task).
 
     Loading refuses (ValueError) a policy trained on cameras, image sizes or a task list other
-    than the kitchen's.
+    than the kitchen's; a policy trained on larger (or smaller) images of the kitchen
+    (`mgu demos --image-scale`) is evaluated at its own size.
     """
 
     def __init__(self, run_dir: Path):
@@ -81,11 +89,7 @@ class PolicyAgent(Agent):
         if missing:  # the policy would see them as blanked views, every step
             raise ValueError(f"{run_dir} was trained with camera(s) {', '.join(missing)} that the kitchen does not "
                              f"have (available: {', '.join(C.CAMERAS)}); evaluate a policy trained on `mgu demos` data")
-        wrong = [f"{c} {tuple(config.image_shapes[c])}" for c in config.camera_names
-                 if tuple(config.image_shapes[c]) != C.CAMERA_SHAPES[c]]
-        if wrong:
-            raise ValueError(f"{run_dir} was trained on images of other sizes ({', '.join(wrong)}); the kitchen "
-                             f"renders {C.CAMERA_SHAPES}: evaluate a policy trained on `mgu demos` data")
+        self.image_scale = kitchen_image_scale(run_dir, config.image_shapes)
         if tuple(config.task_names) != C.TASK_NAMES:
             raise ValueError(f"{run_dir} was trained on tasks {list(config.task_names)}, the kitchen numbers "
                              f"{list(C.TASK_NAMES)}: evaluate a policy trained on `mgu demos` data")
@@ -108,6 +112,7 @@ class ExportedAgent(Agent):
         from mgu_policy.runtime import PolicyRuntime
 
         self.runtime = PolicyRuntime(export_dir)
+        self.image_scale = kitchen_image_scale(export_dir, {c: s[:2] for c, s in self.runtime.image_shapes.items()})
 
     def begin(self, env) -> None:
         self.task = env.task.name
@@ -118,6 +123,19 @@ class ExportedAgent(Agent):
 
     def telemetry(self):
         return self.runtime.telemetry()
+
+
+def kitchen_image_scale(source: Path, shapes: dict) -> float:
+    """The image scale a policy from `source` was trained at, from its (height, width) per camera.
+
+    Raises:
+        ValueError: the shapes are not the kitchen's cameras at one scale (`kitchen_sim.image_scale`).
+    """
+    try:
+        return image_scale_of(shapes)
+    except ValueError as err:
+        raise ValueError(f"{source} was trained on images the kitchen does not render ({err}): evaluate a "
+                         f"policy trained on `mgu demos` data") from None
 
 
 def make_agent(spec: str) -> Agent:

@@ -23,6 +23,7 @@ from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
     file_arg,
     float_in,
     folder_arg,
+    image_scale,
     int_in,
     key_values,
     layout_spread,
@@ -90,7 +91,7 @@ def cmd_demos(args) -> int:
     summary = generate(args.out, per_task=args.per_task, val_per_task=args.val_per_task,
                        tasks=_tasks(args.tasks), workers=args.workers, noise_std=args.noise,
                        noise_corr_steps=args.noise_corr, layout_spread=args.layout_spread,
-                       wait_s=args.wait)
+                       wait_s=args.wait, image_scale=args.image_scale)
     summary["seconds"] = round(time.perf_counter() - t, 1)
     _write_config(Path(args.out) / "demos_config.json", args)
     print(json.dumps(summary))
@@ -240,6 +241,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--layout-spread", type=layout_spread, default=1.0, metavar="S",
                    help="record on wider (S > 1) or narrower layouts: the objects' offsets drawn from S times "
                         "the benchmark's +-2.5 cm (0 to 2; default 1, the benchmark's layouts; evaluation always uses 1)")
+    s.add_argument("--image-scale", type=image_scale, default=1.0, metavar="K",
+                   help="record K times larger images, same field of view (e.g. 1.5: 72x72 and 72x96; default 1, "
+                        "the paper's 48x48 and 48x64). An option apart from Table I: a policy trained on such "
+                        "data is evaluated at its own image size")
     s.set_defaults(func=cmd_demos)
 
     s = sub.add_parser("validate", help="check every episode file against the manifest")

@@ -68,6 +68,18 @@ def layout_spread(text: str) -> float:
     return float_in(0.0, MAX_LAYOUT_SPREAD, " (times the benchmark's position range)")(text)
 
 
+def image_scale(text: str) -> float:
+    """An argparse ``type=``: a demonstrations' image scale (`kitchen_sim.image_scale.camera_shapes`)."""
+    from kitchen_sim.image_scale import camera_shapes
+
+    try:
+        value = float(text)
+        camera_shapes(value)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err) if "scale" in str(err) else f"not a number: {text!r}") from None
+    return value
+
+
 def check_overrides(variant: str, fields: dict) -> None:
     """`--set` values have the kinds of their config fields, list items included."""
     from mgu_policy.config import check_field_types, config_class

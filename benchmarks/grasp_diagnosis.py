@@ -53,7 +53,7 @@ def compare(run: Path, tasks: list[str], rollouts: int) -> list[dict]:
     try:
         for task in tasks:
             for seed in seeds.TUNING.seeds(task, rollouts):
-                env = envs.get(task)
+                env = envs.get(task, policy.image_scale)
                 records.append({"policy": probe_episode(policy, env, seed),
                                 "expert": probe_episode(expert, env, seed)})
     finally:

@@ -37,6 +37,7 @@ import numpy as np
 
 from kitchen_sim import constants as C
 from kitchen_sim.env import EnvPool
+from kitchen_sim.image_scale import image_scale_of
 from kitchen_sim.recording import record_episode
 from kitchen_sim.scene import SceneIndex
 from kitchen_sim.seeds import TUNING
@@ -140,7 +141,7 @@ def readouts(rows: list[dict], key: str = "features") -> dict[str, dict[str, flo
 
 
 def collect(policy, tasks: list[str], seeds_per_task: int) -> list[dict]:
-    views = ViewRenderer()
+    views = ViewRenderer(image_scale=image_scale_of(policy.config.image_shapes))
     index = SceneIndex.build(views.model)
     rows = []
     with EnvPool() as envs:

@@ -95,7 +95,8 @@ class RolloutWorker:
     def run(self, job: tuple[str, str, int, str, str]) -> dict:
         """Roll out (spec, task, seed, condition) and write the result to the job's path."""
         spec, task, seed, condition, path = job
-        result = run_rollout(self.agent(spec), self.envs.get(task), seed, condition)
+        agent = self.agent(spec)
+        result = run_rollout(agent, self.envs.get(task, agent.image_scale), seed, condition)
         out = Path(path)
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")

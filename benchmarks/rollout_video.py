@@ -26,7 +26,7 @@ def rollout_video(run: Path, task: str, seed: int, out: Path, condition: str = "
         `out`.
     """
     agent = make_agent(f"run:{run}")
-    with KitchenEnv(task) as env:
+    with KitchenEnv(task, image_scale=agent.image_scale) as env:
         result = run_rollout(agent, env, seed, condition, record_frames=True)
     frames = []
     n = len(result["frames"])

@@ -10,6 +10,7 @@ from collections.abc import Callable
 
 from kitchen_sim import constants as C
 from kitchen_sim.env import EnvPool
+from kitchen_sim.image_scale import image_scale_of
 from kitchen_sim.seeds import SELECTION
 
 
@@ -18,6 +19,7 @@ class _InMemoryAgent:
 
     def __init__(self, policy):
         self.policy = policy
+        self.image_scale = image_scale_of(policy.config.image_shapes)
 
     def begin(self, env):
         self.task_index = env.task_index
@@ -47,7 +49,7 @@ def make_eval_fn(rollouts_per_task: int, tasks=C.TASK_NAMES) -> Callable[[object
 
     def eval_fn(policy) -> float:
         agent = _InMemoryAgent(policy)
-        outcomes = [run_rollout(agent, envs.get(task), seed)["success"]
+        outcomes = [run_rollout(agent, envs.get(task, agent.image_scale), seed)["success"]
                     for task in tasks for seed in SELECTION.seeds(task, rollouts_per_task)]
         return sum(outcomes) / len(outcomes)
 

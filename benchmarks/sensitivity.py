@@ -92,8 +92,8 @@ def probe_episode(policy, views: ViewRenderer, index: SceneIndex, task: str, see
 def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float) -> list[dict]:
     from benchmarks.agents import PolicyAgent
 
-    policy = PolicyAgent(run / "best").policy
-    views = ViewRenderer()
+    agent = PolicyAgent(run / "best")
+    policy, views = agent.policy, ViewRenderer(image_scale=agent.image_scale)
     index = SceneIndex.build(views.model)
     rows = []
     with EnvPool() as envs:

@@ -16,6 +16,7 @@ import h5py
 import numpy as np
 
 from kitchen_sim import constants as C
+from kitchen_sim.image_scale import camera_shapes
 
 SCHEMA_VERSION = 1
 MANIFEST = "manifest.json"
@@ -39,6 +40,7 @@ class Episode:
     noise_std: float = 0.0  # rad on the executed arm targets (recovery demos); labels stay clean
     noise_corr_steps: float = 0.0  # the noise's correlation time in control steps (0: white)
     layout_spread: float = 1.0  # the objects' position range in units of the benchmark's (1)
+    image_scale: float = 1.0  # the images' size in units of the benchmark's (`kitchen_sim.image_scale`)
     error: str | None = None  # why an episode stopped early (never saved)
 
 
@@ -98,7 +100,7 @@ def write_episode(root: Path, ep: Episode) -> Path:
             a["success"] = bool(ep.success)
             a["stages"] = json.dumps({k: bool(v) for k, v in ep.stages.items()})
             a["control_period"] = C.CONTROL_PERIOD
-            a["cameras"] = json.dumps(camera_specs())
+            a["cameras"] = json.dumps(camera_specs(ep.image_scale))
             a["action_names"] = json.dumps(list(C.ACTION_NAMES))
             a["action_low"] = C.ACTION_LOW
             a["action_high"] = C.ACTION_HIGH
@@ -110,6 +112,8 @@ def write_episode(root: Path, ep: Episode) -> Path:
                 a["action_noise_corr_steps"] = float(ep.noise_corr_steps)
             if ep.layout_spread != 1.0:  # absent on the benchmark's layouts
                 a["layout_spread"] = float(ep.layout_spread)
+            if ep.image_scale != 1.0:  # absent on the benchmark's image sizes
+                a["image_scale"] = float(ep.image_scale)
 
     atomic_write_bytes(path, write)
     return path
@@ -151,13 +155,14 @@ def copy_episode(src: Path, dst: Path, images: dict[str, np.ndarray], attrs: dic
     return Path(dst)
 
 
-def camera_specs() -> dict[str, dict]:
-    return {cam: {"height": C.CAMERA_SHAPES[cam][0], "width": C.CAMERA_SHAPES[cam][1], "fovy": C.CAMERA_FOVY}
-            for cam in C.CAMERAS}
+def camera_specs(image_scale: float = 1.0) -> dict[str, dict]:
+    """Each camera's image height, width and vertical field of view (degrees) at `image_scale`."""
+    shapes = camera_shapes(image_scale)
+    return {cam: {"height": shapes[cam][0], "width": shapes[cam][1], "fovy": C.CAMERA_FOVY} for cam in C.CAMERAS}
 
 
 def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extra: dict | None = None,
-                   noise_corr_steps: float = 0.0, layout_spread: float = 1.0) -> Path:
+                   noise_corr_steps: float = 0.0, layout_spread: float = 1.0, image_scale: float = 1.0) -> Path:
     """Write `manifest.json` under `root` atomically, episodes sorted by task order and seed.
 
     Args:
@@ -165,16 +170,18 @@ def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extr
         noise_std: the recovery-demo noise (rad) every episode was recorded with.
         noise_corr_steps: its correlation time in control steps (written only when > 0).
         layout_spread: the layouts' position range, in units of the benchmark's (written only when not 1).
+        image_scale: the images' size, in units of the benchmark's (written only when not 1).
         extra: more top-level keys (a re-rendered dataset's `rerender` record).
 
     Returns:
         The manifest's path.
     """
     entries = sorted(entries, key=lambda e: (C.TASK_NAMES.index(e["task"]), e["seed"]))
-    body = {"schema_version": SCHEMA_VERSION, "task_names": list(C.TASK_NAMES), "cameras": camera_specs(),
+    body = {"schema_version": SCHEMA_VERSION, "task_names": list(C.TASK_NAMES), "cameras": camera_specs(image_scale),
             "action_names": list(C.ACTION_NAMES), "action_noise_std": float(noise_std),
             **({"action_noise_corr_steps": float(noise_corr_steps)} if noise_corr_steps > 0 else {}),
-            **({"layout_spread": float(layout_spread)} if layout_spread != 1.0 else {}), **(extra or {}),
+            **({"layout_spread": float(layout_spread)} if layout_spread != 1.0 else {}),
+            **({"image_scale": float(image_scale)} if image_scale != 1.0 else {}), **(extra or {}),
             "episodes": entries}
     path = Path(root) / MANIFEST
     atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(body, indent=1)))
@@ -197,21 +204,21 @@ def read_manifest(root: Path) -> dict:
         raise ValueError(f"{path} is not valid JSON ({exc}); regenerate it with `mgu demos --out {root}`") from exc
 
 
-def episode_recording(path: Path) -> tuple[float, float, float]:
+def episode_recording(path: Path) -> tuple[float, float, float, float]:
     """How an episode file was recorded: (noise std in rad, its correlation time in control steps,
-    layout spread); (0, 0, 1) for nominal demos, each value its default where absent."""
+    layout spread, image scale); (0, 0, 1, 1) for nominal demos, each value its default where absent."""
     with h5py.File(path, "r") as f:
         return (float(f.attrs.get("action_noise_std", 0.0)), float(f.attrs.get("action_noise_corr_steps", 0.0)),
-                float(f.attrs.get("layout_spread", 1.0)))
+                float(f.attrs.get("layout_spread", 1.0)), float(f.attrs.get("image_scale", 1.0)))
 
 
-def manifest_recording(manifest: dict) -> tuple[float, float, float]:
-    """`episode_recording`'s triple for a whole dataset, from its parsed manifest."""
+def manifest_recording(manifest: dict) -> tuple[float, float, float, float]:
+    """`episode_recording`'s four values for a whole dataset, from its parsed manifest."""
     return (float(manifest.get("action_noise_std", 0.0)), float(manifest.get("action_noise_corr_steps", 0.0)),
-            float(manifest.get("layout_spread", 1.0)))
+            float(manifest.get("layout_spread", 1.0)), float(manifest.get("image_scale", 1.0)))
 
 
-def check_episode(path: Path, expected: dict | None = None) -> list[str]:
+def check_episode(path: Path, expected: dict | None = None, image_scale: float | None = None) -> list[str]:
     """Problems with one episode file (empty when it is sound; `["missing"]` when it is absent).
 
     Checks the images (uint8, the camera's shape, the last chunk readable), the action and joint
@@ -221,6 +228,8 @@ def check_episode(path: Path, expected: dict | None = None) -> list[str]:
     Args:
         expected: the file's manifest entry, when known: its `sha256`, `task`, `seed` and
             `length` (those it has) must then match the file.
+        image_scale: the image size the file must have (its dataset's); None takes the one the
+            file says it was recorded at (its `image_scale` attribute, 1 where absent).
     """
     problems: list[str] = []
     if not path.exists():
@@ -229,6 +238,7 @@ def check_episode(path: Path, expected: dict | None = None) -> list[str]:
         problems.append("checksum differs from the manifest (corrupted or modified)")
     try:
         with h5py.File(path, "r") as f:
+            shapes = camera_shapes(f.attrs.get("image_scale", 1.0) if image_scale is None else image_scale)
             length = None
             for cam in C.CAMERAS:
                 key = f"observations/images/{cam}"
@@ -236,7 +246,7 @@ def check_episode(path: Path, expected: dict | None = None) -> list[str]:
                     problems.append(f"no dataset {key}")
                     continue
                 d = f[key]
-                h, w = C.CAMERA_SHAPES[cam]
+                h, w = shapes[cam]
                 if d.dtype != np.uint8 or d.shape[1:] != (h, w, 3):
                     problems.append(f"{key} is {d.dtype} {d.shape}, expected uint8 (T, {h}, {w}, 3)")
                 length = d.shape[0] if length is None else length
@@ -286,7 +296,7 @@ def validate(root: Path) -> dict[str, list[str]]:
     listed = set()
     for entry in manifest["episodes"]:
         listed.add(entry["file"])
-        problems = check_episode(root / entry["file"], entry)
+        problems = check_episode(root / entry["file"], entry, manifest_recording(manifest)[3])
         if problems:
             bad[entry["file"]] = problems
     for path in root.rglob("*.hdf5"):

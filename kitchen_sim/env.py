@@ -13,6 +13,7 @@ import numpy as np
 from gymnasium import spaces
 
 from kitchen_sim import constants as C
+from kitchen_sim.image_scale import camera_shapes
 from kitchen_sim.layout import Layout, sample_layout
 from kitchen_sim.physics import KitchenPhysics
 from kitchen_sim.scene import load_model
@@ -82,23 +83,28 @@ class KitchenEnv(gym.Env):
         task: task name.
         render_mode: None or "rgb_array" (the three views tiled left to right).
         supersample: render each view this many times larger and area-average it down.
+        image_scale: the images' size in units of the benchmark's (`kitchen_sim.image_scale`;
+            1, the paper's 48x48 and 48x64; 2, 96x96 and 96x128), the field of view unchanged.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": int(round(1 / C.CONTROL_PERIOD))}
 
-    def __init__(self, task: str = "lid_opening", render_mode: str | None = None, supersample: int = 1):
+    def __init__(self, task: str = "lid_opening", render_mode: str | None = None, supersample: int = 1,
+                 image_scale: float = 1.0):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.task = make_task(task)
         self.task_index = C.TASK_NAMES.index(task)
         self.render_mode = render_mode
+        self.camera_shapes = camera_shapes(image_scale)
+        self.image_scale = float(image_scale)
         self.physics = KitchenPhysics(load_model())
         self._renderer = render.CameraRenderer(self.physics.model, supersample)
         self.action_space = spaces.Box(C.ACTION_LOW, C.ACTION_HIGH, dtype=np.float32)
         # (key, space) pairs, not dicts: gymnasium sorts a dict's keys; the contract's order is
         # pixels (top, side, hand), agent_pos
         self.observation_space = spaces.Dict([
-            ("pixels", spaces.Dict([(cam, spaces.Box(0, 255, (*C.CAMERA_SHAPES[cam], 3), np.uint8))
+            ("pixels", spaces.Dict([(cam, spaces.Box(0, 255, (*self.camera_shapes[cam], 3), np.uint8))
                                     for cam in C.CAMERAS])),
             ("agent_pos", spaces.Box(np.r_[C.ACTION_LOW[:4] - 0.2, 0.0].astype(np.float32),
                                      np.r_[C.ACTION_HIGH[:4] + 0.2, 0.05].astype(np.float32),
@@ -156,7 +162,7 @@ class KitchenEnv(gym.Env):
         self._perturbed = perturbation is not None and not perturbation.nominal
         if self._perturbed:
             if self._views is None:
-                self._views = ViewRenderer(self._renderer.supersample)
+                self._views = ViewRenderer(self._renderer.supersample, self.image_scale)
             self._views.apply(perturbation)
 
     # ------------------------------------------------------------------ helpers
@@ -165,13 +171,13 @@ class KitchenEnv(gym.Env):
         d = self.physics.data
         if self._perturbed:
             return self._views.render(d.qpos, d.qvel, d.mocap_pos, d.mocap_quat)
-        return {cam: self._renderer.render(d, cam, *C.CAMERA_SHAPES[cam]) for cam in C.CAMERAS}
+        return {cam: self._renderer.render(d, cam, *self.camera_shapes[cam]) for cam in C.CAMERAS}
 
     def _observation(self) -> dict[str, Any]:
         return {"pixels": self.render_views(), "agent_pos": self.physics.arm_state()}
 
     def _blank_observation(self) -> dict[str, Any]:
-        pixels = {cam: np.zeros((*C.CAMERA_SHAPES[cam], 3), np.uint8) for cam in C.CAMERAS}
+        pixels = {cam: np.zeros((*self.camera_shapes[cam], 3), np.uint8) for cam in C.CAMERAS}
         return {"pixels": pixels, "agent_pos": np.zeros(5, np.float32)}
 
     def _info(self, stages: dict[str, bool], success: bool) -> dict[str, Any]:
@@ -195,7 +201,7 @@ def tile_views(views: dict[str, np.ndarray]) -> np.ndarray:
 
 
 class EnvPool:
-    """One `KitchenEnv` per task, built on first use and kept (each holds a model and a renderer):
+    """One `KitchenEnv` per task (and image scale), built on first use and kept (each holds a model and a renderer):
     what a process that runs many episodes owns, instead of building an env per episode.
 
     An env from the pool is shared by every later episode of its task: change what an episode
@@ -203,13 +209,15 @@ class EnvPool:
     """
 
     def __init__(self):
-        self._envs: dict[str, KitchenEnv] = {}
+        self._envs: dict[tuple[str, float], KitchenEnv] = {}
 
-    def get(self, task: str) -> KitchenEnv:
-        """The pool's env for `task` (an unknown task raises an error listing the valid ones)."""
-        if task not in self._envs:
-            self._envs[task] = KitchenEnv(task)
-        return self._envs[task]
+    def get(self, task: str, image_scale: float = 1.0) -> KitchenEnv:
+        """The pool's env for `task` rendering at `image_scale` (an unknown task or a bad scale
+        raises an error that names the valid ones)."""
+        key = (task, float(image_scale))
+        if key not in self._envs:
+            self._envs[key] = KitchenEnv(task, image_scale=image_scale)
+        return self._envs[key]
 
     def close(self) -> None:
         """Close every env (their renderers); the pool can be used again afterwards."""

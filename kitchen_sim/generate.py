@@ -29,6 +29,7 @@ from kitchen_sim.dataset import (
     write_manifest,
 )
 from kitchen_sim.env import EnvPool
+from kitchen_sim.image_scale import camera_shapes
 from kitchen_sim.layout import MAX_LAYOUT_SPREAD
 from kitchen_sim.lock import folder_lock
 from kitchen_sim.progress import progress_bar
@@ -54,23 +55,24 @@ def _init_worker() -> None:
     _WORKER_ENVS = EnvPool()
 
 
-def _pool_run(job: tuple[str, str, int, float, float, float]) -> tuple[str, int, bool, dict, str | None]:
+def _pool_run(job: tuple[str, str, int, float, float, float, float]) -> tuple[str, int, bool, dict, str | None]:
     """`_run` in a pool worker, with the worker's envs."""
     return _run(job, _WORKER_ENVS)
 
 
-def _run(job: tuple[str, str, int, float, float, float], envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
-    """Record (task, seed) with the job's noise and layout spread; write the episode file if the
-    expert succeeded.
+def _run(job: tuple[str, str, int, float, float, float, float], envs: EnvPool
+         ) -> tuple[str, int, bool, dict, str | None]:
+    """Record (task, seed) with the job's noise, layout spread and image scale; write the episode
+    file if the expert succeeded.
 
     Returns (task, seed, success, stages, sha256 of the file); a failure has no file, and its
     stages carry the reason under `error` when the episode stopped early.
     """
     from kitchen_sim.recording import record_episode
 
-    root, task, seed, noise_std, noise_corr_steps, layout_spread = job
+    root, task, seed, noise_std, noise_corr_steps, layout_spread, image_scale = job
     ep = record_episode(task, seed, envs=envs, noise_std=noise_std, noise_corr_steps=noise_corr_steps,
-                        layout_spread=layout_spread)
+                        layout_spread=layout_spread, image_scale=image_scale)
     if not ep.success:
         return task, seed, False, dict(ep.stages, **({"error": ep.error} if ep.error else {})), None
     path = write_episode(Path(root), ep)
@@ -79,7 +81,7 @@ def _run(job: tuple[str, str, int, float, float, float], envs: EnvPool) -> tuple
 
 def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterable[str] = C.TASK_NAMES,
              workers: int = 2, progress: bool = True, noise_std: float = 0.0, noise_corr_steps: float = 0.0,
-             layout_spread: float = 1.0, wait_s: float = 0.0) -> dict:
+             layout_spread: float = 1.0, wait_s: float = 0.0, image_scale: float = 1.0) -> dict:
     """Write (or complete) a dataset under `out`, holding its folder lock meanwhile.
 
     Args:
@@ -94,17 +96,20 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
             (`kitchen_sim.recording.arm_noise`); part of the noise level.
         layout_spread: the objects' position range in units of the benchmark's (0 to
             MAX_LAYOUT_SPREAD; 1, the benchmark's layouts). Like the noise, one per dataset.
+        image_scale: the images' size in units of the benchmark's (`kitchen_sim.image_scale`; 1,
+            the paper's 48x48 and 48x64). An option apart from the benchmark; one per dataset.
         wait_s: how long to wait for another process writing `out` to let go of its lock
             (`kitchen_sim.lock.exclusive`); 0 refuses at once.
 
     Returns:
         The summary: `episodes`, `failures` (failed seeds per task, over all runs), `noise_std`,
-        `noise_corr_steps`, `layout_spread` and `out`.
+        `noise_corr_steps`, `layout_spread`, `image_scale` and `out`.
 
     Raises:
         ValueError: an unknown task, `val_per_task` outside [0, `per_task`), `noise_std` outside
-            [0, MAX_NOISE_STD], `layout_spread` outside [0, MAX_LAYOUT_SPREAD], or a noise level or
-            layout spread other than the one already in `out`.
+            [0, MAX_NOISE_STD], `layout_spread` outside [0, MAX_LAYOUT_SPREAD], an image scale
+            `kitchen_sim.image_scale.camera_shapes` refuses, or a noise level, layout spread or
+            image scale other than the one already in `out`.
         RuntimeError: the expert failed on so many seeds of a task that the demo range ran out.
         LockedError: another live process is writing into `out` (still, after `wait_s`).
     """
@@ -123,9 +128,10 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
         raise ValueError("a noise correlation needs noise: give --noise STD as well")
     if not 0 <= layout_spread <= MAX_LAYOUT_SPREAD:
         raise ValueError(f"layout spread must be in [0, {MAX_LAYOUT_SPREAD:g}], got {layout_spread}")
+    camera_shapes(image_scale)  # a bad scale is refused before anything is written
     with folder_lock(out, f"mgu demos --out {out}", wait_s=wait_s):
         return _generate(out, per_task, val_per_task, tasks, workers, progress,
-                         (float(noise_std), float(noise_corr_steps), float(layout_spread)))
+                         (float(noise_std), float(noise_corr_steps), float(layout_spread), float(image_scale)))
 
 
 def _remove_temporaries(out: Path, tasks: list[str]) -> None:
@@ -135,14 +141,14 @@ def _remove_temporaries(out: Path, tasks: list[str]) -> None:
 
 
 def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], workers: int,
-              progress: bool, recording: tuple[float, float, float]) -> dict:
-    noise_std, noise_corr_steps, layout_spread = recording
+              progress: bool, recording: tuple[float, float, float, float]) -> dict:
+    noise_std, noise_corr_steps, layout_spread, image_scale = recording
     manifest = out / MANIFEST
     if manifest.is_file():
         before = manifest_recording(json.loads(manifest.read_text()))
         if before != recording:
             raise ValueError(f"{out} holds demonstrations recorded with {recording_label(before)}, not "
-                             f"{recording_label(recording)}; give each noise level and layout spread its own --out")
+                             f"{recording_label(recording)}; give each noise level, layout spread and image scale its own --out")
     _remove_temporaries(out, tasks)
     failures = _load_failures(out)
     good: dict[str, dict[int, str]] = {t: {} for t in tasks}
@@ -155,7 +161,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             if episode_recording(path) != recording:
                 raise ValueError(f"{path} was recorded with {recording_label(episode_recording(path))}, not "
                                  f"{recording_label(recording)}; "
-                                 "give demonstrations of another noise level or layout spread their own --out")
+                                 "give demonstrations of another noise level, layout spread or image scale their own --out")
             good[t][seed] = sha256(path)
     ctx = mp.get_context("spawn")
     pool = ctx.Pool(workers, initializer=_init_worker) if workers > 1 else None
@@ -173,7 +179,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
                     next_seed[t] += 1
                     if seed in good[t] or str(seed) in failures.get(t, {}):
                         continue
-                    jobs.append((str(out), t, seed, noise_std, noise_corr_steps, layout_spread))
+                    jobs.append((str(out), t, seed, noise_std, noise_corr_steps, layout_spread, image_scale))
                     missing -= 1
             if not jobs:
                 short = [t for t in tasks if len(good[t]) < per_task]
@@ -218,18 +224,21 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             split = "val" if i >= per_task - val_per_task else "train"
             entries.append({"file": episode_path(t, seed), "sha256": good[t][seed], "task": t,
                             "seed": seed, "split": split, "length": C.EPISODE_STEPS})
-    write_manifest(out, entries, noise_std, noise_corr_steps=noise_corr_steps, layout_spread=layout_spread)
+    write_manifest(out, entries, noise_std, noise_corr_steps=noise_corr_steps, layout_spread=layout_spread,
+                   image_scale=image_scale)
     n_fail = {t: len(failures.get(t, {})) for t in tasks}
     return {"episodes": len(entries), "failures": n_fail, "noise_std": noise_std,
-            "noise_corr_steps": noise_corr_steps, "layout_spread": layout_spread, "out": str(out)}
+            "noise_corr_steps": noise_corr_steps, "layout_spread": layout_spread, "image_scale": image_scale,
+            "out": str(out)}
 
 
-def recording_label(recording: tuple[float, float, float]) -> str:
-    """(std, correlation steps, layout spread) as words: "noise 0.02 rad", "noise 0.03 rad AR(1)
-    over 8 steps", "noise 0.0 rad, layout spread 1.6"."""
-    std, corr, spread = recording
+def recording_label(recording: tuple[float, float, float, float]) -> str:
+    """(std, correlation steps, layout spread, image scale) as words: "noise 0.02 rad", "noise 0.03
+    rad AR(1) over 8 steps", "noise 0.0 rad, layout spread 1.6", "noise 0.0 rad, image scale 2"."""
+    std, corr, spread, scale = recording
     return (f"noise {std} rad" + (f" AR(1) over {corr:g} steps" if corr > 0 else "")
-            + (f", layout spread {spread:g}" if spread != 1.0 else ""))
+            + (f", layout spread {spread:g}" if spread != 1.0 else "")
+            + (f", image scale {scale:g}" if scale != 1.0 else ""))
 
 
 def _load_failures(out: Path) -> dict:

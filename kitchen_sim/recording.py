@@ -55,7 +55,8 @@ def executed_action(label: np.ndarray, noise: np.ndarray) -> np.ndarray:
 
 
 def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | None = None,
-                   noise_std: float = 0.0, noise_corr_steps: float = 0.0, layout_spread: float = 1.0) -> Episode:
+                   noise_std: float = 0.0, noise_corr_steps: float = 0.0, layout_spread: float = 1.0,
+                   image_scale: float = 1.0) -> Episode:
     """The expert's episode for (task, seed): a pure function of its arguments.
 
     Args:
@@ -68,6 +69,8 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
             (`arm_noise`).
         layout_spread: the objects' position range in units of the benchmark's
             (`kitchen_sim.layout.sample_layout`); 1 records the benchmark's layouts exactly.
+        image_scale: the images' size in units of the benchmark's (`kitchen_sim.image_scale`);
+            the physics, and so the actions, do not depend on it.
 
     Returns:
         The episode; an expert that cannot plan a perturbed arm (inverse kinematics out of
@@ -83,8 +86,8 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
         raise ValueError(f"noise_corr_steps must be a finite number >= 0 (control steps), got {noise_corr_steps}")
     if envs is None:
         with EnvPool() as own:
-            return record_episode(task, seed, render, own, noise_std, noise_corr_steps, layout_spread)
-    env = envs.get(task)
+            return record_episode(task, seed, render, own, noise_std, noise_corr_steps, layout_spread, image_scale)
+    env = envs.get(task, image_scale)
     obs, info = env.reset(seed=seed, options={"layout_spread": layout_spread} if layout_spread != 1.0 else None)
     expert = ScriptedExpert(env.task, env.physics, env.layout)
     d = env.physics.data
@@ -122,4 +125,4 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
                    success=error is None and bool(info["is_success"]) and len(actions) == C.EPISODE_STEPS,
                    stages=info["stages"], phases=phases, noise_std=float(noise_std),
                    noise_corr_steps=float(noise_corr_steps) if noise_std > 0 else 0.0,
-                   layout_spread=float(layout_spread), error=error)
+                   layout_spread=float(layout_spread), image_scale=env.image_scale, error=error)

@@ -64,11 +64,11 @@ def render_episode(views: ViewRenderer, path: Path) -> dict[str, np.ndarray]:
     return {cam: np.stack([f[cam] for f in frames]) for cam in C.CAMERAS}
 
 
-def _init_worker() -> None:
+def _init_worker(image_scale: float = 1.0) -> None:
     global _WORKER_VIEWS
     os.environ.setdefault("LP_NUM_THREADS", "1")
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it terminates the pool
-    _WORKER_VIEWS = ViewRenderer()
+    _WORKER_VIEWS = ViewRenderer(image_scale=image_scale)
 
 
 def _pool_job(job: dict) -> tuple[str, str]:
@@ -177,6 +177,7 @@ def _start(partial: Path, record: dict) -> None:
 
 def _rerender(source: Path, partial: Path, manifest: dict, record: dict, workers: int, progress: bool) -> dict:
     _start(partial, record)
+    noise_std, noise_corr_steps, layout_spread, image_scale = manifest_recording(manifest)  # the copies keep them
     entries, jobs, digests = [], [], {}
     for entry in manifest["episodes"]:
         copies = [0] if record["keep_source"] else []
@@ -184,7 +185,7 @@ def _rerender(source: Path, partial: Path, manifest: dict, record: dict, workers
             file = entry["file"] if copy == 0 else copy_file(entry["file"], copy)
             dest = partial / file
             entries.append({**entry, "file": file, "copy": copy, "source_file": entry["file"]})
-            if dest.is_file() and not check_episode(dest):
+            if dest.is_file() and not check_episode(dest, image_scale=image_scale):
                 digests[file] = sha256(dest)  # done by an interrupted run of the same plan
             elif copy == 0:
                 atomic_write_bytes(dest, lambda tmp, src=source / entry["file"]: shutil.copyfile(src, tmp))
@@ -196,8 +197,9 @@ def _rerender(source: Path, partial: Path, manifest: dict, record: dict, workers
                              "ranges": record["ranges"]})
     kept = sum(1 for e in entries if e["copy"] > 0) - len(jobs)
     bar = progress_bar(len(jobs) + kept, "rerender", unit="ep", initial=kept, disable=not progress)
-    pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker) if workers > 1 and len(jobs) > 1 else None
-    views = None if pool else ViewRenderer()
+    pool = (mp.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(image_scale,))
+            if workers > 1 and len(jobs) > 1 else None)
+    views = None if pool else ViewRenderer(image_scale=image_scale)
     try:
         results = pool.imap_unordered(_pool_job, jobs) if pool else (_render_copy(job, views) for job in jobs)
         for file, digest in results:
@@ -217,8 +219,7 @@ def _rerender(source: Path, partial: Path, manifest: dict, record: dict, workers
             pool.close()
             pool.join()
     entries = [{**e, "sha256": digests[e["file"]]} for e in entries]
-    noise_std, noise_corr_steps, layout_spread = manifest_recording(manifest)
     write_manifest(partial, entries, noise_std, extra={"rerender": record}, noise_corr_steps=noise_corr_steps,
-                   layout_spread=layout_spread)
+                   layout_spread=layout_spread, image_scale=image_scale)
     (partial / PLAN).unlink()
     return {"episodes": len(entries), "rendered": len(jobs), "kept": kept}

@@ -9,6 +9,8 @@
 #   scripts/data_scaling.sh [CELL ...]      # default: every cell of ORDER, in order
 #   SHARD=0/2 scripts/data_scaling.sh        # every other cell of ORDER from the first (and
 #   SHARD=1/2 scripts/data_scaling.sh        #  in a second shell the others: two side by side)
+#   IMAGE_SCALE=1.5 ROOT=runs/scaling_x1.5 RESULTS=results/data_scaling_x1.5 scripts/data_scaling.sh CELL
+#                                            # larger images (an option apart from Table I): data/KINDN_x1.5
 set -euo pipefail
 # The whole script is one { } block: bash reads it to the end before running it, so an edit of
 # this file while it runs changes the next run only, never the running one.
@@ -20,6 +22,7 @@ STEPS=${STEPS:-1200}       # optimiser steps of every cell (the recipe's 150 epo
 ROLLOUTS=${ROLLOUTS:-20}   # evaluation rollouts per task
 NOISE=${NOISE:-0.03}       # rad, the recovery demonstrations' noise (AR(1), decided in results/recipe.md) ...
 NOISE_CORR=${NOISE_CORR:-8}  # ... and its correlation time in steps (NOISE=0.02 NOISE_CORR=0: white, data/noisy)
+IMAGE_SCALE=${IMAGE_SCALE:-1}  # the images' size in units of the paper's (`mgu demos --image-scale`; 1: Table I's)
 ROOT=${ROOT:-runs/scaling}
 RESULTS=${RESULTS:-results/data_scaling}
 # The recipe the study of results/recipe.md chose (KL reading, action normalisation).
@@ -39,6 +42,7 @@ ORDER=(proposed-noisy-144-s0 act-noisy-144-s0 proposed-noisy-72-s0 act-noisy-72-
 dataset() {  # KIND N -> its folder (the recipe study's folders for the 36-per-task sets)
   local noisy=noisy
   [ "$NOISE_CORR" != 0 ] && noisy=noisy_corr
+  if [ "$IMAGE_SCALE" != 1 ]; then echo "data/$1$2_x$IMAGE_SCALE"; return; fi
   case "$1-$2" in
     noisy-36) echo "data/$noisy" ;;
     clean-36) echo data/kitchen ;;
@@ -48,6 +52,7 @@ dataset() {  # KIND N -> its folder (the recipe study's folders for the 36-per-t
 }
 
 recipe_twin() {  # CELL -> the recipe study's cell whose training is the same command, if any
+  [ "$IMAGE_SCALE" = 1 ] || return 0
   case "$1" in proposed-clean-36-s0) echo proposed_keepdir_clean; return ;; esac
   local suffix
   if [ "$NOISE" = 0.03 ] && [ "$NOISE_CORR" = 8 ]; then suffix=_corrnoise
@@ -62,7 +67,7 @@ recipe_twin() {  # CELL -> the recipe study's cell whose training is the same co
 
 table_twin() {  # CELL -> the three-seed table's run of the same training (results/study.md), if any
   # at 36 per task on the study's AR(1) data `mgu table` trains ROW_seedK by the same command
-  [ "$NOISE" = 0.03 ] && [ "$NOISE_CORR" = 8 ] || return 0
+  [ "$NOISE" = 0.03 ] && [ "$NOISE_CORR" = 8 ] && [ "$IMAGE_SCALE" = 1 ] || return 0
   case "$1" in *-noisy-36-s*) echo "${TABLE_RUNS:-runs/table1}/${1%%-*}_seed${1##*-s}" ;; esac
 }
 
@@ -81,7 +86,7 @@ for cell in "${@:-${ORDER[@]}}"; do
   data=$(dataset "$kind" "$n")
   run=$ROOT/$cell
   if [ -f "$RESULTS/$cell/eval.json" ]; then echo "cell $cell: done (in $RESULTS/$cell)"; continue; fi
-  noise=(--noise 0); [ "$kind" = noisy ] && noise=(--noise "$NOISE" --noise-corr "$NOISE_CORR")
+  recording=(--noise 0); [ "$kind" = noisy ] && recording=(--noise "$NOISE" --noise-corr "$NOISE_CORR")
   twin=$(recipe_twin "$cell")
   if [ -n "$twin" ] && [ ! -e "$run" ] && [ -f "${RECIPE_RUNS:-runs/recipe}/$twin/summary.json" ]; then
     # the same training on the same data: copied, and `mgu train` below checks that its config is this
@@ -96,7 +101,8 @@ for cell in "${@:-${ORDER[@]}}"; do
   fi
   echo "cell $cell: demonstrations $data ($(date -u +%H:%M))"
   # --wait: a second shell on the same dataset waits for the first to write it, then goes on
-  $mgu demos --out "$data" --per-task "$n" "${noise[@]}" --workers 2 --wait 7200
+  [ "$IMAGE_SCALE" = 1 ] || recording+=(--image-scale "$IMAGE_SCALE")
+  $mgu demos --out "$data" --per-task "$n" "${recording[@]}" --workers 2 --wait 7200
   # The same number of optimiser steps at every size: 5 tasks x (n - 4) training episodes,
   # batches of 20 sequences.
   batches=$(( (5 * (n - 4) + 19) / 20 ))

@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from kitchen_sim import constants as C
+from kitchen_sim.image_scale import camera_shapes
 from kitchen_sim.physics import OCCLUDER_HIDDEN
 from kitchen_sim.render import CameraRenderer
 from kitchen_sim.visual.distractors import MAX_DISTRACTORS, slot_name, visual_model
@@ -45,9 +46,11 @@ class ViewRenderer:
 
     Args:
         supersample: as `kitchen_sim.render.CameraRenderer` (the env's images use 1).
+        image_scale: the images' size in units of the benchmark's (`kitchen_sim.image_scale`).
     """
 
-    def __init__(self, supersample: int = 1):
+    def __init__(self, supersample: int = 1, image_scale: float = 1.0):
+        self.camera_shapes = camera_shapes(image_scale)
         m = self.model = visual_model()
         self.data = mujoco.MjData(m)
         self._renderer = CameraRenderer(m, supersample)
@@ -119,7 +122,7 @@ class ViewRenderer:
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_camlight(m, d)
-        return {cam: self._renderer.render(d, cam, *C.CAMERA_SHAPES[cam]) for cam in C.CAMERAS}
+        return {cam: self._renderer.render(d, cam, *self.camera_shapes[cam]) for cam in C.CAMERAS}
 
     def close(self) -> None:
         self._renderer.close()
