@@ -105,56 +105,61 @@ def markdown(cells: list[dict], pts: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot(pts: list[dict], path: Path, overlay: list[dict] = (), overlay_label: str = "") -> None:
+OVERLAY_MARKERS = ("s", "^", "D", "v")  # one hollow marker per overlay, in order
+
+
+def plot(pts: list[dict], path: Path, overlays: list[tuple[list[dict], str]] = ()) -> None:
     """Success against demonstrations per task (log scale), one line per (row, kind), with the
-    pooled Wilson intervals; the points of `overlay` (another budget's, say) in the same colour per
-    line, hollow and dotted, their legend entries suffixed with `overlay_label`."""
+    pooled Wilson intervals; the points of each overlay (another budget's, say) in the same colour
+    per line, hollow and dotted, their legend entries suffixed with the overlay's label."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    lines = sorted({(p["row"], p["kind"]) for p in [*pts, *overlay]})
+    everything = [*pts, *(p for o, _ in overlays for p in o)]
+    lines = sorted({(p["row"], p["kind"]) for p in everything})
     colours = {line: f"C{i}" for i, line in enumerate(lines)}
-    for source, hollow in ((pts, False), (overlay, True)):
+    for k, (source, label) in enumerate([(pts, ""), *overlays]):
+        hollow = k > 0
         for row, kind in lines:
             mine = [p for p in source if (p["row"], p["kind"]) == (row, kind)]
             if not mine:
                 continue
-            x = [p["per_task"] * (1.04 if hollow else 1) for p in mine]  # nudged so the bars stay apart
+            x = [p["per_task"] * (1 + 0.04 * k) for p in mine]  # nudged so the bars stay apart
             y = [100 * p["rate"] for p in mine]
             err = [[100 * (p["rate"] - p["low"]) for p in mine], [100 * (p["high"] - p["rate"]) for p in mine]]
             style = ":" if hollow else "-" if kind == "noisy" else "--"
-            ax.errorbar(x, y, yerr=err, marker="s" if hollow else "o", capsize=3, linestyle=style,
+            marker = OVERLAY_MARKERS[(k - 1) % len(OVERLAY_MARKERS)] if hollow else "o"
+            ax.errorbar(x, y, yerr=err, marker=marker, capsize=3, linestyle=style,
                         color=colours[(row, kind)], markerfacecolor="white" if hollow else colours[(row, kind)],
-                        label=f"{row}, {kind} demos" + (f", {overlay_label}" if hollow else ""))
+                        label=f"{row}, {kind} demos" + (f", {label}" if hollow else ""))
     ax.set_xscale("log", base=2)
-    ticks = sorted({p["per_task"] for p in [*pts, *overlay]})
+    ticks = sorted({p["per_task"] for p in everything})
     ax.set_xticks(ticks, [str(t) for t in ticks])
     ax.set(xlabel="demonstrations per task (4 of them validation)", ylabel="success on evaluation seeds (%)",
            ylim=(0, 100), title="Success against data (Wilson 95 % intervals, seeds pooled)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the axes, over no point
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
-def write_report(root: Path, report: Path, overlay: Path | None = None, overlay_label: str = "") -> list[dict]:
+def write_report(root: Path, report: Path, overlays: list[tuple[Path, str]] = ()) -> list[dict]:
     """Put the table of the finished cells under `root` into `report` after its "## Cells" heading
     (replacing what was there); write `root/points.json` and the plot `root.png`, on which the
-    finished cells under `overlay` (if given) are drawn too, labelled `overlay_label`."""
+    finished cells of each (folder, label) of `overlays` are drawn too, under that label."""
     cells = [read_cell(p) for p in finished_cells(root, "eval.json")]
     pts = points(cells)
-    extra = points([read_cell(p) for p in finished_cells(overlay, "eval.json")]) if overlay else []
+    extra = [(points([read_cell(p) for p in finished_cells(folder, "eval.json")]), label)
+             for folder, label in overlays]
     command = f"python -m benchmarks.scaling_report --root {root} --report {report}"
-    if overlay:
-        command += f" --overlay {overlay} --overlay-label '{overlay_label}'"
+    command += "".join(f" --overlay {folder} --overlay-label '{label}'" for folder, label in overlays)
     put_under_marker(report, f"Written by `{command}`; plot `{root.name}.png`.\n\n{markdown(cells, pts)}")
     (root / "points.json").write_text(json.dumps(pts, indent=1) + "\n")
     if pts:
-        plot(pts, root.with_suffix(".png"), extra, overlay_label)
+        plot(pts, root.with_suffix(".png"), extra)
     return pts
 
 
@@ -162,12 +167,17 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--root", type=Path, default=Path("results/data_scaling"))
     p.add_argument("--report", type=Path, default=Path("results/data_scaling.md"))
-    p.add_argument("--overlay", type=Path, default=None,
+    p.add_argument("--overlay", type=Path, action="append", default=[],
                    help="also draw the finished cells of this folder on the plot (hollow markers), "
-                        "e.g. results/data_scaling_4x; its cells stay out of the table")
-    p.add_argument("--overlay-label", default="4x steps", help="legend suffix of the overlay's lines")
+                        "e.g. results/data_scaling_4x; its cells stay out of the table. Repeat for more")
+    p.add_argument("--overlay-label", action="append", default=[],
+                   help="legend suffix of the overlay's lines, one per --overlay in the same order "
+                        "(default: the folder's name)")
     args = p.parse_args(argv)
-    write_report(args.root, args.report, args.overlay, args.overlay_label)
+    if len(args.overlay_label) > len(args.overlay):
+        p.error(f"{len(args.overlay_label)} --overlay-label for {len(args.overlay)} --overlay: give one per overlay")
+    labels = [*args.overlay_label, *(folder.name for folder in args.overlay[len(args.overlay_label):])]
+    write_report(args.root, args.report, list(zip(args.overlay, labels, strict=True)))
     print(args.report.read_text())
 
 

@@ -72,7 +72,28 @@ def test_an_overlay_is_drawn_but_stays_out_of_the_table(tmp_path):
     alone = (tmp_path / "data_scaling.png").read_bytes()
     _cell(longer, "proposed-noisy-144-s0", 8)
     _cell(longer, "act-noisy-144-s0", 3)
-    write_report(root, report, overlay=longer, overlay_label="4x steps")
+    write_report(root, report, [(longer, "4x steps")])
     text = report.read_text()
     assert "--overlay " + str(longer) in text and "| act |" not in text and "3/10" not in text
-    assert (tmp_path / "data_scaling.png").read_bytes() != alone
+    one_overlay = (tmp_path / "data_scaling.png").read_bytes()
+    assert one_overlay != alone
+    longest = tmp_path / "data_scaling_8x"
+    _cell(longest, "proposed-noisy-144-s0", 9)
+    write_report(root, report, [(longer, "4x steps"), (longest, "8x steps")])
+    text = report.read_text()
+    assert f"--overlay {longer} --overlay-label '4x steps' --overlay {longest} --overlay-label '8x steps'" in text
+    assert "9/10" not in text and (tmp_path / "data_scaling.png").read_bytes() != one_overlay
+
+
+def test_the_command_line_pairs_overlays_with_labels(tmp_path):
+    from benchmarks.scaling_report import main
+
+    root, other = tmp_path / "a", tmp_path / "b"
+    _cell(root, "proposed-noisy-144-s0", 5)
+    _cell(other, "proposed-noisy-144-s0", 7)
+    report = tmp_path / "a.md"
+    report.write_text("## Cells\n")
+    main(["--root", str(root), "--report", str(report), "--overlay", str(other)])
+    assert f"--overlay {other} --overlay-label 'b'" in report.read_text()  # the folder's name by default
+    with pytest.raises(SystemExit):
+        main(["--root", str(root), "--report", str(report), "--overlay-label", "x"])
