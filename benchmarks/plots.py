@@ -29,12 +29,14 @@ def trained_run(runs: Path, variant: str) -> Path | None:
     return done[0] if done else None
 
 
-def _rollout(runs: Path, variant: str, env: KitchenEnv, seed: int) -> dict | None:
+def _rollout(runs: Path, variant: str, task: str, seed: int) -> dict | None:
     run = trained_run(runs, variant)
     if run is None:
         print(f"skipping {variant}: no trained model in {runs}")
         return None
-    result = run_rollout(make_agent(f"run:{run}"), env, seed)
+    agent = make_agent(f"run:{run}")
+    with KitchenEnv(task, image_scale=agent.image_scale) as env:  # at the size the model was trained at
+        result = run_rollout(agent, env, seed)
     result["run"] = run.name
     return result
 
@@ -112,19 +114,14 @@ def run_plots(args) -> int:
     """
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    with KitchenEnv(args.task) as env:
-        return _plots(args, out, env)
-
-
-def _plots(args, out: Path, env: KitchenEnv) -> int:
-    proposed = _rollout(args.runs, "proposed", env, args.seed)
+    proposed = _rollout(args.runs, "proposed", args.task, args.seed)
     if proposed is None:
         raise FileNotFoundError(f"no trained `proposed` model under {args.runs}; run `mgu table` first")
     outcome = "success" if proposed["success"] else "failure"
     fig4(proposed, out / "fig4_gates.png", f"{proposed['run']}, {args.task}, seed {args.seed} ({outcome})")
     results = {"proposed": proposed}
     for v in FIG5_VARIANTS[1:]:
-        r = _rollout(args.runs, v, env, args.seed)
+        r = _rollout(args.runs, v, args.task, args.seed)
         if r is not None:
             results[v] = r
     fig5(results, out / "fig5_latents_pca.png", args.task)

@@ -7,10 +7,11 @@ episodes.
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
+from benchmarks.agents import kitchen_image_scale
 from kitchen_sim import constants as C
 from kitchen_sim.env import EnvPool
-from kitchen_sim.image_scale import image_scale_of
 from kitchen_sim.seeds import SELECTION
 
 
@@ -19,7 +20,7 @@ class _InMemoryAgent:
 
     def __init__(self, policy):
         self.policy = policy
-        self.image_scale = image_scale_of(policy.config.image_shapes)
+        self.image_scale = kitchen_image_scale(Path("the policy being trained"), policy.config.image_shapes)
 
     def begin(self, env):
         self.task_index = env.task_index

@@ -204,7 +204,7 @@ class EnvPool:
     """One `KitchenEnv` per task (and image scale), built on first use and kept (each holds a model and a renderer):
     what a process that runs many episodes owns, instead of building an env per episode.
 
-    An env from the pool is shared by every later episode of its task: change what an episode
+    An env from the pool is shared by every later episode of its task and scale: change what an episode
     sees by wrapping the env (as `benchmarks.conditions` does), not by changing it.
     """
 

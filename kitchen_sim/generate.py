@@ -155,13 +155,17 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
     for t in tasks:  # resume: keep sound files
         for path in sorted((out / t).glob("episode_*.hdf5")):
             seed = int(path.stem.split("_")[1])
+            try:  # first: a file recorded otherwise (another image size, say) is refused, never deleted
+                recorded = episode_recording(path)
+            except (OSError, KeyError, ValueError):
+                recorded = None  # unreadable: check_episode below says so, and it is recorded again
+            if recorded is not None and recorded != recording:
+                raise ValueError(f"{path} was recorded with {recording_label(recorded)}, not "
+                                 f"{recording_label(recording)}; "
+                                 "give demonstrations of another noise level, layout spread or image scale their own --out")
             if check_episode(path):
                 path.unlink()
                 continue
-            if episode_recording(path) != recording:
-                raise ValueError(f"{path} was recorded with {recording_label(episode_recording(path))}, not "
-                                 f"{recording_label(recording)}; "
-                                 "give demonstrations of another noise level, layout spread or image scale their own --out")
             good[t][seed] = sha256(path)
     ctx = mp.get_context("spawn")
     pool = ctx.Pool(workers, initializer=_init_worker) if workers > 1 else None

@@ -9,8 +9,8 @@
 #   scripts/data_scaling.sh [CELL ...]      # default: every cell of ORDER, in order
 #   SHARD=0/2 scripts/data_scaling.sh        # every other cell of ORDER from the first (and
 #   SHARD=1/2 scripts/data_scaling.sh        #  in a second shell the others: two side by side)
-#   IMAGE_SCALE=1.5 ROOT=runs/scaling_x1.5 RESULTS=results/data_scaling_x1.5 scripts/data_scaling.sh CELL
-#                                            # larger images (an option apart from Table I): data/KINDN_x1.5
+#   IMAGE_SCALE=1.5 scripts/data_scaling.sh CELL  # larger images (an option apart from Table I), in
+#                                            # data/<folder>_x1.5, runs/scaling_x1.5, results/data_scaling_x1.5
 set -euo pipefail
 # The whole script is one { } block: bash reads it to the end before running it, so an edit of
 # this file while it runs changes the next run only, never the running one.
@@ -23,8 +23,10 @@ ROLLOUTS=${ROLLOUTS:-20}   # evaluation rollouts per task
 NOISE=${NOISE:-0.03}       # rad, the recovery demonstrations' noise (AR(1), decided in results/recipe.md) ...
 NOISE_CORR=${NOISE_CORR:-8}  # ... and its correlation time in steps (NOISE=0.02 NOISE_CORR=0: white, data/noisy)
 IMAGE_SCALE=${IMAGE_SCALE:-1}  # the images' size in units of the paper's (`mgu demos --image-scale`; 1: Table I's)
-ROOT=${ROOT:-runs/scaling}
-RESULTS=${RESULTS:-results/data_scaling}
+case $IMAGE_SCALE in 1|1.|1.0|1.00) IMAGE_SCALE=1 ;; esac
+scaled=""; [ "$IMAGE_SCALE" = 1 ] || scaled=_x$IMAGE_SCALE  # the suffix of a scaled cell's data and folders
+ROOT=${ROOT:-runs/scaling$scaled}
+RESULTS=${RESULTS:-results/data_scaling$scaled}
 # The recipe the study of results/recipe.md chose (KL reading, action normalisation).
 KL=${KL:-keep_direction}
 NORM=${NORM:-global}
@@ -42,12 +44,11 @@ ORDER=(proposed-noisy-144-s0 act-noisy-144-s0 proposed-noisy-72-s0 act-noisy-72-
 dataset() {  # KIND N -> its folder (the recipe study's folders for the 36-per-task sets)
   local noisy=noisy
   [ "$NOISE_CORR" != 0 ] && noisy=noisy_corr
-  if [ "$IMAGE_SCALE" != 1 ]; then echo "data/$1$2_x$IMAGE_SCALE"; return; fi
   case "$1-$2" in
-    noisy-36) echo "data/$noisy" ;;
-    clean-36) echo data/kitchen ;;
-    noisy-*) echo "data/$noisy$2" ;;
-    *) echo "data/$1$2" ;;
+    noisy-36) echo "data/$noisy$scaled" ;;
+    clean-36) echo "data/kitchen$scaled" ;;
+    noisy-*) echo "data/$noisy$2$scaled" ;;
+    *) echo "data/$1$2$scaled" ;;
   esac
 }
 

@@ -28,8 +28,8 @@ def test_scales_multiply_every_side_and_invert():
 
 
 @pytest.mark.parametrize("bad, words", [(0, "must be in"), (-1, "must be in"), (4.5, "must be in"),
-                                        (float("nan"), "must be in"), (1.3, "not whole pixels"),
-                                        (0.125, "not whole pixels")])
+                                        (float("nan"), "must be in"), (1.3, "not whole, even pixels"),
+                                        (0.125, "not whole, even pixels"), (1.0625, "not whole, even pixels")])
 def test_a_scale_that_is_not_whole_pixels_or_out_of_range_is_refused(bad, words):
     with pytest.raises(ValueError, match=words):
         camera_shapes(bad)
@@ -38,8 +38,11 @@ def test_a_scale_that_is_not_whole_pixels_or_out_of_range_is_refused(bad, words)
 def test_shapes_that_are_not_the_kitchen_at_one_scale_are_refused():
     with pytest.raises(ValueError, match="not the kitchen's"):
         image_scale_of({"top": (96, 96), "side": (48, 64), "hand": (48, 64)})
-    with pytest.raises(ValueError, match="no image shape for camera"):
-        image_scale_of({"top": (48, 48)})
+    assert image_scale_of({"side": (72, 96)}) == 1.5  # a policy of some of the cameras
+    with pytest.raises(ValueError, match="must be of the kitchen's cameras"):
+        image_scale_of({"wrist": (48, 64)})
+    with pytest.raises(ValueError, match="must be of the kitchen's cameras"):
+        image_scale_of({})
 
 
 def test_a_larger_image_is_the_same_view_and_the_same_physics(env_pool):
@@ -75,6 +78,14 @@ def test_a_large_image_dataset_records_its_scale_validates_and_keeps_it(tmp_path
     with pytest.raises(ValueError, match="recorded with noise 0.0 rad, image scale 1.5, not noise 0.0 rad;"):
         generate(data, per_task=2, val_per_task=1, tasks=["ball_transport"], workers=1, progress=False)
     assert sorted(data.glob("*/episode_*.hdf5")) == files, "a refused run deletes nothing"
+    with h5py.File(files[0], "a") as f:
+        f.attrs["image_scale"] = 9.0  # a scale this code does not know (a later version's, say)
+    with pytest.raises(ValueError, match="image scale 9, not noise 0.0 rad, image scale 1.5"):
+        generate(data, per_task=2, val_per_task=1, tasks=["ball_transport"], workers=1, progress=False,
+                 image_scale=1.5)
+    assert sorted(data.glob("*/episode_*.hdf5")) == files, "nor does one that meets an unknown scale"
+    with h5py.File(files[0], "a") as f:
+        f.attrs["image_scale"] = 1.5
     copies = tmp_path / "copies"
     rerender(data, copies, VisualRanges(), copies=1, workers=1, progress=False)
     assert validate(copies) == {} and read_manifest(copies)["image_scale"] == 1.5  # a copy keeps its size
