@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -118,7 +119,10 @@ def main(argv: list[str] | None = None) -> None:
     spec = "expert" if args.run == "expert" else f"run:{args.run}"
     command = (f"python -m benchmarks.placement {args.run} --tasks {' '.join(args.tasks)} "
                f"--rollouts {args.rollouts} --out {args.out}")
-    rows = probe(spec, args.tasks, args.rollouts)
+    try:
+        rows = probe(spec, args.tasks, args.rollouts)
+    except (FileNotFoundError, ValueError) as err:  # no checkpoint there, or not a kitchen policy
+        sys.exit(f"benchmarks.placement: {err}")
     fits = {task: fit([r for r in rows if r["task"] == task]) for task in args.tasks}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.with_suffix(".json").write_text(json.dumps({"command": command, "fits": fits, "episodes": rows},

@@ -118,9 +118,11 @@ for cell in "${@:-${ORDER[@]}}"; do
   $mgu eval --checkpoint "$run" --rollouts "$ROLLOUTS" --workers 2 --out "$run/eval.json"
   # does it aim at the object or follow its own arm (results/recipe.md), on tuning seeds
   .venv/bin/python -m benchmarks.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
+  # where it puts the object down against where the goal moved, on tuning seeds
+  .venv/bin/python -m benchmarks.placement "$run" --rollouts 20 --out "$run/placement" > /dev/null
   mkdir -p "$RESULTS/$cell.tmp"
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,eval.json,eval_config.json} \
-     "$run"/{sensitivity.json,sensitivity.md} "$RESULTS/$cell.tmp/"
+     "$run"/{sensitivity.json,sensitivity.md,placement.json,placement.md} "$RESULTS/$cell.tmp/"
   rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
   echo "cell $cell: finished ($(date -u +%H:%M))"
 done

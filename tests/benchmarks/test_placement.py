@@ -45,3 +45,5 @@ def test_the_command_line_writes_both_files_and_refuses_too_few_rollouts(tmp_pat
     assert "| lid_closing | 3/3 | 3 |" in (tmp_path / "p.md").read_text() and (tmp_path / "p.json").is_file()
     with pytest.raises(SystemExit):
         main(["expert", "--rollouts", "2", "--out", str(tmp_path / "q")])
+    with pytest.raises(SystemExit, match="holds no checkpoint"):
+        main([str(tmp_path / "nothing"), "--out", str(tmp_path / "r")])
