@@ -21,8 +21,9 @@ def run_eval(args: argparse.Namespace, spec: str, tasks: list[str]) -> int:
     """Roll out `spec` as `mgu eval`'s arguments say; write `--out` (JSON) and its `.md`.
 
     The JSON holds the command, the agent spec, the protocol version, the track, the agent's
-    fingerprint, the summary (errors counted) and every rollout; rollouts that ended in a policy
-    error are also reported on stderr. Returns 0: errors are failures of the policy, not of the run.
+    fingerprint, its image scale where it is not the benchmark's, the summary (errors counted) and
+    every rollout; rollouts that ended in a policy error are also reported on stderr. Returns 0:
+    errors are failures of the policy, not of the run.
     """
     out = Path(args.out)
     with exclusive(out.with_name(out.name + ".lock"), f"mgu eval --out {out}"):
@@ -36,6 +37,8 @@ def run_eval(args: argparse.Namespace, spec: str, tasks: list[str]) -> int:
     lines = [f"# Evaluation of `{spec}`\n", f"Command: `{args.command_line}`\n",
              f"Protocol {labels['protocol_version']} (docs/benchmark_protocol.md), track `{labels['track']}`: "
              f"{TRACK_NOTES[labels['track']]}. Fingerprint `{labels['fingerprint']}`.\n",
+             *([f"Images at {labels['image_scale']:g} times the benchmark's size (`mgu demos --image-scale`): "
+                "compare only with results at the same size; Table I's are at 1.\n"] if "image_scale" in labels else []),
              f"Condition `{args.condition}`; " + seeds.seed_range(args.seed_range).help + "\n",
              "| task | success | rate | Wilson 95 % |", "|---|---|---|---|"]
     table_start = len(lines) - 2

@@ -64,8 +64,13 @@ def agent_track(spec: str) -> str:
 
 def result_labels(spec: str) -> dict:
     """What every result file says about what it scored: the protocol version, the track and
-    the agent's fingerprint (`benchmarks.agents.agent_fingerprint`, also its cache key)."""
-    from benchmarks.agents import agent_fingerprint
+    the agent's fingerprint (`benchmarks.agents.agent_fingerprint`, also its cache key); and
+    `image_scale` for an agent that saw images of another size than the benchmark's (a policy
+    trained on `mgu demos --image-scale` data), whose results compare only with that size's."""
+    from benchmarks.agents import agent_fingerprint, make_agent
 
-    return {"protocol_version": PROTOCOL_VERSION, "track": agent_track(spec),
-            "fingerprint": agent_fingerprint(spec)}
+    labels = {"protocol_version": PROTOCOL_VERSION, "track": agent_track(spec), "fingerprint": agent_fingerprint(spec)}
+    scale = make_agent(spec).image_scale
+    if scale != 1.0:
+        labels["image_scale"] = scale
+    return labels

@@ -104,6 +104,7 @@ def test_the_command_line_refuses_a_bad_scale(bad, tmp_path, capsys):
 @pytest.mark.slow
 def test_a_policy_trained_on_large_images_is_selected_and_evaluated_at_its_size(tmp_path):
     from benchmarks.agents import make_agent
+    from benchmarks.protocol import result_labels
     from benchmarks.rollout import evaluate
     from benchmarks.table import train_row
 
@@ -115,3 +116,5 @@ def test_a_policy_trained_on_large_images_is_selected_and_evaluated_at_its_size(
     assert agent.image_scale == 0.5 and agent.policy.config.image_shapes["side"] == (24, 32)
     results = evaluate(f"run:{run}", ["lid_opening"], 1, cache=tmp_path / "cache", progress=False)
     assert len(results) == 1 and results[0]["steps"] > 0 and "error" not in results[0]
+    assert result_labels(f"run:{run}")["image_scale"] == 0.5  # its result files say so
+    assert "image_scale" not in result_labels("expert")
