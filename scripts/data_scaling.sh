@@ -11,6 +11,9 @@
 #   SHARD=1/2 scripts/data_scaling.sh        #  in a second shell the others: two side by side)
 #   IMAGE_SCALE=1.5 scripts/data_scaling.sh CELL  # larger images (an option apart from Table I), in
 #                                            # data/<folder>_x1.5, runs/scaling_x1.5, results/data_scaling_x1.5
+#   scripts/data_scaling.sh --park CELL ...  # copy an unfinished cell's training state to
+#                                            # parked/<root>/CELL (to commit): a cell longer than a
+#                                            # session then resumes on a fresh machine
 set -euo pipefail
 # The whole script is one { } block: bash reads it to the end before running it, so an edit of
 # this file while it runs changes the next run only, never the running one.
@@ -27,6 +30,7 @@ case $IMAGE_SCALE in 1|1.|1.0|1.00) IMAGE_SCALE=1 ;; esac
 scaled=""; [ "$IMAGE_SCALE" = 1 ] || scaled=_x$IMAGE_SCALE  # the suffix of a scaled cell's data and folders
 ROOT=${ROOT:-runs/scaling$scaled}
 RESULTS=${RESULTS:-results/data_scaling$scaled}
+PARKED=${PARKED:-parked/$(basename "$ROOT")}  # unfinished cells' training states, committed (mgu_policy/parking.py)
 # The recipe the study of results/recipe.md chose (KL reading, action normalisation).
 KL=${KL:-keep_direction}
 NORM=${NORM:-global}
@@ -72,6 +76,13 @@ table_twin() {  # CELL -> the three-seed table's run of the same training (resul
   case "$1" in *-noisy-36-s*) echo "${TABLE_RUNS:-runs/table1}/${1%%-*}_seed${1##*-s}" ;; esac
 }
 
+if [ "${1:-}" = --park ]; then
+  shift
+  [ $# -gt 0 ] || { echo "--park needs the cells to park" >&2; exit 2; }
+  for cell in "$@"; do .venv/bin/python -m mgu_policy.parking park "$ROOT/$cell" "$PARKED/$cell"; done
+  echo "commit $PARKED; the same data_scaling.sh command resumes from it on a machine without $ROOT/<cell>"
+  exit 0
+fi
 if [ $# -eq 0 ] && [ -n "${SHARD:-}" ]; then
   IFS='/' read -r shard shards <<<"$SHARD"
   picked=()
@@ -100,6 +111,9 @@ for cell in "${@:-${ORDER[@]}}"; do
     mkdir -p "$ROOT" && cp -r "$twin" "$run" && rm -f "$run/.mgu.lock"
     echo "cell $cell: training copied from the three-seed table's run $twin (the same command)"
   fi
+  if [ ! -e "$run" ] && [ -f "$PARKED/$cell/parked.json" ]; then  # parked by an earlier session
+    .venv/bin/python -m mgu_policy.parking restore "$PARKED/$cell" "$run"
+  fi
   echo "cell $cell: demonstrations $data ($(date -u +%H:%M))"
   # --wait: a second shell on the same dataset waits for the first to write it, then goes on
   [ "$IMAGE_SCALE" = 1 ] || recording+=(--image-scale "$IMAGE_SCALE")
@@ -124,6 +138,7 @@ for cell in "${@:-${ORDER[@]}}"; do
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,eval.json,eval_config.json} \
      "$run"/{sensitivity.json,sensitivity.md,placement.json,placement.md} "$RESULTS/$cell.tmp/"
   rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
+  if [ -d "$PARKED/$cell" ]; then rm -rf "${PARKED:?}/$cell"; echo "cell $cell: its parked state removed (commit the deletion)"; fi
   echo "cell $cell: finished ($(date -u +%H:%M))"
 done
 exit
