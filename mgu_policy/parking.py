@@ -34,9 +34,9 @@ _FILES = ("config.json", "metrics.jsonl", "train_command.json")
 def park(run: str | Path, parked: str | Path) -> dict:
     """Copy RUN's resumable state into PARKED (replaced whole, never left half-written).
 
-    The state is copied before the metrics: ``mgu train`` writes the state after an epoch's
-    metrics line and truncates the metrics to the state's epoch on resume, so a park taken while
-    the run trains is consistent.
+    The state is copied before the metrics, and the metrics are cut to the state's epoch
+    (``mgu train`` writes an epoch's metrics line before its state), so a park taken while the
+    run trains is consistent.
 
     Returns:
         the record written to ``PARKED/parked.json``.
@@ -66,6 +66,7 @@ def park(run: str | Path, parked: str | Path) -> dict:
     for name in _FILES:
         if (run / name).is_file():
             shutil.copy2(run / name, tmp / name)
+    _keep_saved_epochs(tmp / "metrics.jsonl", saved["epoch"])
     if (run / "best").is_dir():
         shutil.copytree(run / "best", tmp / "best")
     epochs = json.loads((run / "config.json").read_text()).get("epochs")
@@ -75,6 +76,20 @@ def park(run: str | Path, parked: str | Path) -> dict:
     shutil.rmtree(parked, ignore_errors=True)
     tmp.rename(parked)
     return record
+
+
+def _keep_saved_epochs(metrics: Path, epoch: int) -> None:
+    """Drop the metrics lines past the state's epoch, and a line cut short by a write in progress."""
+    if not metrics.is_file():
+        return
+    kept = []
+    for line in metrics.read_text().splitlines():
+        try:
+            if json.loads(line)["epoch"] <= epoch:
+                kept.append(line)
+        except (json.JSONDecodeError, KeyError, TypeError):
+            continue
+    metrics.write_text("".join(line + "\n" for line in kept))
 
 
 def restore(parked: str | Path, run: str | Path) -> dict:

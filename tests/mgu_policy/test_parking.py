@@ -54,7 +54,11 @@ def test_park_refuses_a_finished_run_and_restore_an_existing_one(tiny_dataset, t
     assert "holds no training_state" in capsys.readouterr().err
 
     (tmp_path / "run/summary.json").unlink()  # as if it had stopped before the end
+    with (tmp_path / "run/metrics.jsonl").open("a") as f:  # parked while epoch 2's line is written
+        f.write('{"epoch": 2, "train_lo')
     park(tmp_path / "run", tmp_path / "parked")
+    lines = (tmp_path / "parked/metrics.jsonl").read_text().splitlines()
+    assert [json.loads(x)["epoch"] for x in lines] == [1]
     with pytest.raises(FileExistsError, match="resume it"):
         restore(tmp_path / "parked", tmp_path / "run")
     with pytest.raises(FileNotFoundError, match="not a parked run"):
