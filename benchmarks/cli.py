@@ -23,6 +23,7 @@ from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
     file_arg,
     float_in,
     folder_arg,
+    grasp_miss_rate,
     image_scale,
     int_in,
     key_values,
@@ -91,7 +92,7 @@ def cmd_demos(args) -> int:
     summary = generate(args.out, per_task=args.per_task, val_per_task=args.val_per_task,
                        tasks=_tasks(args.tasks), workers=args.workers, noise_std=args.noise,
                        noise_corr_steps=args.noise_corr, layout_spread=args.layout_spread,
-                       wait_s=args.wait, image_scale=args.image_scale)
+                       wait_s=args.wait, image_scale=args.image_scale, grasp_miss_rate=args.grasp_miss)
     summary["seconds"] = round(time.perf_counter() - t, 1)
     _write_config(Path(args.out) / "demos_config.json", args)
     print(json.dumps(summary))
@@ -235,6 +236,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--noise-corr", type=noise_corr, default=0.0, metavar="STEPS",
                    help="with --noise: AR(1) noise whose correlation decays by 1/e over STEPS control steps, "
                         "so the arm stays off for a while (default 0: white noise, a new draw every step)")
+    s.add_argument("--grasp-miss", type=grasp_miss_rate, default=0.0, metavar="P",
+                   help="re-grasp demonstrations: in a fraction P of the episodes the executed first grasp is "
+                        "pushed 2.5-4 cm off the object, the expert's clean command recorded as the label, so "
+                        "the episode shows the expert re-grasping after a miss (default 0: none)")
     s.add_argument("--wait", type=float_in(0, 86400, " s"), default=0.0, metavar="SECONDS",
                    help="if another run is writing this dataset (its lock), wait up to SECONDS for it to finish "
                         "(then complete what is missing) instead of stopping at once (default 0)")

@@ -68,6 +68,13 @@ def layout_spread(text: str) -> float:
     return float_in(0.0, MAX_LAYOUT_SPREAD, " (times the benchmark's position range)")(text)
 
 
+def grasp_miss_rate(text: str) -> float:
+    """An argparse ``type=``: a demonstrations' grasp miss rate, 0 to MAX_MISS_RATE."""
+    from kitchen_sim.grasp_miss import MAX_MISS_RATE
+
+    return float_in(0.0, MAX_MISS_RATE, " (a fraction of the episodes)")(text)
+
+
 def image_scale(text: str) -> float:
     """An argparse ``type=``: a demonstrations' image scale (`kitchen_sim.image_scale.camera_shapes`)."""
     from kitchen_sim.image_scale import camera_shapes

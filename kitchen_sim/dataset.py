@@ -41,6 +41,8 @@ class Episode:
     noise_corr_steps: float = 0.0  # the noise's correlation time in control steps (0: white)
     layout_spread: float = 1.0  # the objects' position range in units of the benchmark's (1)
     image_scale: float = 1.0  # the images' size in units of the benchmark's (`kitchen_sim.image_scale`)
+    grasp_miss_rate: float = 0.0  # the dataset's chance of a pushed-off first grasp (`kitchen_sim.grasp_miss`)
+    grasp_miss: list[float] | None = None  # this episode's tool-point offset (m), None if it had none
     error: str | None = None  # why an episode stopped early (never saved)
 
 
@@ -114,6 +116,9 @@ def write_episode(root: Path, ep: Episode) -> Path:
                 a["layout_spread"] = float(ep.layout_spread)
             if ep.image_scale != 1.0:  # absent on the benchmark's image sizes
                 a["image_scale"] = float(ep.image_scale)
+            if ep.grasp_miss_rate > 0:  # absent on demos without missed grasps
+                a["grasp_miss_rate"] = float(ep.grasp_miss_rate)
+                a["grasp_miss_offset"] = json.dumps(ep.grasp_miss)
 
     atomic_write_bytes(path, write)
     return path
@@ -162,7 +167,8 @@ def camera_specs(image_scale: float = 1.0) -> dict[str, dict]:
 
 
 def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extra: dict | None = None,
-                   noise_corr_steps: float = 0.0, layout_spread: float = 1.0, image_scale: float = 1.0) -> Path:
+                   noise_corr_steps: float = 0.0, layout_spread: float = 1.0, image_scale: float = 1.0,
+                   grasp_miss_rate: float = 0.0) -> Path:
     """Write `manifest.json` under `root` atomically, episodes sorted by task order and seed.
 
     Args:
@@ -171,6 +177,7 @@ def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extr
         noise_corr_steps: its correlation time in control steps (written only when > 0).
         layout_spread: the layouts' position range, in units of the benchmark's (written only when not 1).
         image_scale: the images' size, in units of the benchmark's (written only when not 1).
+        grasp_miss_rate: the chance of a pushed-off first grasp per episode (written only when > 0).
         extra: more top-level keys (a re-rendered dataset's `rerender` record).
 
     Returns:
@@ -181,7 +188,8 @@ def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extr
             "action_names": list(C.ACTION_NAMES), "action_noise_std": float(noise_std),
             **({"action_noise_corr_steps": float(noise_corr_steps)} if noise_corr_steps > 0 else {}),
             **({"layout_spread": float(layout_spread)} if layout_spread != 1.0 else {}),
-            **({"image_scale": float(image_scale)} if image_scale != 1.0 else {}), **(extra or {}),
+            **({"image_scale": float(image_scale)} if image_scale != 1.0 else {}),
+            **({"grasp_miss_rate": float(grasp_miss_rate)} if grasp_miss_rate > 0 else {}), **(extra or {}),
             "episodes": entries}
     path = Path(root) / MANIFEST
     atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(body, indent=1)))
@@ -204,18 +212,21 @@ def read_manifest(root: Path) -> dict:
         raise ValueError(f"{path} is not valid JSON ({exc}); regenerate it with `mgu demos --out {root}`") from exc
 
 
-def episode_recording(path: Path) -> tuple[float, float, float, float]:
+RECORDING_KEYS = (("action_noise_std", 0.0), ("action_noise_corr_steps", 0.0), ("layout_spread", 1.0),
+                  ("image_scale", 1.0), ("grasp_miss_rate", 0.0))  # attribute / manifest key, default
+
+
+def episode_recording(path: Path) -> tuple[float, float, float, float, float]:
     """How an episode file was recorded: (noise std in rad, its correlation time in control steps,
-    layout spread, image scale); (0, 0, 1, 1) for nominal demos, each value its default where absent."""
+    layout spread, image scale, grasp miss rate); (0, 0, 1, 1, 0) for nominal demos, each value its
+    default where absent."""
     with h5py.File(path, "r") as f:
-        return (float(f.attrs.get("action_noise_std", 0.0)), float(f.attrs.get("action_noise_corr_steps", 0.0)),
-                float(f.attrs.get("layout_spread", 1.0)), float(f.attrs.get("image_scale", 1.0)))
+        return tuple(float(f.attrs.get(key, default)) for key, default in RECORDING_KEYS)
 
 
-def manifest_recording(manifest: dict) -> tuple[float, float, float, float]:
-    """`episode_recording`'s four values for a whole dataset, from its parsed manifest."""
-    return (float(manifest.get("action_noise_std", 0.0)), float(manifest.get("action_noise_corr_steps", 0.0)),
-            float(manifest.get("layout_spread", 1.0)), float(manifest.get("image_scale", 1.0)))
+def manifest_recording(manifest: dict) -> tuple[float, float, float, float, float]:
+    """`episode_recording`'s five values for a whole dataset, from its parsed manifest."""
+    return tuple(float(manifest.get(key, default)) for key, default in RECORDING_KEYS)
 
 
 def check_episode(path: Path, expected: dict | None = None, image_scale: float | None = None) -> list[str]:

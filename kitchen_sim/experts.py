@@ -59,6 +59,7 @@ class ScriptedExpert:
         self.gripper = float(physics.arm_state()[4])
         self.regrasps = 0
         self.phase = "start"
+        self.command_tool = self.tool.copy()  # the tool point of the last action `act()` returned
         self.queue: deque[Waypoint] = deque()
         self._segment: tuple[np.ndarray, float, Waypoint, int] | None = None
         self._pending_check: str | None = None
@@ -172,13 +173,14 @@ class ScriptedExpert:
             wp.steps = max(wp.steps, self._steps_for_joint_speed(self.tool, wp.tool))
             self._segment = (self.tool.copy(), self.gripper, wp, 0)
         if self._segment is None:
+            self.command_tool = self.tool.copy()
             return self._action(self.tool, self.gripper)
         start_tool, start_grip, wp, k = self._segment
         k += 1
         s = _min_jerk(k / wp.steps)
         tool = start_tool + (wp.tool - start_tool) * s
         grip = start_grip + (wp.gripper - start_grip) * min(1.0, k / max(1, wp.steps - 1))
-        self.phase = wp.name
+        self.phase, self.command_tool = wp.name, tool
         action = self._action(tool, grip)
         if k >= wp.steps:
             self.tool, self.gripper = wp.tool.copy(), wp.gripper

@@ -29,6 +29,7 @@ from kitchen_sim.dataset import (
     write_manifest,
 )
 from kitchen_sim.env import EnvPool
+from kitchen_sim.grasp_miss import MAX_MISS_RATE
 from kitchen_sim.image_scale import camera_shapes
 from kitchen_sim.layout import MAX_LAYOUT_SPREAD
 from kitchen_sim.lock import folder_lock
@@ -55,14 +56,17 @@ def _init_worker() -> None:
     _WORKER_ENVS = EnvPool()
 
 
-def _pool_run(job: tuple[str, str, int, float, float, float, float]) -> tuple[str, int, bool, dict, str | None]:
+Job = tuple[str, str, int, float, float, float, float, float]  # root, task, seed, then the recording's five values
+Recording = tuple[float, float, float, float, float]  # `kitchen_sim.dataset.episode_recording`'s values
+
+
+def _pool_run(job: Job) -> tuple[str, int, bool, dict, str | None]:
     """`_run` in a pool worker, with the worker's envs."""
     return _run(job, _WORKER_ENVS)
 
 
-def _run(job: tuple[str, str, int, float, float, float, float], envs: EnvPool
-         ) -> tuple[str, int, bool, dict, str | None]:
-    """Record (task, seed) with the job's noise, layout spread and image scale; write the episode
+def _run(job: Job, envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
+    """Record (task, seed) with the job's noise, layout spread, image scale and miss rate; write the episode
     file if the expert succeeded.
 
     Returns (task, seed, success, stages, sha256 of the file); a failure has no file, and its
@@ -70,9 +74,9 @@ def _run(job: tuple[str, str, int, float, float, float, float], envs: EnvPool
     """
     from kitchen_sim.recording import record_episode
 
-    root, task, seed, noise_std, noise_corr_steps, layout_spread, image_scale = job
+    root, task, seed, noise_std, noise_corr_steps, layout_spread, image_scale, grasp_miss_rate = job
     ep = record_episode(task, seed, envs=envs, noise_std=noise_std, noise_corr_steps=noise_corr_steps,
-                        layout_spread=layout_spread, image_scale=image_scale)
+                        layout_spread=layout_spread, image_scale=image_scale, grasp_miss_rate=grasp_miss_rate)
     if not ep.success:
         return task, seed, False, dict(ep.stages, **({"error": ep.error} if ep.error else {})), None
     path = write_episode(Path(root), ep)
@@ -81,7 +85,8 @@ def _run(job: tuple[str, str, int, float, float, float, float], envs: EnvPool
 
 def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterable[str] = C.TASK_NAMES,
              workers: int = 2, progress: bool = True, noise_std: float = 0.0, noise_corr_steps: float = 0.0,
-             layout_spread: float = 1.0, wait_s: float = 0.0, image_scale: float = 1.0) -> dict:
+             layout_spread: float = 1.0, wait_s: float = 0.0, image_scale: float = 1.0,
+             grasp_miss_rate: float = 0.0) -> dict:
     """Write (or complete) a dataset under `out`, holding its folder lock meanwhile.
 
     Args:
@@ -98,18 +103,20 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
             MAX_LAYOUT_SPREAD; 1, the benchmark's layouts). Like the noise, one per dataset.
         image_scale: the images' size in units of the benchmark's (`kitchen_sim.image_scale`; 1,
             the paper's 48x48 and 48x64). An option apart from the benchmark; one per dataset.
+        grasp_miss_rate: the chance, per episode, that its first grasp is pushed off the object so
+            that it shows the expert's re-grasp (`kitchen_sim.grasp_miss`); 0 to 1, one per dataset.
         wait_s: how long to wait for another process writing `out` to let go of its lock
             (`kitchen_sim.lock.exclusive`); 0 refuses at once.
 
     Returns:
         The summary: `episodes`, `failures` (failed seeds per task, over all runs), `noise_std`,
-        `noise_corr_steps`, `layout_spread`, `image_scale` and `out`.
+        `noise_corr_steps`, `layout_spread`, `image_scale`, `grasp_miss_rate` and `out`.
 
     Raises:
         ValueError: an unknown task, `val_per_task` outside [0, `per_task`), `noise_std` outside
             [0, MAX_NOISE_STD], `layout_spread` outside [0, MAX_LAYOUT_SPREAD], an image scale
-            `kitchen_sim.image_scale.camera_shapes` refuses, or a noise level, layout spread or
-            image scale other than the one already in `out`.
+            `kitchen_sim.image_scale.camera_shapes` refuses, a miss rate outside [0, 1], or a noise
+            level, layout spread, image scale or miss rate other than the one already in `out`.
         RuntimeError: the expert failed on so many seeds of a task that the demo range ran out.
         LockedError: another live process is writing into `out` (still, after `wait_s`).
     """
@@ -129,9 +136,12 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
     if not 0 <= layout_spread <= MAX_LAYOUT_SPREAD:
         raise ValueError(f"layout spread must be in [0, {MAX_LAYOUT_SPREAD:g}], got {layout_spread}")
     camera_shapes(image_scale)  # a bad scale is refused before anything is written
+    if not 0 <= grasp_miss_rate <= MAX_MISS_RATE:
+        raise ValueError(f"grasp miss rate must be in [0, {MAX_MISS_RATE:g}], got {grasp_miss_rate}")
     with folder_lock(out, f"mgu demos --out {out}", wait_s=wait_s):
         return _generate(out, per_task, val_per_task, tasks, workers, progress,
-                         (float(noise_std), float(noise_corr_steps), float(layout_spread), float(image_scale)))
+                         (float(noise_std), float(noise_corr_steps), float(layout_spread), float(image_scale),
+                          float(grasp_miss_rate)))
 
 
 def _remove_temporaries(out: Path, tasks: list[str]) -> None:
@@ -141,14 +151,15 @@ def _remove_temporaries(out: Path, tasks: list[str]) -> None:
 
 
 def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], workers: int,
-              progress: bool, recording: tuple[float, float, float, float]) -> dict:
-    noise_std, noise_corr_steps, layout_spread, image_scale = recording
+              progress: bool, recording: Recording) -> dict:
+    noise_std, noise_corr_steps, layout_spread, image_scale, grasp_miss_rate = recording
     manifest = out / MANIFEST
     if manifest.is_file():
         before = manifest_recording(json.loads(manifest.read_text()))
         if before != recording:
             raise ValueError(f"{out} holds demonstrations recorded with {recording_label(before)}, not "
-                             f"{recording_label(recording)}; give each noise level, layout spread and image scale its own --out")
+                             f"{recording_label(recording)}; give each noise level, layout spread, image scale and miss rate "
+                             "its own --out")
     _remove_temporaries(out, tasks)
     failures = _load_failures(out)
     good: dict[str, dict[int, str]] = {t: {} for t in tasks}
@@ -162,7 +173,8 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             if recorded is not None and recorded != recording:
                 raise ValueError(f"{path} was recorded with {recording_label(recorded)}, not "
                                  f"{recording_label(recording)}; "
-                                 "give demonstrations of another noise level, layout spread or image scale their own --out")
+                                 "give demonstrations of another noise level, layout spread, image scale or miss rate "
+                                 "their own --out")
             if check_episode(path):
                 path.unlink()
                 continue
@@ -183,7 +195,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
                     next_seed[t] += 1
                     if seed in good[t] or str(seed) in failures.get(t, {}):
                         continue
-                    jobs.append((str(out), t, seed, noise_std, noise_corr_steps, layout_spread, image_scale))
+                    jobs.append((str(out), t, seed, *recording))
                     missing -= 1
             if not jobs:
                 short = [t for t in tasks if len(good[t]) < per_task]
@@ -229,20 +241,22 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             entries.append({"file": episode_path(t, seed), "sha256": good[t][seed], "task": t,
                             "seed": seed, "split": split, "length": C.EPISODE_STEPS})
     write_manifest(out, entries, noise_std, noise_corr_steps=noise_corr_steps, layout_spread=layout_spread,
-                   image_scale=image_scale)
+                   image_scale=image_scale, grasp_miss_rate=grasp_miss_rate)
     n_fail = {t: len(failures.get(t, {})) for t in tasks}
     return {"episodes": len(entries), "failures": n_fail, "noise_std": noise_std,
             "noise_corr_steps": noise_corr_steps, "layout_spread": layout_spread, "image_scale": image_scale,
-            "out": str(out)}
+            "grasp_miss_rate": grasp_miss_rate, "out": str(out)}
 
 
-def recording_label(recording: tuple[float, float, float, float]) -> str:
-    """(std, correlation steps, layout spread, image scale) as words: "noise 0.02 rad", "noise 0.03
-    rad AR(1) over 8 steps", "noise 0.0 rad, layout spread 1.6", "noise 0.0 rad, image scale 2"."""
-    std, corr, spread, scale = recording
+def recording_label(recording: Recording) -> str:
+    """(std, correlation steps, layout spread, image scale, miss rate) as words: "noise 0.02 rad",
+    "noise 0.03 rad AR(1) over 8 steps", "noise 0.0 rad, layout spread 1.6", "noise 0.0 rad, image
+    scale 2", "noise 0.0 rad, grasp miss rate 0.3"."""
+    std, corr, spread, scale, miss = recording
     return (f"noise {std} rad" + (f" AR(1) over {corr:g} steps" if corr > 0 else "")
             + (f", layout spread {spread:g}" if spread != 1.0 else "")
-            + (f", image scale {scale:g}" if scale != 1.0 else ""))
+            + (f", image scale {scale:g}" if scale != 1.0 else "")
+            + (f", grasp miss rate {miss:g}" if miss > 0 else ""))
 
 
 def _load_failures(out: Path) -> dict:

@@ -8,6 +8,8 @@ every control step) or, with `noise_corr_steps` > 0, an AR(1) process of the sam
 whose correlation decays by 1/e over that many steps: the arm then stays off for a while, as a
 drifting policy's does, instead of jittering about the expert's path. The noise is drawn from
 `noise_rng(seed)`, so the episode stays a pure function of (task, seed, noise_std, noise_corr_steps).
+With `grasp_miss_rate` > 0 some episodes also have their first grasp pushed off the object
+(`kitchen_sim.grasp_miss`), the executed command only, so that they show the expert's re-grasp.
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ from kitchen_sim import constants as C
 from kitchen_sim.dataset import Episode
 from kitchen_sim.env import EnvPool
 from kitchen_sim.experts import ScriptedExpert
-from kitchen_sim.kinematics import UnreachableError
+from kitchen_sim.grasp_miss import MissSchedule, miss_offset
+from kitchen_sim.kinematics import UnreachableError, inverse_pointing_down
 
 NOISE_STREAM = 13  # the noise generator of a recovery demo: default_rng([seed, NOISE_STREAM])
 ARM_JOINTS = 4  # waist, shoulder, elbow, wrist_angle get noise; the gripper never does
@@ -54,9 +57,21 @@ def executed_action(label: np.ndarray, noise: np.ndarray) -> np.ndarray:
     return np.clip(out, C.ACTION_LOW, C.ACTION_HIGH).astype(np.float32)
 
 
+def missed_action(label: np.ndarray, tool: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """The label's arm joints re-aimed at tool point `tool` + `offset` (gripper down), its gripper kept.
+
+    Raises:
+        UnreachableError: the offset point is out of the arm's reach.
+    """
+    if not offset.any():
+        return label
+    out = np.array([*inverse_pointing_down(tool + offset), label[ARM_JOINTS]], dtype=np.float32)
+    return np.clip(out, C.ACTION_LOW, C.ACTION_HIGH).astype(np.float32)
+
+
 def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | None = None,
                    noise_std: float = 0.0, noise_corr_steps: float = 0.0, layout_spread: float = 1.0,
-                   image_scale: float = 1.0) -> Episode:
+                   image_scale: float = 1.0, grasp_miss_rate: float = 0.0) -> Episode:
     """The expert's episode for (task, seed): a pure function of its arguments.
 
     Args:
@@ -71,6 +86,8 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
             (`kitchen_sim.layout.sample_layout`); 1 records the benchmark's layouts exactly.
         image_scale: the images' size in units of the benchmark's (`kitchen_sim.image_scale`);
             the physics, and so the actions, do not depend on it.
+        grasp_miss_rate: the chance that this seed's first grasp is pushed off the object
+            (`kitchen_sim.grasp_miss.miss_offset`); 0 records every episode exactly as before.
 
     Returns:
         The episode; an expert that cannot plan a perturbed arm (inverse kinematics out of
@@ -78,7 +95,8 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
         env ends early (unstable physics) is unsuccessful too.
 
     Raises:
-        ValueError: `noise_std` or `noise_corr_steps` is negative or not finite.
+        ValueError: `noise_std` or `noise_corr_steps` is negative or not finite, or
+            `grasp_miss_rate` is outside [0, 1].
     """
     if noise_std < 0 or not np.isfinite(noise_std):
         raise ValueError(f"noise_std must be a finite number >= 0 (radians), got {noise_std}")
@@ -86,7 +104,8 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
         raise ValueError(f"noise_corr_steps must be a finite number >= 0 (control steps), got {noise_corr_steps}")
     if envs is None:
         with EnvPool() as own:
-            return record_episode(task, seed, render, own, noise_std, noise_corr_steps, layout_spread, image_scale)
+            return record_episode(task, seed, render, own, noise_std, noise_corr_steps, layout_spread, image_scale,
+                                  grasp_miss_rate)
     env = envs.get(task, image_scale)
     obs, info = env.reset(seed=seed, options={"layout_spread": layout_spread} if layout_spread != 1.0 else None)
     expert = ScriptedExpert(env.task, env.physics, env.layout)
@@ -94,6 +113,8 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
     frames = {cam: [] for cam in C.CAMERAS}
     qpos_obs, actions, sim_qpos, sim_qvel, sim_time, phases = [], [], [], [], [], []
     noise = arm_noise(noise_rng(seed), noise_std, noise_corr_steps) if noise_std > 0 else None
+    offset = miss_offset(seed, grasp_miss_rate)
+    schedule = MissSchedule() if offset is not None else None
     error = None
     for _ in range(C.EPISODE_STEPS):
         try:
@@ -109,7 +130,15 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
         sim_time.append(d.time)
         actions.append(action)
         phases.append(expert.phase)
-        sent = action if noise is None else executed_action(action, next(noise))
+        sent = action
+        if schedule is not None:
+            try:
+                sent = missed_action(action, expert.command_tool, offset * schedule.weight(expert.phase))
+            except UnreachableError as exc:  # the offset tool point out of reach: no such episode
+                error = f"step {len(actions)}: {exc}"
+                break
+        if noise is not None:
+            sent = executed_action(sent, next(noise))
         obs, _, terminated, truncated, info = env.step(sent)
         try:
             expert.observe()
@@ -125,4 +154,6 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
                    success=error is None and bool(info["is_success"]) and len(actions) == C.EPISODE_STEPS,
                    stages=info["stages"], phases=phases, noise_std=float(noise_std),
                    noise_corr_steps=float(noise_corr_steps) if noise_std > 0 else 0.0,
-                   layout_spread=float(layout_spread), image_scale=env.image_scale, error=error)
+                   layout_spread=float(layout_spread), image_scale=env.image_scale,
+                   grasp_miss_rate=float(grasp_miss_rate),
+                   grasp_miss=None if offset is None else [float(v) for v in offset], error=error)

@@ -11,6 +11,9 @@
 #   SHARD=1/2 scripts/data_scaling.sh        #  in a second shell the others: two side by side)
 #   IMAGE_SCALE=1.5 scripts/data_scaling.sh CELL  # larger images (an option apart from Table I), in
 #                                            # data/<folder>_x1.5, runs/scaling_x1.5, results/data_scaling_x1.5
+#   GRASP_MISS=0.3 scripts/data_scaling.sh CELL   # demos whose first grasp misses in that share of the
+#                                            # episodes (`mgu demos --grasp-miss`), in data/<folder>_miss0.3,
+#                                            # runs/scaling_miss0.3, results/data_scaling_miss0.3
 #   scripts/data_scaling.sh --park CELL ...  # copy an unfinished cell's training state to
 #                                            # parked/<root>/CELL (to commit): a cell longer than a
 #                                            # session then resumes on a fresh machine
@@ -27,7 +30,10 @@ NOISE=${NOISE:-0.03}       # rad, the recovery demonstrations' noise (AR(1), dec
 NOISE_CORR=${NOISE_CORR:-8}  # ... and its correlation time in steps (NOISE=0.02 NOISE_CORR=0: white, data/noisy)
 IMAGE_SCALE=${IMAGE_SCALE:-1}  # the images' size in units of the paper's (`mgu demos --image-scale`; 1: Table I's)
 case $IMAGE_SCALE in 1|1.|1.0|1.00) IMAGE_SCALE=1 ;; esac
+GRASP_MISS=${GRASP_MISS:-0}  # the share of episodes whose first grasp misses (`mgu demos --grasp-miss`; 0: none)
+case $GRASP_MISS in 0|0.|0.0|0.00) GRASP_MISS=0 ;; esac
 scaled=""; [ "$IMAGE_SCALE" = 1 ] || scaled=_x$IMAGE_SCALE  # the suffix of a scaled cell's data and folders
+[ "$GRASP_MISS" = 0 ] || scaled=${scaled}_miss$GRASP_MISS   # ... and of a missed-grasp cell's
 ROOT=${ROOT:-runs/scaling$scaled}
 RESULTS=${RESULTS:-results/data_scaling$scaled}
 PARKED=${PARKED:-parked/$(basename "$ROOT")}  # unfinished cells' training states, committed (mgu_policy/parking.py)
@@ -57,7 +63,7 @@ dataset() {  # KIND N -> its folder (the recipe study's folders for the 36-per-t
 }
 
 recipe_twin() {  # CELL -> the recipe study's cell whose training is the same command, if any
-  [ "$IMAGE_SCALE" = 1 ] || return 0
+  [ -z "$scaled" ] || return 0
   case "$1" in proposed-clean-36-s0) echo proposed_keepdir_clean; return ;; esac
   local suffix
   if [ "$NOISE" = 0.03 ] && [ "$NOISE_CORR" = 8 ]; then suffix=_corrnoise
@@ -72,7 +78,7 @@ recipe_twin() {  # CELL -> the recipe study's cell whose training is the same co
 
 table_twin() {  # CELL -> the three-seed table's run of the same training (results/study.md), if any
   # at 36 per task on the study's AR(1) data `mgu table` trains ROW_seedK by the same command
-  [ "$NOISE" = 0.03 ] && [ "$NOISE_CORR" = 8 ] && [ "$IMAGE_SCALE" = 1 ] || return 0
+  [ "$NOISE" = 0.03 ] && [ "$NOISE_CORR" = 8 ] && [ -z "$scaled" ] || return 0
   case "$1" in *-noisy-36-s*) echo "${TABLE_RUNS:-runs/table1}/${1%%-*}_seed${1##*-s}" ;; esac
 }
 
@@ -117,6 +123,7 @@ for cell in "${@:-${ORDER[@]}}"; do
   echo "cell $cell: demonstrations $data ($(date -u +%H:%M))"
   # --wait: a second shell on the same dataset waits for the first to write it, then goes on
   [ "$IMAGE_SCALE" = 1 ] || recording+=(--image-scale "$IMAGE_SCALE")
+  [ "$GRASP_MISS" = 0 ] || recording+=(--grasp-miss "$GRASP_MISS")
   $mgu demos --out "$data" --per-task "$n" "${recording[@]}" --workers 2 --wait 7200
   # The same number of optimiser steps at every size: 5 tasks x (n - 4) training episodes,
   # batches of 20 sequences.
