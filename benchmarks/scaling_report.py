@@ -159,7 +159,7 @@ def write_report(root: Path, report: Path, overlays: list[tuple[Path, str]] = ()
     put_under_marker(report, f"Written by `{command}`; plot `{root.name}.png`.\n\n{markdown(cells, pts)}")
     (root / "points.json").write_text(json.dumps(pts, indent=1) + "\n")
     if pts:
-        plot(pts, root.with_suffix(".png"), extra)
+        plot(pts, root.parent / f"{root.name}.png", extra)
     return pts
 
 

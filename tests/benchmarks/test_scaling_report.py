@@ -97,3 +97,13 @@ def test_the_command_line_pairs_overlays_with_labels(tmp_path):
     assert f"--overlay {other} --overlay-label 'b'" in report.read_text()  # the folder's name by default
     with pytest.raises(SystemExit):
         main(["--root", str(root), "--report", str(report), "--overlay-label", "x"])
+
+
+def test_a_root_with_a_dot_in_its_name_gets_its_whole_name_as_the_plot(tmp_path):
+    root = tmp_path / "data_scaling_x1.5"  # Path.with_suffix would have cut it to data_scaling_x1.png
+    _cell(root, "proposed-noisy-144-s0", 7)
+    report = tmp_path / "data_scaling_x1.5.md"
+    report.write_text("# Plan\n\n## Cells\n")
+    write_report(root, report)
+    assert (tmp_path / "data_scaling_x1.5.png").is_file() and not (tmp_path / "data_scaling_x1.png").exists()
+    assert "plot `data_scaling_x1.5.png`" in report.read_text()
