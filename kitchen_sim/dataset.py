@@ -42,7 +42,7 @@ class Episode:
     layout_spread: float = 1.0  # the objects' position range in units of the benchmark's (1)
     image_scale: float = 1.0  # the images' size in units of the benchmark's (`kitchen_sim.image_scale`)
     grasp_miss_rate: float = 0.0  # the dataset's chance of a pushed-off first grasp (`kitchen_sim.grasp_miss`)
-    grasp_miss: list[float] | None = None  # this episode's tool-point offset (m), None if it had none
+    grasp_miss_offset: list[float] | None = None  # this episode's tool-point offset (m), None if it had none
     error: str | None = None  # why an episode stopped early (never saved)
 
 
@@ -118,7 +118,7 @@ def write_episode(root: Path, ep: Episode) -> Path:
                 a["image_scale"] = float(ep.image_scale)
             if ep.grasp_miss_rate > 0:  # absent on demos without missed grasps
                 a["grasp_miss_rate"] = float(ep.grasp_miss_rate)
-                a["grasp_miss_offset"] = json.dumps(ep.grasp_miss)
+                a["grasp_miss_offset"] = json.dumps(ep.grasp_miss_offset)
 
     atomic_write_bytes(path, write)
     return path

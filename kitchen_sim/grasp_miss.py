@@ -5,8 +5,8 @@ corrected but never what follows a miss: a policy that closes beside the ball ca
 goal empty-handed. With a miss rate P, a fraction P of a dataset's episodes (drawn per seed) have
 their first grasp pushed off target: from the first `descend` the executed tool point is moved
 sideways by a horizontal offset (2.5 to 4 cm, any direction), ramped in over a few steps and held
-through the close and the expert's `reopen`, then ramped out over the next waypoint (the
-re-approach, or the lift where the offset grasp held after all). As with the noise, only the
+through the close and the expert's `reopen`, then ramped out over the first steps of the next
+waypoint (the re-approach, or the lift where the offset grasp held after all). As with the noise, only the
 executed command moves: the label stays the expert's clean command, so the episode shows the arm
 off the object, the gripper closing beside it, and the expert's re-grasp from there.
 """

@@ -156,4 +156,4 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
                    noise_corr_steps=float(noise_corr_steps) if noise_std > 0 else 0.0,
                    layout_spread=float(layout_spread), image_scale=env.image_scale,
                    grasp_miss_rate=float(grasp_miss_rate),
-                   grasp_miss=None if offset is None else [float(v) for v in offset], error=error)
+                   grasp_miss_offset=None if offset is None else [float(v) for v in offset], error=error)

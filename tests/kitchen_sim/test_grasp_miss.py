@@ -65,7 +65,7 @@ def test_a_missed_grasp_is_recorded_with_clean_labels_and_the_expert_regrasps(en
     task, seed = "ball_transport", DEMO.first("ball_transport")
     ep = record_episode(task, seed, render=False, envs=env_pool, grasp_miss_rate=1.0)
     offset = miss_offset(seed, 1.0)
-    assert ep.success and ep.grasp_miss == list(offset) and ep.grasp_miss_rate == 1.0
+    assert ep.success and ep.grasp_miss_offset == list(offset) and ep.grasp_miss_rate == 1.0
     assert "reopen" in ep.phases and ep.phases.index("reopen") > ep.phases.index("close")
     env = env_pool.get(task)
     env.reset(seed=seed)
