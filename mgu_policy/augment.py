@@ -19,6 +19,7 @@ class AugmentParams:
     brightness_range: tuple[float, float] = (1.0, 1.0)
     occlusion_prob: float = 0.0
     action_noise_std: float = 0.0
+    shift_max_px: int = 0
 
     @classmethod
     def from_config(cls, config: Any) -> AugmentParams:
@@ -64,6 +65,26 @@ def symmetric_crop(
     return out
 
 
+def random_shift(images: torch.Tensor, max_px: int, generator: torch.Generator) -> torch.Tensor:
+    """Pad every side by ``max_px`` (edge pixels repeated) and crop back at a random offset.
+
+    The offset (dy, dx), each uniform in -max_px..max_px, is drawn per sequence and is the
+    same for all its frames: the scene translates by whole pixels, its scale unchanged.
+
+    Args:
+        images: uint8 ``(B, T, H, W, 3)``.
+
+    Returns:
+        uint8 ``(B, T, H, W, 3)``, a new tensor.
+    """
+    b, t, h, w, c = images.shape
+    offsets = torch.randint(0, 2 * max_px + 1, (b, 2), generator=generator).tolist()
+    flat = images.permute(0, 1, 4, 2, 3).reshape(b, t * c, h, w).float()
+    padded = F.pad(flat, (max_px, max_px, max_px, max_px), mode="replicate")
+    out = torch.stack([padded[i, :, dy:dy + h, dx:dx + w] for i, (dy, dx) in enumerate(offsets)])
+    return out.to(torch.uint8).reshape(b, t, c, h, w).permute(0, 1, 3, 4, 2).contiguous()
+
+
 def brightness_factors(
     batch_size: int, low: float, high: float, generator: torch.Generator
 ) -> torch.Tensor:
@@ -99,7 +120,7 @@ def occluded_views(
 
 
 def augment_batch(batch: Batch, params: AugmentParams, generator: torch.Generator) -> Batch:
-    """Crop, brightness and one-view occlusion on the images, noise on the target actions.
+    """Crop, shift, brightness and one-view occlusion on the images, noise on the target actions.
 
     Every draw is made on the CPU from ``generator`` in a fixed order, so a run is
     reproducible on any device. Images stay uint8 throughout; the occlusion is applied as a
@@ -112,6 +133,8 @@ def augment_batch(batch: Batch, params: AugmentParams, generator: torch.Generato
     for i, cam in enumerate(images):
         if params.crop_max_px > 0:
             images[cam] = symmetric_crop(images[cam], params.crop_max_px, generator)
+        if params.shift_max_px > 0:
+            images[cam] = random_shift(images[cam], params.shift_max_px, generator)
         factors = torch.ones(b)
         if (low, high) != (1.0, 1.0):
             factors = brightness_factors(b, low, high, generator)

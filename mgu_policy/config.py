@@ -19,6 +19,8 @@ KLReduction = Literal["sum", "mean"]
 KLReading = Literal["literal", "keep_direction", "per_entry", "free_bits"]
 LRSchedule = Literal["constant", "cosine"]
 ActionNormalisation = Literal["global", "within_task", "raw"]
+Encoder = Literal["paper", "coords", "keypoints"]
+LayoutStage = Literal["hidden", "fused", "views"]
 
 
 @dataclass
@@ -101,7 +103,26 @@ class MGUConfig:
       back; brightness factor uniform in ``brightness_range`` (0.8, 1.2) per sequence and view
       (applied in 1/64 fixed-point steps); with probability ``occlusion_prob`` (0.2) one random
       view of a sequence is all zeros for the whole sequence; Gaussian noise of std
-      ``action_noise_std`` (0.01, normalised units) on the target actions.
+      ``action_noise_std`` (0.01, normalised units) on the target actions. Optional
+      random shift (``shift_max_px`` > 0, off by default): each view of a sequence is padded by
+      that many pixels (edge pixels repeated) and cropped back at a random offset, the same for
+      every frame: a translation without the crop's change of scale (DrQ's augmentation).
+
+    Options of the aiming study (``results/encoders.md``, issue #34); each default is the
+    paper's model, so Table I's rows are unchanged:
+
+    - ``encoder`` (:data:`mgu_policy.encoders.ENCODERS`): ``paper`` (default), ``coords``
+      (coordinate channels on the input) or ``keypoints`` (coordinate channels plus
+      ``num_keypoints`` spatial soft-argmax keypoints of the first convolution map); see
+      :class:`mgu_policy.encoders.ViewEncoder`.
+    - ``sample_latents`` (True, the paper's): draw z^n_t and z_t while training; False trains
+      on the means too (deterministic latents; the KL term still compares the Gaussians).
+    - ``layout_weight`` (0: off) x the MSE of a linear read-out of the scene's layout from
+      ``layout_stage`` (``hidden``: h_t; ``fused``: the fused latent mean; ``views``: every
+      view's latent mean, one read-out each), at every real step. The ``layout_dim`` targets are
+      object positions computed from the stored simulator state at training time only
+      (privileged labels, standardised over the training split); the read-out is not used at
+      inference and is not exported. A run trained with it says so in its name.
     """
 
     model: str = "mgu"
@@ -127,6 +148,9 @@ class MGUConfig:
     latent_mean_bound: float = 0.0
     recon: bool = False
     missing_view: MissingView = "blank"
+    encoder: Encoder = "paper"
+    num_keypoints: int = 16
+    sample_latents: bool = True
 
     # loss
     lambda1: float = 3e3
@@ -139,6 +163,9 @@ class MGUConfig:
     recon_weight: float = 1e3
     recon_every: int = 4
     future_offset: int = 4
+    layout_weight: float = 0.0
+    layout_stage: LayoutStage = "hidden"
+    layout_dim: int = 14
 
     # training
     lr: float = 2e-3
@@ -153,6 +180,7 @@ class MGUConfig:
     brightness_range: tuple[float, float] = (0.8, 1.2)
     occlusion_prob: float = 0.2
     action_noise_std: float = 0.01
+    shift_max_px: int = 0
 
     def __post_init__(self) -> None:
         self.camera_names = tuple(self.camera_names)
@@ -181,7 +209,7 @@ class MGUConfig:
         _check(self.task_names and len(self.task_names) == self.num_tasks,
                f"task_names must list num_tasks={self.num_tasks} names, got {self.task_names}")
         for name in ("action_dim", "latent_dim", "gru_hidden", "gate_hidden", "head_hidden",
-                     "batch_size", "future_offset", "recon_every"):
+                     "batch_size", "future_offset", "recon_every", "num_keypoints", "layout_dim"):
             _check(getattr(self, name) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
         _check(self.epochs >= 0, f"epochs must be >= 0, got {self.epochs}")
         _check(self.fusion in get_args(Fusion),
@@ -194,6 +222,10 @@ class MGUConfig:
                f"kl_reading must be one of {get_args(KLReading)}, got {self.kl_reading!r}")
         check_lr_schedule(self)
         check_action_normalisation(self)
+        _check(self.encoder in get_args(Encoder),
+               f"encoder must be one of {get_args(Encoder)}, got {self.encoder!r}")
+        _check(self.layout_stage in get_args(LayoutStage),
+               f"layout_stage must be one of {get_args(LayoutStage)}, got {self.layout_stage!r}")
         _check(not (self.missing_view == "renormalise" and self.fusion == "concat"),
                "missing_view='renormalise' needs a gate (fusion 'mgu' or 'uniform'), got 'concat'")
         _check(len(self.encoder_channels) == 3 and min(self.encoder_channels) >= 1,
@@ -201,7 +233,8 @@ class MGUConfig:
         _check(len(self.encoder_fc) == 2 and min(self.encoder_fc) >= 1,
                f"encoder_fc must be 2 positive ints, got {self.encoder_fc}")
         for name in ("lambda1", "lambda2", "lambda3", "recon_weight", "weight_decay",
-                     "crop_max_px", "action_noise_std", "latent_mean_bound"):
+                     "crop_max_px", "action_noise_std", "latent_mean_bound", "layout_weight",
+                     "shift_max_px"):
             _check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
         _check(self.kl_clip > 0, f"kl_clip (alpha) must be > 0, got {self.kl_clip}")
         _check(self.min_variance > 0, f"min_variance must be > 0, got {self.min_variance}")

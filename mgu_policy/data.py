@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -53,6 +53,7 @@ class EpisodeData:
     action: torch.Tensor  # float32 (N, T, A), physical units unless normalised
     mask: torch.Tensor  # bool (N, T)
     files: list[str]
+    layout: torch.Tensor | None = None  # float32 (N, T, L) privileged layout targets, or None
 
     def __len__(self) -> int:
         return int(self.task.shape[0])
@@ -60,7 +61,14 @@ class EpisodeData:
     def normalised(self, mean: torch.Tensor, std: torch.Tensor) -> EpisodeData:
         """A view with actions mapped to (a - mean) / std (padding stays zero)."""
         action = (self.action - mean) / std * self.mask.unsqueeze(-1)
-        return EpisodeData(self.images, self.task, action, self.mask, self.files)
+        return EpisodeData(self.images, self.task, action, self.mask, self.files, self.layout)
+
+    def with_layout(self, mean: torch.Tensor, std: torch.Tensor) -> EpisodeData:
+        """A view with the layout targets standardised to (x - mean) / std (padding zero)."""
+        if self.layout is None:
+            return self
+        layout = (self.layout - mean) / std * self.mask.unsqueeze(-1)
+        return EpisodeData(self.images, self.task, self.action, self.mask, self.files, layout)
 
 
 def read_manifest(data_dir: str | os.PathLike) -> dict[str, Any]:
@@ -165,13 +173,21 @@ def _read_episode(path: Path, meta: DatasetMeta) -> tuple[dict[str, Any], Any, s
     return images, action, str(task)
 
 
-def load_split(data_dir: str | os.PathLike, split: str, *, verify: bool = True) -> EpisodeData:
+LayoutFn = Callable[[Path], "object"]
+"""An episode file -> its privileged layout targets, float ``(T, L)`` (numpy or torch)."""
+
+
+def load_split(data_dir: str | os.PathLike, split: str, *, verify: bool = True,
+               layout_fn: LayoutFn | None = None) -> EpisodeData:
     """Read every episode of ``split`` ("train" or "val") as recorded in the manifest.
 
     Args:
         data_dir: the dataset folder.
         split: which recorded split.
         verify: check each file's sha256 against the manifest first.
+        layout_fn: when given, called on every episode file for its layout targets ``(T, L)``
+            (the top floor passes one that reads the stored simulator state), kept as
+            ``EpisodeData.layout``.
 
     Raises:
         FileNotFoundError: a file listed in the manifest is missing.
@@ -197,8 +213,14 @@ def load_split(data_dir: str | os.PathLike, split: str, *, verify: bool = True) 
                              "and regenerate it with `mgu demos`") from err
         if task not in meta.task_names:
             raise ValueError(f"{path}: task {task!r} is not in task_names {list(meta.task_names)}")
-        episodes.append((images, action, meta.task_names.index(task), entry["file"]))
-    steps = max((len(a) for _, a, _, _ in episodes), default=0)
+        layout = None
+        if layout_fn is not None:
+            layout = torch.as_tensor(layout_fn(path), dtype=torch.float32)
+            if layout.dim() != 2 or layout.shape[0] != len(action):
+                raise ValueError(f"{path}: layout targets must be ({len(action)}, L), got "
+                                 f"{tuple(layout.shape)}")
+        episodes.append((images, action, meta.task_names.index(task), entry["file"], layout))
+    steps = max((len(e[1]) for e in episodes), default=0)
     n = len(episodes)
     data = EpisodeData(
         images={cam: torch.zeros(n, steps, *meta.image_shapes[cam], 3, dtype=torch.uint8)
@@ -208,13 +230,25 @@ def load_split(data_dir: str | os.PathLike, split: str, *, verify: bool = True) 
         mask=torch.zeros(n, steps, dtype=torch.bool),
         files=[e[3] for e in episodes],
     )
-    for i, (images, action, _, _) in enumerate(episodes):
+    if layout_fn is not None and episodes:
+        data.layout = torch.zeros(n, steps, episodes[0][4].shape[1])
+    for i, (images, action, _, _, layout) in enumerate(episodes):
         length = len(action)
         for cam in meta.camera_names:
             data.images[cam][i, :length] = torch.from_numpy(images[cam])
         data.action[i, :length] = torch.from_numpy(action).float()
         data.mask[i, :length] = True
+        if layout is not None:
+            data.layout[i, :length] = layout
     return data
+
+
+def layout_stats(data: EpisodeData) -> tuple[torch.Tensor, torch.Tensor]:
+    """Mean and std ``(L,)`` of the layout targets over the real steps (std floored at 1e-4)."""
+    if data.layout is None:
+        raise ValueError("this split has no layout targets")
+    values = data.layout[data.mask]
+    return values.mean(dim=0), values.std(dim=0, correction=0).clamp_min(MIN_STD)
 
 
 def action_stats(data: EpisodeData, mode: str = "global") -> tuple[torch.Tensor, torch.Tensor]:
@@ -255,9 +289,12 @@ def batches(
     order = torch.randperm(n, generator=generator) if generator is not None else torch.arange(n)
     for start in range(0, n, batch_size):
         idx = order[start:start + batch_size]
-        yield {
+        batch = {
             "images": {cam: x[idx].to(device) for cam, x in data.images.items()},
             "task": data.task[idx].to(device),
             "action": data.action[idx].to(device),
             "mask": data.mask[idx].to(device),
         }
+        if data.layout is not None:
+            batch["layout"] = data.layout[idx].to(device)
+        yield batch

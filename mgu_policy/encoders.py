@@ -6,6 +6,9 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from mgu_policy.spatial import KeypointHead, add_coordinate_channels
+
+ENCODERS = ("paper", "coords", "keypoints")
 KERNEL, STRIDE, PADDING = 4, 2, 1
 CONV_CHUNK = 256  # frames per convolution call: a chunk's activations stay in the CPU's caches
 
@@ -48,6 +51,16 @@ class ViewEncoder(nn.Module):
     The Gaussian's parameters come from :func:`view_gaussian` (variance floor
     ``min_variance``, optional mean bound ``mean_bound``). Convolutions run in channels-last
     memory layout (about 1.8x faster on CPU, same values).
+
+    ``encoder`` picks what the first FC layer sees (:data:`ENCODERS`):
+
+    - ``paper``: the flattened third convolution map (the paper's encoder, bit for bit).
+    - ``coords``: the same, with the pixel's x and y appended to the image as two more input
+      channels (CoordConv), so the convolutions can tell where they are.
+    - ``keypoints``: ``coords`` plus ``num_keypoints`` spatial soft-argmax keypoints
+      (:class:`mgu_policy.spatial.KeypointHead`) of the first convolution map, at half the
+      image's resolution (24x24 for the 48x48 top view, where a 2 px ball is one cell), their
+      (x, y) appended to the flattened features.
     """
 
     def __init__(
@@ -59,22 +72,48 @@ class ViewEncoder(nn.Module):
         latent_dim: int,
         min_variance: float,
         mean_bound: float = 0.0,
+        encoder: str = "paper",
+        num_keypoints: int = 16,
     ) -> None:
         super().__init__()
+        if encoder not in ENCODERS:
+            raise ValueError(f"encoder must be one of {ENCODERS}, got {encoder!r}")
         c1, c2, c3 = channels
+        in_channels = 3 if encoder == "paper" else 5
         self.conv = nn.Sequential(
-            nn.Conv2d(3, c1, KERNEL, STRIDE, PADDING), nn.ReLU(inplace=True),
+            nn.Conv2d(in_channels, c1, KERNEL, STRIDE, PADDING), nn.ReLU(inplace=True),
             nn.Conv2d(c1, c2, KERNEL, STRIDE, PADDING), nn.ReLU(inplace=True),
             nn.Conv2d(c2, c3, KERNEL, STRIDE, PADDING), nn.ReLU(inplace=True),
         ).to(memory_format=torch.channels_last)
         gh, gw = conv_grid(*image_shape)[-1]
-        self.fc1_features = nn.Linear(c3 * gh * gw, fc[0])
+        extra = 2 * num_keypoints if encoder == "keypoints" else 0
+        self.fc1_features = nn.Linear(c3 * gh * gw + extra, fc[0])
         self.fc1_hidden = nn.Linear(hidden_dim, fc[0], bias=False)
         self.fc2 = nn.Linear(fc[0], fc[1])
         self.fc3 = nn.Linear(fc[1], 2 * latent_dim)
         self.latent_dim = latent_dim
         self.min_variance = min_variance
         self.mean_bound = mean_bound
+        self.encoder = encoder
+        self.keypoints = KeypointHead(c1, num_keypoints).to(memory_format=torch.channels_last) \
+            if encoder == "keypoints" else None
+
+    def feature_maps(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The flattened last convolution map ``(N, h*w*C3)`` and, for ``keypoints``, the
+        keypoints ``(N, 2K)`` (else None), of float ``(N, 3, H, W)`` images."""
+        if self.encoder != "paper":
+            images = add_coordinate_channels(images)
+        images = images.contiguous(memory_format=torch.channels_last)
+        if self.keypoints is None:
+            x = torch.cat([self.conv(chunk) for chunk in images.split(CONV_CHUNK)])
+            return x.permute(0, 2, 3, 1).flatten(1), None  # (N, h*w*C3), no copy
+        first, rest = self.conv[:2], self.conv[2:]
+        maps, points = [], []
+        for chunk in images.split(CONV_CHUNK):
+            x1 = first(chunk)
+            points.append(self.keypoints(x1))
+            maps.append(rest(x1))
+        return torch.cat(maps).permute(0, 2, 3, 1).flatten(1), torch.cat(points)
 
     def features(self, images: torch.Tensor) -> torch.Tensor:
         """Image part of the first FC layer for every frame at once.
@@ -85,9 +124,10 @@ class ViewEncoder(nn.Module):
         Returns:
             ``(N, fc[0])`` pre-activations still missing the h_{t-1} term.
         """
-        images = images.contiguous(memory_format=torch.channels_last)
-        x = torch.cat([self.conv(chunk) for chunk in images.split(CONV_CHUNK)])
-        return self.fc1_features(x.permute(0, 2, 3, 1).flatten(1))  # (N, h*w*C3), no copy
+        flat, points = self.feature_maps(images)
+        if points is not None:
+            flat = torch.cat([flat, points], dim=1)
+        return self.fc1_features(flat)
 
     def distribution(
         self, features: torch.Tensor, hidden: torch.Tensor

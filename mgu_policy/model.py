@@ -39,6 +39,26 @@ def _mlp(in_dim: int, hidden: int, out_dim: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(in_dim, hidden), nn.ReLU(), nn.Linear(hidden, out_dim))
 
 
+def _layout_readout(c: MGUConfig, num_views: int) -> nn.Module | None:
+    """The linear read-out of the layout from ``c.layout_stage`` (None when the loss is off)."""
+    if c.layout_weight <= 0:
+        return None
+    if c.layout_stage == "hidden":
+        return nn.Linear(c.gru_hidden, c.layout_dim)
+    if c.layout_stage == "fused":
+        return nn.Linear(c.latent_dim, c.layout_dim)
+    return nn.ModuleList([nn.Linear(c.latent_dim, c.layout_dim) for _ in range(num_views)])
+
+
+def layout_prediction(readout: nn.Module, stage: str, seq: Step) -> torch.Tensor:
+    """The read-out's layout prediction ``(B, T, L)``, or ``(B, T, V, L)`` for ``views``."""
+    if stage == "hidden":
+        return readout(seq.hidden)
+    if stage == "fused":
+        return readout(seq.fused_mean)
+    return torch.stack([head(seq.view_means[:, :, i]) for i, head in enumerate(readout)], dim=2)
+
+
 def _sample(mean: torch.Tensor, var: torch.Tensor, sample: bool) -> torch.Tensor:
     return mean + var.sqrt() * torch.randn_like(mean) if sample else mean
 
@@ -74,7 +94,8 @@ class MGUPolicy(Policy):
         num_views = len(c.camera_names)
         self.encoders = nn.ModuleDict({
             cam: ViewEncoder(c.image_shapes[cam], c.encoder_channels, c.encoder_fc,
-                             c.gru_hidden, c.latent_dim, c.min_variance, c.latent_mean_bound)
+                             c.gru_hidden, c.latent_dim, c.min_variance, c.latent_mean_bound,
+                             c.encoder, c.num_keypoints)
             for cam in c.camera_names
         })
         self.gate = make_gate(c.fusion, num_views, c.latent_dim, c.gru_hidden, c.gate_hidden)
@@ -86,6 +107,7 @@ class MGUPolicy(Policy):
             cam: ViewDecoder(c.image_shapes[cam], c.encoder_channels, c.latent_dim)
             for cam in c.camera_names
         }) if c.recon else None
+        self.layout_readout = _layout_readout(c, num_views)
         self.register_buffer("action_mean", torch.zeros(c.action_dim))
         self.register_buffer("action_std", torch.ones(c.action_dim))
         self._hidden: torch.Tensor | None = None
@@ -163,7 +185,7 @@ class MGUPolicy(Policy):
 
     def objective(self, batch: Batch) -> Objective:
         """:meth:`forward`, with the weighted loss terms (``action``, ``future``, ``kl`` when
-        ``use_kl``, ``recon`` when ``recon``) and, over the real steps, the samples
+        ``use_kl``, ``recon`` when ``recon``, ``layout`` when ``layout_weight`` > 0) and, over the real steps, the samples
         ``kl_raw`` (the summed KL before the bound, ``(N,)``), ``kl_below_alpha`` (1.0
         where it is below ``kl_clip``), ``view_var`` (every view variance, ``(N * V * D,)``),
         ``view_gap`` (the mean over views of the distance between a view's latent mean and the
@@ -180,10 +202,11 @@ class MGUPolicy(Policy):
         task_onehot = F.one_hot(batch["task"], c.num_tasks).to(action.dtype)
         hidden = action.new_zeros(b, c.gru_hidden)
         stacked = self.stacked_view_weights() if self.batched_views else None
+        sample = self.training and c.sample_latents
         steps = []
         for t in range(t_len):
             steps.append(self.step([f[:, t] for f in features], hidden, task_onehot,
-                                   self.training, stacked=stacked))
+                                   sample, stacked=stacked))
             hidden = steps[-1].hidden
         seq = Step(*(torch.stack(x, dim=1) for x in zip(*steps, strict=True)))  # (B, T, ...)
         hiddens = seq.hidden  # (B, T, H)
@@ -209,6 +232,15 @@ class MGUPolicy(Policy):
                    "view_gap": gap,
                    "view_gap_relative": gap / view_means.norm(dim=-1).mean(dim=1).clamp_min(1e-8),
                    "action_sq_err": (pred_now.detach() - action)[mask].square()}
+        if self.layout_readout is not None:
+            if "layout" not in batch:
+                raise ValueError("layout_weight > 0 needs layout targets in the batch (train with "
+                                 "`mgu train`, which computes them from the episodes' simulator state)")
+            pred = layout_prediction(self.layout_readout, c.layout_stage, seq)
+            target = batch["layout"] if pred.dim() == 3 else batch["layout"].unsqueeze(2)
+            terms["layout"] = masked_mean((pred - target).square().flatten(2).mean(dim=-1), mask)
+            parts["layout"] = c.layout_weight * terms["layout"]
+            loss = loss + parts["layout"]
         if self.decoders is not None:
             every = c.recon_every
             latents = seq.view_latents[:, ::every]  # (B, T', V, D), T' = ceil(T / every)

@@ -21,7 +21,17 @@ from tqdm.auto import tqdm
 from mgu_policy import checkpoint
 from mgu_policy.augment import AugmentParams, augment_batch
 from mgu_policy.config import config_to_dict, load_config, save_config
-from mgu_policy.data import EpisodeData, action_stats, batches, check_compatible, dataset_fingerprint, load_split, read_meta
+from mgu_policy.data import (
+    EpisodeData,
+    LayoutFn,
+    action_stats,
+    batches,
+    check_compatible,
+    dataset_fingerprint,
+    layout_stats,
+    load_split,
+    read_meta,
+)
 from mgu_policy.diagnostics import SamplePool, joint_rmse, term_grad_norms
 from mgu_policy.policy import Policy
 from mgu_policy.rows import KEEP_RULES
@@ -78,6 +88,7 @@ def train(
     overrides: dict[str, Any] | None = None,
     progress: bool | Callable[[int, str, str], Any] = True,
     keep: str = "best",
+    layout_fn: LayoutFn | None = None,
 ) -> dict[str, Any]:
     """Train one variant on a dataset, resuming from ``out_dir/training_state`` if present.
 
@@ -112,6 +123,8 @@ def train(
         progress: show a tqdm bar; or a callable ``(total, desc, unit) -> tqdm`` that makes
             the bar (the command line passes one that writes plain lines into a log).
         keep: which checkpoint becomes ``best``: "best" (selected, see above) or "final".
+        layout_fn: episode file -> privileged layout targets ``(T, layout_dim)``, read only
+            when the config's ``layout_weight`` is above 0 (the auxiliary layout loss).
 
     Returns:
         The summary (also written to ``summary.json``).
@@ -137,11 +150,25 @@ def train(
         raise ValueError(f"epochs must be >= 1 to train a model, got {config.epochs}; "
                          "give --epochs 1 or more")
     check_compatible(meta, config)
-    train_data, val_data = load_split(data_dir, "train"), load_split(data_dir, "val")
+    wants_layout = getattr(config, "layout_weight", 0.0) > 0
+    if wants_layout and layout_fn is None:
+        raise ValueError("layout_weight > 0 needs layout targets: pass layout_fn (`mgu train` "
+                         "passes the kitchen's, read from the episodes' simulator state)")
+    fn = layout_fn if wants_layout else None
+    train_data = load_split(data_dir, "train", layout_fn=fn)
+    val_data = load_split(data_dir, "val", layout_fn=fn)
     if len(train_data) == 0:
         raise ValueError(f"{data_dir} has no episodes with split 'train'")
     mean, std = action_stats(train_data, config.action_normalisation)
     train_data, val_data = train_data.normalised(mean, std), val_data.normalised(mean, std)
+    if wants_layout:
+        if train_data.layout.shape[-1] != config.layout_dim:
+            raise ValueError(f"the layout targets have {train_data.layout.shape[-1]} numbers, the "
+                             f"config's layout_dim is {config.layout_dim}; --set layout_dim="
+                             f"{train_data.layout.shape[-1]}")
+        layout_mean, layout_std = layout_stats(train_data)
+        train_data = train_data.with_layout(layout_mean, layout_std)
+        val_data = val_data.with_layout(layout_mean, layout_std)
 
     _seed_everything(seed)
     policy = build_policy(config)

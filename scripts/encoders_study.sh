@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# The aiming study (issue #34, results/encoders.md), in resumable cells: each cell trains one
+# run with `mgu train` (resumes its training_state), keeps its final checkpoint, scores it on
+# the tuning seeds (`mgu eval --seed-range tuning`, never the evaluation seeds), probes it
+# (`benchmarks.sensitivity`: object and arm gain; `benchmarks.perception`: the layout at every
+# stage) and copies its small results to results/encoders/<cell>/, to be committed.
+# A finished cell is skipped; rerun the script to resume. The plan and the rule that picks the
+# winner are written in results/encoders.md before the cells run. Usage:
+#   scripts/encoders_study.sh [CELL ...]      # default: every cell below, in order
+# Needs data/noisy_corr (`mgu demos --per-task 36 --noise 0.03 --noise-corr 8 --out data/noisy_corr`).
+set -euo pipefail
+# One { } block: bash reads it whole before running it, so an edit changes the next run only.
+{
+cd "$(dirname "$0")/.."
+mgu=.venv/bin/mgu
+# One thread: the other core stays free for the scoring, probes and the rest of the session's
+# work; the minutes reported are those of this one-thread training (results/encoders.md).
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
+EPOCHS=${EPOCHS:-150}
+ROLLOUTS=${ROLLOUTS:-20}  # tuning rollouts per task
+ROOT=${ROOT:-runs/encoders}
+RESULTS=${RESULTS:-results/encoders}
+# The recipe every cell shares (results/recipe.md): warm-up + cosine, the final checkpoint.
+COMMON=(--epochs "$EPOCHS" --keep final --selection-rollouts 2 --eval-every 25)
+declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
+  # every lever at once: keypoints, deterministic latents, the privileged layout read-out on h_t
+  [kp_det_layout]="data/noisy_corr|proposed|--set encoder=keypoints --set sample_latents=false --set layout_weight=1000"
+  # one lever each, against the recipe cell results/recipe/proposed_corrnoise (53/100)
+  [det]="data/noisy_corr|proposed|--set sample_latents=false"
+  [kp_det]="data/noisy_corr|proposed|--set encoder=keypoints --set sample_latents=false"
+  [det_layout]="data/noisy_corr|proposed|--set sample_latents=false --set layout_weight=1000"
+  [kp]="data/noisy_corr|proposed|--set encoder=keypoints"
+)
+ORDER=(kp_det_layout det kp_det det_layout kp)
+for cell in "${@:-${ORDER[@]}}"; do
+  spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
+  IFS='|' read -r data variant extra <<<"$spec"
+  run=$ROOT/$cell
+  if [ -f "$RESULTS/$cell/tuning.json" ]; then echo "cell $cell: done (in $RESULTS/$cell)"; continue; fi
+  echo "cell $cell: training $variant on $data ($(date -u +%H:%M))"
+  eval "$mgu train --data $data --variant $variant --out $run ${COMMON[*]} $extra"
+  echo "cell $cell: scoring on the tuning seeds ($(date -u +%H:%M))"
+  $mgu eval --checkpoint "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
+  .venv/bin/python -m benchmarks.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
+  if .venv/bin/python -c "import benchmarks.perception" 2>/dev/null; then
+    .venv/bin/python -m benchmarks.perception "$run" --data "$data" --out "$run/perception" > /dev/null
+  fi
+  mkdir -p "$RESULTS/$cell.tmp"
+  cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,tuning.json,tuning_config.json} \
+     "$run"/sensitivity.{json,md} "$RESULTS/$cell.tmp/"
+  cp "$run"/perception.{json,md} "$RESULTS/$cell.tmp/" 2>/dev/null || true
+  rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
+  echo "cell $cell: finished ($(date -u +%H:%M))"
+done
+exit
+}
