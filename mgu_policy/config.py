@@ -123,6 +123,11 @@ class MGUConfig:
       object positions computed from the stored simulator state at training time only
       (privileged labels, standardised over the training split); the read-out is not used at
       inference and is not exported. A run trained with it says so in its name.
+    - ``train_window`` (0: the whole episode, the paper's): each training sequence is a random
+      window of that many steps (:func:`mgu_policy.data.crop_windows`), preceded by up to
+      ``window_warmup`` (8) steps that run the recurrence from h = 0 without a loss (the
+      recurrent state's warm-up; a window at the episode's start has none, as at test time).
+      A step then costs about (window + warm-up) / 60 of a whole episode's frames.
     """
 
     model: str = "mgu"
@@ -181,6 +186,8 @@ class MGUConfig:
     occlusion_prob: float = 0.2
     action_noise_std: float = 0.01
     shift_max_px: int = 0
+    train_window: int = 0
+    window_warmup: int = 8
 
     def __post_init__(self) -> None:
         self.camera_names = tuple(self.camera_names)
@@ -234,7 +241,7 @@ class MGUConfig:
                f"encoder_fc must be 2 positive ints, got {self.encoder_fc}")
         for name in ("lambda1", "lambda2", "lambda3", "recon_weight", "weight_decay",
                      "crop_max_px", "action_noise_std", "latent_mean_bound", "layout_weight",
-                     "shift_max_px"):
+                     "shift_max_px", "train_window", "window_warmup"):
             _check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
         _check(self.kl_clip > 0, f"kl_clip (alpha) must be > 0, got {self.kl_clip}")
         _check(self.min_variance > 0, f"min_variance must be > 0, got {self.min_variance}")
@@ -245,6 +252,9 @@ class MGUConfig:
         _check(0 < lo <= hi <= 2,
                f"brightness_range must be (lo, hi) with 0 < lo <= hi <= 2, got {(lo, hi)}")
         smallest = min(min(s) for s in self.image_shapes.values())
+        _check(2 * self.shift_max_px < smallest // 2,
+               f"shift_max_px must move less than a quarter of the smallest side ({smallest}), "
+               f"got {self.shift_max_px}")
         _check(2 * self.crop_max_px < smallest // 2,
                f"crop_max_px must trim less than a quarter of the smallest side ({smallest}), "
                f"got {self.crop_max_px}")

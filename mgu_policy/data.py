@@ -298,3 +298,43 @@ def batches(
         if data.layout is not None:
             batch["layout"] = data.layout[idx].to(device)
         yield batch
+
+
+def crop_windows(batch: Batch, window: int, warmup: int, generator: torch.Generator) -> Batch:
+    """Truncated training sequences: each sequence of ``batch`` cut to a random window.
+
+    For each sequence a start s is drawn uniformly among its real steps' valid starts (0 to
+    length - ``window``; 0 when it is shorter); the cut keeps steps s - w .. s + window - 1,
+    w = min(``warmup``, s), and marks the w warm-up steps as not real (``mask`` False: they run
+    the recurrence, they carry no loss). Every sequence of the batch is padded to the longest
+    cut. With ``window`` at least the episode's length the batch comes back unchanged.
+
+    Args:
+        batch: a :data:`~mgu_policy.policy.Batch` of whole episodes (``layout`` optional).
+        window: steps with a loss per sequence (>= 1).
+        warmup: steps before the window that only warm the recurrent state up.
+        generator: draws the starts (on the CPU).
+    """
+    mask = batch["mask"]
+    b, steps = mask.shape
+    if window >= steps:
+        return batch
+    lengths = mask.sum(dim=1).cpu()
+    starts = [int(torch.randint(0, max(int(n) - window, 0) + 1, (1,), generator=generator)) for n in lengths]
+    cuts = [(s - min(warmup, s), s, min(s + window, steps)) for s in starts]
+    span = max(end - begin for begin, _, end in cuts)
+
+    def cut(x: torch.Tensor) -> torch.Tensor:
+        out = x.new_zeros((b, span, *x.shape[2:]))
+        for i, (begin, _, end) in enumerate(cuts):
+            out[i, :end - begin] = x[i, begin:end]
+        return out
+
+    new_mask = cut(mask)
+    for i, (begin, start, _) in enumerate(cuts):
+        new_mask[i, :start - begin] = False
+    out = {**batch, "images": {cam: cut(x) for cam, x in batch["images"].items()},
+           "action": cut(batch["action"]), "mask": new_mask}
+    if "layout" in batch:
+        out["layout"] = cut(batch["layout"])
+    return out

@@ -27,6 +27,7 @@ from mgu_policy.data import (
     action_stats,
     batches,
     check_compatible,
+    crop_windows,
     dataset_fingerprint,
     layout_stats,
     load_split,
@@ -204,6 +205,8 @@ def train(
         pool, grad_norms = SamplePool(), {}
         for step, batch in enumerate(batches(train_data, config.batch_size,
                                              generator=generators["data"], device=dev)):
+            if getattr(config, "train_window", 0) > 0:
+                batch = crop_windows(batch, config.train_window, config.window_warmup, generators["data"])
             objective = policy.objective(augment_batch(batch, aug, generators["augment"]))
             loss, terms = objective.loss, objective.metrics
             if not torch.isfinite(loss):

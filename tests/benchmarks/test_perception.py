@@ -1,0 +1,58 @@
+"""The perception diagnostic: its leave-one-out read-out against a brute-force refit, its floor on
+noise, and one small run on an untrained policy."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from benchmarks import perception
+from mgu_policy import checkpoint
+from mgu_policy.variants import build_policy, make_config
+
+
+def brute_force_rmse_cm(x, y, alpha):
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    errors = []
+    for i in range(len(y)):
+        keep = np.arange(len(y)) != i
+        xm, ym = x[keep].mean(axis=0), y[keep].mean(axis=0)
+        scale = (x - x.mean(axis=0)).std(axis=0)  # the scale of every row, as the closed form uses
+        a = (x[keep] - xm) / scale
+        coef = np.linalg.solve(a.T @ a + alpha * np.eye(x.shape[1]), a.T @ (y[keep] - ym))
+        errors.append(y[i] - (ym + ((x[i] - xm) / scale) @ coef))
+    return float(np.sqrt(np.mean(np.square(errors)))) * 100
+
+
+def test_closed_form_is_the_leave_one_out_refit():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(25, 4))
+    y = 0.01 * x[:, :2] + 0.002 * rng.normal(size=(25, 2))
+    assert perception.loo_rmse_cm(x, y, alphas=(2.0,)) == pytest.approx(brute_force_rmse_cm(x, y, 2.0), rel=1e-6)
+
+
+def test_knowing_nothing_is_the_spread_and_a_perfect_stage_is_near_zero():
+    rng = np.random.default_rng(1)
+    y = rng.uniform(-0.025, 0.025, size=(200, 2))
+    none = perception.loo_rmse_cm(np.zeros((200, 0)), y)
+    assert none == pytest.approx(2.5 / np.sqrt(3), rel=0.1)  # a uniform +-2.5 cm
+    assert perception.loo_rmse_cm(y * 3 + 1, y) < 0.01
+    assert perception.loo_rmse_cm(rng.normal(size=(200, 3)), y) >= none * 0.97  # noise reads nothing
+    with pytest.raises(ValueError, match="at least 3"):
+        perception.loo_rmse_cm(np.zeros((2, 1)), y[:2])
+
+
+def test_a_small_run_writes_every_stage_for_both_moments(tmp_path):
+    torch.manual_seed(0)
+    policy = build_policy(make_config("proposed", encoder="keypoints", num_keypoints=4))
+    checkpoint.save(policy, tmp_path / "run" / "best")
+    code = perception.main([str(tmp_path / "run"), "--tasks", "ball_transport", "lid_closing",
+                            "--seeds", "3", "--out", str(tmp_path / "p")])
+    assert code == 0
+    result = json.loads((tmp_path / "p.json").read_text())["cm"]
+    assert set(result) == set(perception.MOMENTS)
+    stages = set(result["start"])
+    assert {"none", "top features", "top mean", "top sample", "fused", "hidden", "command"} <= stages
+    assert all(v["median"] >= 0 for v in result["approach"].values())
+    assert "| hidden |" in (tmp_path / "p.md").read_text()

@@ -1,0 +1,244 @@
+"""The aiming study's options (issue #34): encoders, deterministic latents, the layout read-out,
+random shift; each exports with parity and trains with an exact resume."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+import mgu_policy.train as train_module
+from mgu_policy import checkpoint
+from mgu_policy import export as export_module
+from mgu_policy.augment import random_shift
+from mgu_policy.encoders import ViewEncoder
+from mgu_policy.spatial import KeypointHead, add_coordinate_channels, pixel_grid, spatial_soft_argmax
+from mgu_policy.train import train
+from mgu_policy.variants import build_policy, make_config
+from tests.mgu_policy.synthetic import SMALL_ARCH
+from tests.mgu_policy.test_runtime import TOL, rollout_parity
+
+ENCODERS = ["paper", "coords", "keypoints"]
+
+
+@pytest.mark.parametrize("encoder", ENCODERS)
+@pytest.mark.parametrize("shape", [(48, 48), (48, 64)])
+def test_encoder_shapes_and_gradient_reaches_the_first_layer(encoder, shape):
+    torch.manual_seed(0)
+    enc = ViewEncoder(shape, (8, 16, 32), (128, 64), 64, 16, 1e-4, encoder=encoder, num_keypoints=16)
+    images = torch.rand(5, 3, *shape, requires_grad=False)
+    features = enc.features(images)
+    assert features.shape == (5, 128)
+    mean, var = enc.distribution(features, torch.zeros(5, 64))
+    assert mean.shape == var.shape == (5, 16)
+    (mean.square().sum() + var.sum()).backward()
+    first = enc.conv[0].weight.grad
+    assert first is not None and first.abs().sum() > 0
+    assert enc.conv[0].weight.shape[1] == (3 if encoder == "paper" else 5)
+    if encoder == "keypoints":
+        assert enc.keypoints.scores.weight.grad.abs().sum() > 0
+        assert enc.keypoints.log_temperature.grad.abs().sum() > 0
+
+
+def test_the_paper_encoder_is_unchanged_by_the_option():
+    """`encoder="paper"` builds exactly the parameters (names, shapes, values) of before."""
+    torch.manual_seed(3)
+    default = build_policy(make_config("proposed"))
+    torch.manual_seed(3)
+    explicit = build_policy(make_config("proposed", encoder="paper"))
+    a, b = default.state_dict(), explicit.state_dict()
+    assert a.keys() == b.keys()
+    assert not any("keypoints" in k or "layout" in k for k in a)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+@pytest.mark.parametrize("shape", [(24, 24), (24, 32)])
+def test_soft_argmax_of_a_one_hot_map_is_that_pixels_coordinates(shape):
+    h, w = shape
+    xs, ys = pixel_grid(h, w)
+    maps = torch.zeros(2, 3, h, w)
+    spots = [(0, 0), (h - 1, w - 1), (7, 11)]
+    for k, (r, c) in enumerate(spots):
+        maps[:, k, r, c] = 1.0
+    points = spatial_soft_argmax(maps * 1e4)  # a one-hot peak: all the mass on one pixel
+    for k, (r, c) in enumerate(spots):
+        assert points[0, 2 * k].item() == pytest.approx(xs[r, c].item(), abs=1e-6)
+        assert points[0, 2 * k + 1].item() == pytest.approx(ys[r, c].item(), abs=1e-6)
+    assert xs[0, 0].item() == pytest.approx(-1 + 1 / w) and ys[-1, 0].item() == pytest.approx(1 - 1 / h)
+
+
+def test_soft_argmax_of_a_flat_map_is_the_centre_and_keypoint_head_shapes():
+    assert torch.allclose(spatial_soft_argmax(torch.zeros(1, 2, 6, 8)), torch.zeros(1, 4), atol=1e-6)
+    head = KeypointHead(8, 5)
+    assert head(torch.rand(3, 8, 24, 32)).shape == (3, 10)
+    coords = add_coordinate_channels(torch.zeros(2, 3, 4, 6))
+    assert coords.shape == (2, 5, 4, 6)
+    assert torch.equal(coords[0, 3], pixel_grid(4, 6)[0]) and torch.equal(coords[1, 4], pixel_grid(4, 6)[1])
+
+
+def _batch(b=3, t=6, layout=True):
+    g = torch.Generator().manual_seed(0)
+    batch = {"images": {cam: torch.randint(0, 256, (b, t, 48, w, 3), generator=g, dtype=torch.uint8)
+                        for cam, w in (("top", 48), ("side", 64), ("hand", 64))},
+             "task": torch.tensor([0, 1, 2])[:b], "action": torch.randn(b, t, 5, generator=g),
+             "mask": torch.ones(b, t, dtype=torch.bool)}
+    if layout:
+        batch["layout"] = torch.randn(b, t, 14, generator=g)
+    return batch
+
+
+@pytest.mark.parametrize("sample", [True, False])
+def test_deterministic_latents_make_training_passes_repeatable(sample):
+    torch.manual_seed(0)
+    policy = build_policy(make_config("proposed", sample_latents=sample)).train()
+    batch = _batch(layout=False)
+    first, second = policy.objective(batch).loss, policy.objective(batch).loss
+    assert torch.equal(first, second) is (not sample)
+
+
+@pytest.mark.parametrize("stage", ["hidden", "fused", "views"])
+def test_layout_read_out_adds_a_weighted_term_at_its_stage(stage):
+    torch.manual_seed(0)
+    policy = build_policy(make_config("proposed", layout_weight=100.0, layout_stage=stage)).train()
+    objective = policy.objective(_batch())
+    assert objective.metrics["layout"] > 0
+    assert objective.parts["layout"].item() == pytest.approx(100.0 * objective.metrics["layout"], rel=1e-5)
+    objective.loss.backward()
+    readout = policy.layout_readout if stage != "views" else policy.layout_readout[0]
+    assert readout.weight.grad.abs().sum() > 0
+    with pytest.raises(ValueError, match="layout targets"):
+        policy.objective(_batch(layout=False))
+    assert "layout_readout" not in {n.split(".")[0] for n, _ in build_policy(make_config("proposed")).named_parameters()}
+
+
+def test_random_shift_translates_whole_pixels_and_repeats_the_edges():
+    g = torch.Generator().manual_seed(1)
+    images = torch.randint(0, 256, (6, 2, 10, 12, 3), generator=g, dtype=torch.uint8)
+    shifted = random_shift(images, 2, torch.Generator().manual_seed(5))
+    assert shifted.shape == images.shape and shifted.dtype == torch.uint8
+    offsets = torch.randint(0, 5, (6, 2), generator=torch.Generator().manual_seed(5)).tolist()
+    for i, (dy, dx) in enumerate(offsets):
+        padded = torch.nn.functional.pad(images[i].permute(0, 3, 1, 2).float(), (2, 2, 2, 2), mode="replicate")
+        expected = padded[:, :, dy:dy + 10, dx:dx + 12].to(torch.uint8).permute(0, 2, 3, 1)
+        assert torch.equal(shifted[i], expected)
+        assert torch.equal(shifted[i, 0], shifted[i, 0]) and shifted[i, 1].shape == (10, 12, 3)
+    assert any(o != [2, 2] for o in offsets)  # some sequences moved
+
+
+@pytest.mark.parametrize("encoder", ENCODERS)
+def test_every_encoder_exports_with_parity(exported, encoder):
+    ckpt, out = exported("proposed", encoder=encoder, num_keypoints=4)
+    policy = checkpoint.load(ckpt)
+    assert policy.config.encoder == encoder  # saved in the checkpoint's config
+    assert export_module.verify_parity(policy, out / "policy.onnx") <= export_module.PARITY_TOL
+    worst, worst_telemetry = rollout_parity(ckpt, out)
+    assert worst <= TOL and worst_telemetry <= TOL
+
+
+@pytest.mark.parametrize("variant", ["mgu_recon", "concat_kl", "uniform_kl"])
+def test_keypoints_work_in_the_other_mgu_rows(variant):
+    torch.manual_seed(0)
+    policy = build_policy(make_config(variant, encoder="keypoints", sample_latents=False,
+                                      layout_weight=10.0)).train()
+    objective = policy.objective(_batch())
+    objective.loss.backward()
+    assert policy.encoders["top"].keypoints.scores.weight.grad.abs().sum() > 0
+
+
+def _layout_of_file(path):
+    """Synthetic episodes have no simulator state: a fixed function of the file's actions."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        action = f["action"][()]
+    return np.concatenate([action, action[:, :2] * 2], axis=1)  # (T, 7)
+
+
+AIMING = {"encoder": "keypoints", "num_keypoints": 3, "sample_latents": False, "layout_weight": 50.0,
+          "layout_dim": 7, "shift_max_px": 1}
+
+
+def test_training_with_every_option_resumes_bit_identical(tiny_dataset, tmp_path, monkeypatch):
+    overrides = {**SMALL_ARCH, **AIMING}
+
+    def run(out, epochs):
+        return train(tiny_dataset, "proposed", out, epochs=epochs, overrides=overrides, progress=False,
+                     layout_fn=_layout_of_file)
+
+    run(tmp_path / "straight", 3)
+    calls = {"n": 0}
+    real_augment = train_module.augment_batch
+
+    def crash_in_second_epoch(*args):
+        calls["n"] += 1
+        if calls["n"] == 6:
+            raise KeyboardInterrupt
+        return real_augment(*args)
+
+    monkeypatch.setattr(train_module, "augment_batch", crash_in_second_epoch)
+    with pytest.raises(KeyboardInterrupt):
+        run(tmp_path / "crashed", 3)
+    monkeypatch.setattr(train_module, "augment_batch", real_augment)
+    run(tmp_path / "crashed", 3)
+    from safetensors.torch import load_file
+
+    straight = load_file(tmp_path / "straight/last/model.safetensors")
+    resumed = load_file(tmp_path / "crashed/last/model.safetensors")
+    assert straight.keys() == resumed.keys() and any("keypoints" in k for k in straight)
+    assert all(torch.equal(straight[k], resumed[k]) for k in straight)
+    lines = [json.loads(x) for x in (tmp_path / "straight/metrics.jsonl").read_text().splitlines()]
+    assert "train_layout" in lines[0] and "val_layout" in lines[0]
+
+
+def test_layout_weight_without_targets_is_refused(tiny_dataset, tmp_path):
+    with pytest.raises(ValueError, match="layout targets"):
+        train(tiny_dataset, "proposed", tmp_path / "run", epochs=1, overrides={**SMALL_ARCH, "layout_weight": 1.0},
+              progress=False)
+    with pytest.raises(ValueError, match="layout_dim"):
+        train(tiny_dataset, "proposed", tmp_path / "run2", epochs=1, progress=False, layout_fn=_layout_of_file,
+              overrides={**SMALL_ARCH, "layout_weight": 1.0})
+
+
+def test_windows_as_long_as_the_episode_give_the_full_episode_loss():
+    from mgu_policy.data import crop_windows
+
+    torch.manual_seed(0)
+    policy = build_policy(make_config("proposed", sample_latents=False)).eval()
+    batch = _batch(t=8)
+    cut = crop_windows(batch, 8, 4, torch.Generator().manual_seed(0))
+    assert cut is batch
+    assert policy.objective(cut).loss.item() == policy.objective(batch).loss.item()
+
+
+def test_a_window_with_its_whole_history_as_warm_up_gives_the_episodes_loss_on_those_steps():
+    """Truncation changes what is back-propagated, not the values: with a warm-up reaching the
+    episode's start, the window's loss equals the full pass's loss on the same steps."""
+    from mgu_policy.data import crop_windows
+
+    torch.manual_seed(0)
+    policy = build_policy(make_config("proposed", sample_latents=False, future_offset=1)).eval()
+    batch = _batch(t=10)
+    cut = crop_windows(batch, 4, 100, torch.Generator().manual_seed(2))
+    starts = [int(m.nonzero()[0]) for m in cut["mask"]]  # warm-up steps before the first real one = the start
+    full_mask = torch.zeros_like(batch["mask"])
+    for i, s in enumerate(starts):
+        full_mask[i, s:s + 4] = True
+        assert torch.equal(cut["action"][i, s:s + 4], batch["action"][i, s:s + 4])
+    assert any(s > 0 for s in starts)
+    reference = policy.objective({**batch, "mask": full_mask}).metrics["action"]
+    assert policy.objective(cut).metrics["action"] == pytest.approx(reference, rel=1e-5)
+
+
+def test_short_warm_up_marks_its_steps_without_a_loss_and_pads_to_the_longest_cut():
+    from mgu_policy.data import crop_windows
+
+    batch = _batch(b=3, t=20)
+    cut = crop_windows(batch, 5, 3, torch.Generator().manual_seed(4))
+    assert cut["images"]["top"].shape[:2] == cut["mask"].shape == cut["layout"].shape[:2]
+    assert cut["mask"].shape[1] <= 8 and (cut["mask"].sum(dim=1) == 5).all()
+    for i in range(3):  # the first real step is the window's start: its frame matches the source
+        first = int(cut["mask"][i].nonzero()[0])
+        src = [s for s in range(20) if torch.equal(batch["images"]["top"][i, s], cut["images"]["top"][i, first])]
+        assert src and torch.equal(cut["action"][i, first], batch["action"][i, src[0]])
