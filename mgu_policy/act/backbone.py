@@ -5,6 +5,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from mgu_policy.spatial import add_coordinate_channels
+
 IMAGE_MEAN = 0.5
 IMAGE_STD = 0.25
 
@@ -38,12 +40,15 @@ class ConvBackbone(nn.Module):
 
     Each stage halves the resolution with a strided 3x3 convolution and refines with
     ``blocks_per_stage`` residual blocks, so three stages turn a 48x64 image into a 6x8 grid.
+    With ``coords`` the normalised image gets the pixel's x and y as two more input channels.
     """
 
-    def __init__(self, channels: tuple[int, ...], blocks_per_stage: int = 1) -> None:
+    def __init__(self, channels: tuple[int, ...], blocks_per_stage: int = 1, coords: bool = False) -> None:
         super().__init__()
         layers: list[nn.Module] = []
-        in_channels = 3
+        in_channels = 5 if coords else 3
+        self.coords = coords
+        self.first_stage_layers = 1 + blocks_per_stage
         for out_channels in channels:
             layers.append(nn.Conv2d(in_channels, out_channels, 3, stride=2, padding=1))
             layers.extend(ResidualBlock(out_channels) for _ in range(blocks_per_stage))
@@ -69,6 +74,13 @@ class ConvBackbone(nn.Module):
         Returns:
             float ``(N, C, h, w)`` feature maps.
         """
+        return self.forward_with_first_stage(images)[0]
+
+    def forward_with_first_stage(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`forward`, and the first stage's map ``(N, channels[0], H/2, W/2)`` too."""
         x = images.permute(0, 3, 1, 2).float()  # (N, 3, H, W)
         x = (x / 255.0 - IMAGE_MEAN) / IMAGE_STD
-        return self.net(x)
+        if self.coords:
+            x = add_coordinate_channels(x)
+        first = self.net[:self.first_stage_layers](x)
+        return self.net[self.first_stage_layers:](first), first

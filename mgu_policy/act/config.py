@@ -11,6 +11,7 @@ from mgu_policy.config import (
     DEFAULT_IMAGE_SHAPES,
     DEFAULT_TASKS,
     ActionNormalisation,
+    Encoder,
     LRSchedule,
     check_action_normalisation,
     check_lr_schedule,
@@ -97,6 +98,12 @@ class ACTConfig:
       sequence's 60 frames, so it augments only its samples, inside ``forward`` with the
       same :func:`mgu_policy.augment.augment_batch` (each sample is a one-frame sequence;
       30x fewer frames to crop).
+    - ``encoder`` (the aiming study's option, as :class:`mgu_policy.config.MGUConfig`'s):
+      ``paper`` is this backbone as it is (the default, Table I's row); ``coords`` appends the
+      pixel's x and y to every image as two input channels; ``keypoints`` also takes
+      ``num_keypoints`` spatial soft-argmax keypoints of each camera's first stage map (half
+      the image's resolution) and adds each as one more token (its (x, y) projected, plus a
+      learned embedding of the keypoint's index and the camera's).
     """
 
     model: str = "act"
@@ -123,6 +130,8 @@ class ACTConfig:
     dropout: float = 0.1
     task_conditioning: TaskConditioning = "both"
     chunk_size: int = 15
+    encoder: Encoder = "paper"
+    num_keypoints: int = 16
 
     # loss and sampling
     kl_weight: float = 10.0
@@ -173,7 +182,7 @@ class ACTConfig:
         for name in ("action_dim", "num_tasks", "dim_model", "n_heads", "dim_feedforward",
                      "n_encoder_layers", "n_decoder_layers", "n_vae_encoder_layers",
                      "latent_dim", "chunk_size", "samples_per_sequence", "eval_stride",
-                     "batch_size"):
+                     "batch_size", "num_keypoints"):
             _check(getattr(self, name) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
         _check(self.dim_model % self.n_heads == 0,
                f"dim_model ({self.dim_model}) must be divisible by n_heads ({self.n_heads})")
@@ -183,6 +192,8 @@ class ACTConfig:
         _check(self.task_conditioning in get_args(TaskConditioning),
                f"task_conditioning must be one of {get_args(TaskConditioning)}, "
                f"got {self.task_conditioning!r}")
+        _check(self.encoder in get_args(Encoder),
+               f"encoder must be one of {get_args(Encoder)}, got {self.encoder!r}")
         _check(0.0 <= self.dropout < 1.0, f"dropout must be in [0, 1), got {self.dropout}")
         _check(self.lr > 0, f"lr must be > 0, got {self.lr}")
         check_lr_schedule(self)

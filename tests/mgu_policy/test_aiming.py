@@ -242,3 +242,32 @@ def test_short_warm_up_marks_its_steps_without_a_loss_and_pads_to_the_longest_cu
         first = int(cut["mask"][i].nonzero()[0])
         src = [s for s in range(20) if torch.equal(batch["images"]["top"][i, s], cut["images"]["top"][i, first])]
         assert src and torch.equal(cut["action"][i, first], batch["action"][i, src[0]])
+
+
+@pytest.mark.parametrize("encoder", ENCODERS)
+def test_act_backbone_takes_every_encoder(encoder):
+    from tests.mgu_policy.export_helpers import SMALL_ACT
+
+    torch.manual_seed(0)
+    policy = build_policy(make_config("act", encoder=encoder, num_keypoints=3, **SMALL_ACT)).train()
+    tokens = policy.tokens
+    grid = sum(h * w for h, w in tokens.grid.values())
+    assert tokens.num_tokens == grid + 1 + (9 if encoder == "keypoints" else 0)
+    g = torch.Generator().manual_seed(0)
+    batch = {"images": {cam: torch.randint(0, 256, (2, 6, h, w, 3), generator=g, dtype=torch.uint8)
+                        for cam, (h, w) in SMALL_ACT["image_shapes"].items()},
+             "task": torch.tensor([0, 3]), "action": torch.randn(2, 6, 5, generator=g),
+             "mask": torch.ones(2, 6, dtype=torch.bool)}
+    policy.objective(batch).loss.backward()
+    first = tokens.backbones["top"].net[0].weight
+    assert first.grad.abs().sum() > 0 and first.shape[1] == (3 if encoder == "paper" else 5)
+    if encoder == "keypoints":
+        assert tokens.keypoints["side"].scores.weight.grad.abs().sum() > 0
+
+
+@pytest.mark.parametrize("encoder", ["coords", "keypoints"])
+def test_act_with_each_encoder_exports_with_parity(exported, encoder):
+    ckpt, out = exported("act", encoder=encoder, num_keypoints=3)
+    assert checkpoint.load(ckpt).config.encoder == encoder
+    worst, _ = rollout_parity(ckpt, out)
+    assert worst <= TOL
