@@ -1,0 +1,58 @@
+"""The aiming study's report: its winner rule and the files it writes."""
+
+import json
+
+import pytest
+
+from benchmarks import encoders_report
+
+
+def _cell(root, name, k, minutes, encoder="paper", layout=0.0, gain=0.5):
+    folder = root / name
+    folder.mkdir(parents=True)
+    tasks = {t: {"k": k // 5, "n": 20, "rate": k / 100} for t in ("a", "b", "c", "d", "e")}
+    (folder / "tuning.json").write_text(json.dumps({"summary": {"overall": {"k": k, "n": 100, "rate": k / 100},
+                                                                "tasks": tasks}}))
+    (folder / "summary.json").write_text(json.dumps({"train_seconds": minutes * 60}))
+    (folder / "config.json").write_text(json.dumps({"encoder": encoder, "layout_weight": layout}))
+    (folder / "sensitivity.json").write_text(json.dumps({"summary": {"all": {"object_gain": gain, "arm_gain": 0.1}}}))
+    return folder
+
+
+def rows(**cells):
+    return {name: {"rate": r, "minutes": m, "privileged": p} for name, (r, m, p) in cells.items()}
+
+
+def test_rule_best_score_ties_go_to_unprivileged_then_shorter():
+    assert encoders_report.choose(rows(a=(0.80, 30, False), b=(0.95, 30, False))) == "b"
+    assert encoders_report.choose(rows(a=(0.88, 30, False), b=(0.95, 30, True))) == "a"  # within 10 points
+    assert encoders_report.choose(rows(a=(0.80, 30, False), b=(0.95, 30, True))) == "b"  # 15 points: no tie
+    assert encoders_report.choose(rows(a=(0.90, 40, False), b=(0.91, 20, False))) == "b"
+    assert encoders_report.choose(rows(a=(0.99, 60, False), b=(0.50, 20, False))) == "b"  # a is too slow
+    assert encoders_report.choose(rows(a=(0.99, 60, False))) is None
+
+
+def test_report_writes_json_and_table_and_reads_evaluation_cells(tmp_path):
+    root = tmp_path / "encoders"
+    _cell(root, "det", 70, 30)
+    _cell(root, "kp_det_layout", 90, 44, encoder="keypoints", layout=1000.0, gain=0.8)
+    for seed, k in ((0, 45), (1, 47)):
+        folder = root / "eval" / f"kp_det_layout-s{seed}"
+        folder.mkdir(parents=True)
+        (folder / "eval.json").write_text(json.dumps({"summary": {"overall": {"k": k, "n": 50}}}))
+        (folder / "summary.json").write_text(json.dumps({"train_seconds": 40 * 60}))
+        (folder / "sensitivity.json").write_text(json.dumps({"summary": {"all": {"object_gain": 0.7 + seed / 10}}}))
+    assert encoders_report.main([str(root), "--out", str(tmp_path / "out")]) == 0
+    report = json.loads((tmp_path / "out.json").read_text())
+    assert report["winner"] == "kp_det_layout" and report["chosen"] == "keypoints"
+    assert report["paper_budget"]["eval_pooled_rate"] == pytest.approx(0.92)
+    assert report["paper_budget"]["train_seeds"] == 2 and report["paper_budget"]["train_minutes_median"] == 40
+    assert report["object_gain"] == pytest.approx(0.75)
+    assert "`kp_det_layout` (winner)" in (tmp_path / "out_cells.md").read_text()
+
+
+def test_no_cells_is_one_clear_error(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(SystemExit):
+        encoders_report.main([str(tmp_path / "empty"), "--out", str(tmp_path / "o")])
+    assert "no finished cell" in capsys.readouterr().err
