@@ -128,6 +128,12 @@ class MGUConfig:
       ``window_warmup`` (8) steps that run the recurrence from h = 0 without a loss (the
       recurrent state's warm-up; a window at the episode's start has none, as at test time).
       A step then costs about (window + warm-up) / 60 of a whole episode's frames.
+    - ``pretrain_steps`` (0: none): before the first epoch of a new run, the view encoders
+      (convolutions and the image part of the first FC layer) learn to read the 14-number
+      layout from ``pretrain_layouts`` (2,000) freshly rendered layouts, one frame each
+      (:mod:`mgu_policy.pretrain`; batches of ``pretrain_batch`` frames, the run's crop, shift
+      and brightness, no occlusion), then the policy trains from those weights. Privileged
+      labels, like ``layout_weight``; the frames are rendered by the top floor (`mgu train`).
     """
 
     model: str = "mgu"
@@ -188,6 +194,9 @@ class MGUConfig:
     shift_max_px: int = 0
     train_window: int = 0
     window_warmup: int = 8
+    pretrain_steps: int = 0
+    pretrain_layouts: int = 2000
+    pretrain_batch: int = 64
 
     def __post_init__(self) -> None:
         self.camera_names = tuple(self.camera_names)
@@ -216,7 +225,8 @@ class MGUConfig:
         _check(self.task_names and len(self.task_names) == self.num_tasks,
                f"task_names must list num_tasks={self.num_tasks} names, got {self.task_names}")
         for name in ("action_dim", "latent_dim", "gru_hidden", "gate_hidden", "head_hidden",
-                     "batch_size", "future_offset", "recon_every", "num_keypoints", "layout_dim"):
+                     "batch_size", "future_offset", "recon_every", "num_keypoints", "layout_dim",
+                     "pretrain_layouts", "pretrain_batch"):
             _check(getattr(self, name) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
         _check(self.epochs >= 0, f"epochs must be >= 0, got {self.epochs}")
         _check(self.fusion in get_args(Fusion),
@@ -241,7 +251,7 @@ class MGUConfig:
                f"encoder_fc must be 2 positive ints, got {self.encoder_fc}")
         for name in ("lambda1", "lambda2", "lambda3", "recon_weight", "weight_decay",
                      "crop_max_px", "action_noise_std", "latent_mean_bound", "layout_weight",
-                     "shift_max_px", "train_window", "window_warmup"):
+                     "shift_max_px", "train_window", "window_warmup", "pretrain_steps"):
             _check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
         _check(self.kl_clip > 0, f"kl_clip (alpha) must be > 0, got {self.kl_clip}")
         _check(self.min_variance > 0, f"min_variance must be > 0, got {self.min_variance}")

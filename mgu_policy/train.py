@@ -35,6 +35,7 @@ from mgu_policy.data import (
 )
 from mgu_policy.diagnostics import SamplePool, joint_rmse, term_grad_norms
 from mgu_policy.policy import Policy
+from mgu_policy.pretrain import PretrainFn, pretrain_encoders
 from mgu_policy.rows import KEEP_RULES
 from mgu_policy.schedule import make_scheduler
 from mgu_policy.variants import build_policy, make_config
@@ -90,6 +91,7 @@ def train(
     progress: bool | Callable[[int, str, str], Any] = True,
     keep: str = "best",
     layout_fn: LayoutFn | None = None,
+    pretrain_fn: PretrainFn | None = None,
 ) -> dict[str, Any]:
     """Train one variant on a dataset, resuming from ``out_dir/training_state`` if present.
 
@@ -126,6 +128,9 @@ def train(
         keep: which checkpoint becomes ``best``: "best" (selected, see above) or "final".
         layout_fn: episode file -> privileged layout targets ``(T, layout_dim)``, read only
             when the config's ``layout_weight`` is above 0 (the auxiliary layout loss).
+        pretrain_fn: ``n`` -> ``n`` rendered frames and their layout targets, called once at
+            the start of a new run when the config's ``pretrain_steps`` is above 0 (perception
+            pre-training, :mod:`mgu_policy.pretrain`); its losses go to ``pretrain.json``.
 
     Returns:
         The summary (also written to ``summary.json``).
@@ -190,6 +195,8 @@ def train(
     else:
         out.mkdir(parents=True, exist_ok=True)
         (out / "metrics.jsonl").write_text("")
+        if getattr(config, "pretrain_steps", 0) > 0:
+            run["seconds"] += _pretrain(policy, config, pretrain_fn, seed, out, dev)
     save_config(config, out / "config.json")
     aug = AugmentParams.from_config(config)
 
@@ -269,6 +276,26 @@ def validate(policy: Policy, data: EpisodeData, batch_size: int, device: torch.d
     if sq_err is not None and len(sq_err):
         sums.update(joint_rmse(sq_err, policy.action_std.tolist(), action_names))
     return {**sums, **pool.statistics()}
+
+
+def _pretrain(policy: Policy, config: Any, pretrain_fn: PretrainFn | None, seed: int, out: Path,
+              device: torch.device) -> float:
+    """Perception pre-training of a new run's encoders; returns its seconds (rendering included)."""
+    if pretrain_fn is None:
+        raise ValueError("pretrain_steps > 0 needs rendered layouts: pass pretrain_fn (`mgu train` passes "
+                         "the kitchen's renderer)")
+    if device.type != "cpu":
+        raise ValueError("perception pre-training runs on the CPU only for now; train with --device cpu")
+    started = time.perf_counter()
+    images, targets = pretrain_fn(config.pretrain_layouts)
+    with _preserved_rng():
+        fit = pretrain_encoders(policy.encoders, images, targets, steps=config.pretrain_steps,
+                                batch_size=config.pretrain_batch, lr=config.lr, seed=seed + 2,
+                                augment=AugmentParams.from_config(config))
+    seconds = time.perf_counter() - started
+    _write_json(out / "pretrain.json", {**fit.metrics, "layouts": config.pretrain_layouts,
+                                        "steps": config.pretrain_steps, "seconds": round(seconds, 1)})
+    return seconds
 
 
 def _evaluate(eval_fn: EvalFn, policy: Policy) -> float:

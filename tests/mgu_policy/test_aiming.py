@@ -271,3 +271,74 @@ def test_act_with_each_encoder_exports_with_parity(exported, encoder):
     assert checkpoint.load(ckpt).config.encoder == encoder
     worst, _ = rollout_parity(ckpt, out)
     assert worst <= TOL
+
+
+def _blob_frames(n, shapes, seed=0):
+    """Frames with one bright square whose centre is the target (x, y) in pixels."""
+    rng = np.random.default_rng(seed)
+    targets = rng.uniform(2, 10, size=(n, 2)).astype(np.float32)
+    images = {}
+    for cam, (h, w) in shapes.items():
+        frames = np.zeros((n, h, w, 3), np.uint8)
+        for i, (x, y) in enumerate(targets):
+            frames[i, int(y) - 1:int(y) + 2, int(x) - 1:int(x) + 2] = 255
+        images[cam] = frames
+    return images, targets
+
+
+def test_pretraining_teaches_the_encoders_to_read_positions():
+    from mgu_policy.pretrain import localisation_rmse, pretrain_encoders
+
+    arch = {k: v for k, v in SMALL_ARCH.items() if k not in ("batch_size", "crop_max_px")}
+    config = make_config("proposed", **arch, image_shapes={"top": (16, 16), "side": (16, 20), "hand": (16, 20)},
+                         crop_max_px=0)
+    torch.manual_seed(0)
+    encoders = build_policy(config).encoders
+    images, targets = _blob_frames(200, config.image_shapes)
+    held_images, held_targets = _blob_frames(100, config.image_shapes, seed=1)
+    fit = pretrain_encoders(encoders, images, targets, steps=300, batch_size=32, lr=3e-3, seed=0)
+    assert set(fit.metrics) == {"pretrain_loss_top", "pretrain_loss_side", "pretrain_loss_hand"}
+    assert max(fit.metrics.values()) < 0.3  # 1 = knowing nothing
+    rmse = localisation_rmse(encoders, fit, held_images, held_targets)
+    assert max(float(r.max()) for r in rmse.values()) < 1.2  # pixels, on frames it never saw; spread 2.3
+    with pytest.raises(ValueError, match="finite"):
+        pretrain_encoders(encoders, images, targets * np.nan, steps=1)
+
+
+def test_a_run_with_pretraining_records_it_and_resumes_bit_identical(tiny_dataset, tmp_path, monkeypatch):
+    overrides = {**SMALL_ARCH, "pretrain_steps": 5, "pretrain_layouts": 12, "pretrain_batch": 4}
+    calls = []
+
+    def pretrain_fn(n):
+        calls.append(n)
+        return _blob_frames(n, {"top": (16, 16), "side": (16, 20), "hand": (16, 20)})
+
+    def run(out):
+        return train(tiny_dataset, "proposed", out, epochs=2, overrides=overrides, progress=False,
+                     pretrain_fn=pretrain_fn)
+
+    run(tmp_path / "straight")
+    record = json.loads((tmp_path / "straight/pretrain.json").read_text())
+    assert record["layouts"] == 12 and record["steps"] == 5 and "pretrain_loss_top" in record
+    real_augment = train_module.augment_batch
+    count = {"n": 0}
+
+    def crash(*args):
+        count["n"] += 1
+        if count["n"] == 6:
+            raise KeyboardInterrupt
+        return real_augment(*args)
+
+    monkeypatch.setattr(train_module, "augment_batch", crash)
+    with pytest.raises(KeyboardInterrupt):
+        run(tmp_path / "crashed")
+    monkeypatch.setattr(train_module, "augment_batch", real_augment)
+    run(tmp_path / "crashed")
+    assert calls == [12, 12]  # the resumed run does not pre-train again
+    from safetensors.torch import load_file
+
+    a = load_file(tmp_path / "straight/last/model.safetensors")
+    b = load_file(tmp_path / "crashed/last/model.safetensors")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(ValueError, match="pretrain_fn"):
+        train(tiny_dataset, "proposed", tmp_path / "none", epochs=1, overrides=overrides, progress=False)
