@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -206,6 +207,7 @@ class MGUConfig:
         self.brightness_range = tuple(float(b) for b in self.brightness_range)
         self.image_shapes = {k: tuple(int(x) for x in v) for k, v in self.image_shapes.items()}
         _check(self.model == "mgu", f"model must be 'mgu' for MGUConfig, got {self.model!r}")
+        check_finite(self)
         _check(len(self.camera_names) >= 1,
                f"camera_names must be non-empty, got {self.camera_names}")
         _check(
@@ -273,6 +275,21 @@ class MGUConfig:
 def _check(ok: Any, message: str) -> None:
     if not ok:
         raise ValueError(message)
+
+
+def check_finite(config: Any) -> None:
+    """Every number of a config (its float fields, and the numbers inside its list fields) is finite.
+
+    Raises:
+        ValueError: naming the field and the value (NaN or infinity, e.g. ``lr=1e309``).
+    """
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        items = value if isinstance(value, (tuple, list)) else [value]
+        for item in items:
+            if isinstance(item, float) and not math.isfinite(item):
+                raise ValueError(f"{f.name} must be a finite number, got {value!r}; give a finite value "
+                                 f"(--set {f.name}=...)")
 
 
 def check_lr_schedule(config: Any) -> None:

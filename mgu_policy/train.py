@@ -238,6 +238,9 @@ def train(
                                                           dev, meta.action_names).items()})
         if eval_fn is not None and ((epoch + 1) % eval_every == 0 or epoch + 1 == config.epochs):
             record["success_rate"] = _evaluate(eval_fn, policy)
+        bad = [name for name, p in policy.named_parameters() if not bool(torch.isfinite(p).all())]
+        if bad:
+            _diverged(out, run, epoch, steps_per_epoch - 1, {"non-finite weights": bad[:5]}, what="the weights are")
         _append_jsonl(out / "metrics.jsonl", record)
         checkpoint.save(policy, out / "last")
         _update_best(out, run, record, policy, selecting=None if keep == "final" else
@@ -347,9 +350,9 @@ def _summary(run: dict, config: Any, variant: str, seed: int, device: torch.devi
     }
 
 
-def _diverged(out: Path, run: dict, epoch: int, step: int, terms: dict[str, float]) -> None:
+def _diverged(out: Path, run: dict, epoch: int, step: int, terms: dict, what: str = "loss is") -> None:
     last = f"{out / 'last'} (epoch {run['epoch']})" if run["epoch"] else "none (first epoch)"
-    message = (f"loss is not finite at epoch {epoch + 1}, batch {step + 1} (terms {terms}); "
+    message = (f"{what} not finite at epoch {epoch + 1}, batch {step + 1} ({terms}); "
                f"training stopped. Last good checkpoint: {last}. Lower the learning rate "
                "(config field lr) and train into a new run folder.")
     _write_json(out / "summary.json", {"status": "diverged", "message": message,

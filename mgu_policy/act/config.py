@@ -14,6 +14,7 @@ from mgu_policy.config import (
     Encoder,
     LRSchedule,
     check_action_normalisation,
+    check_finite,
     check_lr_schedule,
     checked_config,
     config_to_dict,
@@ -163,6 +164,7 @@ class ACTConfig:
         self.aug_brightness_range = tuple(float(b) for b in self.aug_brightness_range)
         self.image_shapes = {k: tuple(int(x) for x in v) for k, v in self.image_shapes.items()}
         _check(self.model == "act", f"model must be 'act' for ACTConfig, got {self.model!r}")
+        check_finite(self)
         _check(len(self.camera_names) >= 1,
                f"camera_names must be non-empty, got {self.camera_names}")
         _check(len(set(self.camera_names)) == len(self.camera_names),

@@ -342,3 +342,35 @@ def test_a_run_with_pretraining_records_it_and_resumes_bit_identical(tiny_datase
     assert all(torch.equal(a[k], b[k]) for k in a)
     with pytest.raises(ValueError, match="pretrain_fn"):
         train(tiny_dataset, "proposed", tmp_path / "none", epochs=1, overrides=overrides, progress=False)
+
+
+@pytest.mark.parametrize("field, value", [("lr", float("inf")), ("lr", float("nan")), ("layout_weight", float("inf")),
+                                          ("brightness_range", [0.8, float("inf")]), ("kl_clip", 1e309)])
+def test_non_finite_numbers_are_refused_with_the_field_named(field, value):
+    with pytest.raises(ValueError, match=field):
+        make_config("proposed", **{field: value})
+    if field == "lr":
+        with pytest.raises(ValueError, match="lr must be a finite number"):
+            make_config("act", lr=value)
+
+
+def test_weights_that_turn_non_finite_stop_the_run_naming_the_epoch(tiny_dataset, tmp_path, monkeypatch):
+    from mgu_policy.train import TrainingDivergedError
+
+    real, calls = train_module.validate, {"n": 0}
+
+    def poisoned(policy, *args, **kwargs):  # after the epoch's last optimiser step
+        calls["n"] += 1
+        if calls["n"] == 2:
+            with torch.no_grad():
+                next(policy.parameters()).fill_(float("inf"))
+        return real(policy, *args, **kwargs)
+
+    monkeypatch.setattr(train_module, "validate", poisoned)
+    with pytest.raises(TrainingDivergedError, match="weights are not finite at epoch 2.*epoch 1"):
+        train(tiny_dataset, "proposed", tmp_path / "run", epochs=3, overrides=dict(SMALL_ARCH), progress=False)
+    from safetensors.torch import load_file
+
+    last = load_file(tmp_path / "run/last/model.safetensors")  # epoch 1's, finite
+    assert all(bool(torch.isfinite(v).all()) for v in last.values())
+    assert len((tmp_path / "run/metrics.jsonl").read_text().splitlines()) == 1
