@@ -114,7 +114,9 @@ def cmd_validate(args) -> int:
 
 def cmd_train(args) -> int:
     from benchmarks.table import finished_run, train_row
+    from kitchen_sim.dataset import check_outside
 
+    check_outside(Path(args.out), Path(args.data))
     overrides = _overrides(args.set)
     check_overrides(args.variant, overrides)
     done = finished_run(Path(args.out))

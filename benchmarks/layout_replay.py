@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from kitchen_sim import constants as C
+from kitchen_sim.dataset import read_manifest
 from kitchen_sim.env import EnvPool
 from kitchen_sim.layout_targets import LAYOUT_DIM, episode_layout_targets, layout_from_qpos
 from kitchen_sim.seeds import TUNING
@@ -33,7 +34,7 @@ class LayoutRidge:
     """Per task and step, commands = layout @ W_t + b_t (ridge on standardised layouts)."""
 
     def __init__(self, data: Path, alpha: float = 1.0):
-        manifest = json.loads((Path(data) / "manifest.json").read_text())
+        manifest = read_manifest(Path(data))
         layouts: dict[str, list[np.ndarray]] = {}
         actions: dict[str, list[np.ndarray]] = {}
         for e in manifest["episodes"]:

@@ -24,10 +24,8 @@ def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int
     lock on `run` left by an earlier attempt is taken over, on any host (`kitchen_sim.lock`).
     """
     from benchmarks.selection import make_eval_fn
-    from kitchen_sim.image_scale import image_scale_of
     from kitchen_sim.layout_frames import dataset_pretrain_fn
     from kitchen_sim.layout_targets import episode_layout_targets
-    from mgu_policy.data import read_meta
     from mgu_policy.train import train
 
     done = finished_run(run)
@@ -40,7 +38,7 @@ def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int
         train(data, variant, run, epochs=epochs, seed=seed, device=device, eval_fn=eval_fn,
               eval_every=eval_every, overrides=overrides, progress=progress_bar if progress else False,
               keep=keep, layout_fn=episode_layout_targets,
-              pretrain_fn=dataset_pretrain_fn(data, image_scale_of(read_meta(data).image_shapes)))
+              pretrain_fn=dataset_pretrain_fn(data))
     return run
 
 

@@ -207,9 +207,44 @@ def read_manifest(root: Path) -> dict:
     if not path.exists():
         raise FileNotFoundError(f"{path} is missing: {root} is not a dataset (make one with `mgu demos --out {root}`)")
     try:
-        return json.loads(path.read_text())
+        manifest = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path} is not valid JSON ({exc}); regenerate it with `mgu demos --out {root}`") from exc
+    check_manifest_shape(manifest, path)
+    return manifest
+
+
+def check_outside(out: Path, data: Path, flag: str = "--out") -> None:
+    """Refuse an output folder that is the dataset ``data`` or lies inside it.
+
+    Raises:
+        ValueError: one line naming both folders and the fix.
+    """
+    out, data = Path(out).resolve(), Path(data).resolve()
+    if out == data or data in out.parents:
+        raise ValueError(f"{flag} {out} is the dataset {data} or inside it; give a folder beside the dataset")
+
+
+def check_manifest_shape(manifest, path: Path) -> None:
+    """A manifest is an object whose ``episodes`` is a list of objects, each with a ``file`` that is
+    a relative path inside the dataset folder (``..`` or an absolute path is refused, never followed).
+
+    Raises:
+        ValueError: one line naming the file and the first thing of the wrong shape.
+    """
+    fix = f"regenerate it with `mgu demos --out {Path(path).parent}`"
+    if not isinstance(manifest, dict):
+        raise ValueError(f"{path} must hold a JSON object, got {type(manifest).__name__}; {fix}")
+    episodes = manifest.get("episodes")
+    if not isinstance(episodes, list):
+        raise ValueError(f"{path}: 'episodes' must be a list, got {type(episodes).__name__}; {fix}")
+    for i, e in enumerate(episodes):
+        file = e.get("file") if isinstance(e, dict) else None
+        if not isinstance(file, str) or not file:
+            raise ValueError(f"{path}: episode {i} must be an object with a 'file' path, got {e!r}; {fix}")
+        parts = Path(file).parts
+        if Path(file).is_absolute() or ".." in parts:
+            raise ValueError(f"{path}: episode {i}'s file {file!r} leaves the dataset folder; refused ({fix})")
 
 
 RECORDING_KEYS = (("action_noise_std", 0.0), ("action_noise_corr_steps", 0.0), ("layout_spread", 1.0),

@@ -160,6 +160,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             raise ValueError(f"{out} holds demonstrations recorded with {recording_label(before)}, not "
                              f"{recording_label(recording)}; give each noise level, layout spread, image scale and miss rate "
                              "its own --out")
+    kept = _check_rerun(out, per_task, val_per_task, tasks) if manifest.is_file() else []
     _remove_temporaries(out, tasks)
     failures = _load_failures(out)
     good: dict[str, dict[int, str]] = {t: {} for t in tasks}
@@ -231,7 +232,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
         if pool:
             pool.close()
             pool.join()
-    entries = []
+    entries = list(kept)  # the other tasks' episodes, as the manifest listed them
     for t in tasks:
         seeds = sorted(good[t])[:per_task]
         for extra in sorted(good[t])[per_task:]:
@@ -246,6 +247,31 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
     return {"episodes": len(entries), "failures": n_fail, "noise_std": noise_std,
             "noise_corr_steps": noise_corr_steps, "layout_spread": layout_spread, "image_scale": image_scale,
             "grasp_miss_rate": grasp_miss_rate, "out": str(out)}
+
+
+def _check_rerun(out: Path, per_task: int, val_per_task: int, tasks: list[str]) -> list[dict]:
+    """A rerun into a complete dataset extends it consistently or is refused.
+
+    Every task of this run that the manifest already lists must keep its size and split (a
+    larger --per-task would move an episode from the validation split to training); tasks the
+    run leaves out keep their episodes. Returns the manifest's entries of those other tasks.
+
+    Raises:
+        ValueError: one line naming the task, what the dataset holds and what was asked.
+    """
+    from kitchen_sim.dataset import read_manifest
+
+    episodes = read_manifest(out)["episodes"]
+    for t in tasks:
+        mine = [e for e in episodes if e.get("task") == t]
+        if not mine:
+            continue
+        val = sum(e.get("split") == "val" for e in mine)
+        if (len(mine), val) != (per_task, val_per_task):
+            raise ValueError(f"{out} holds {len(mine)} episodes of {t} ({val} validation); this run asks for "
+                             f"{per_task} ({val_per_task} validation), which would change its splits: give the "
+                             f"dataset's --per-task {len(mine)} --val-per-task {val}, or a new --out")
+    return [e for e in episodes if e.get("task") not in tasks]
 
 
 def recording_label(recording: Recording) -> str:

@@ -78,13 +78,14 @@ def dataset_arm_poses(data_dir, split: str = "train") -> np.ndarray:
     Raises:
         ValueError: the dataset has no episode of that split.
     """
-    import json
     from pathlib import Path
 
     import h5py
 
+    from kitchen_sim.dataset import read_manifest
+
     root = Path(data_dir)
-    manifest = json.loads((root / "manifest.json").read_text())
+    manifest = read_manifest(root)
     poses = []
     for e in manifest["episodes"]:
         if e.get("split") == split:
@@ -95,10 +96,14 @@ def dataset_arm_poses(data_dir, split: str = "train") -> np.ndarray:
     return np.concatenate(poses).astype(np.float64)
 
 
-def dataset_pretrain_fn(data_dir, image_scale: float = 1.0):
+def dataset_pretrain_fn(data_dir):
     """The ``pretrain_fn`` of `mgu_policy.train.train` for a dataset: ``n`` -> ``render_layouts(n)``
-    with the arm in poses drawn from the dataset's training episodes."""
+    at the dataset's image scale, the arm in poses drawn from its training episodes (read when
+    called: a run that does not pre-train never touches the simulator)."""
     def render(n: int):
-        return render_layouts(n, arm_poses=dataset_arm_poses(data_dir), image_scale=image_scale)
+        from kitchen_sim.dataset import read_manifest
+
+        scale = float(read_manifest(data_dir).get("image_scale", 1.0))
+        return render_layouts(n, arm_poses=dataset_arm_poses(data_dir), image_scale=scale)
 
     return render

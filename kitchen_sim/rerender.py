@@ -28,6 +28,7 @@ from kitchen_sim.dataset import (
     MANIFEST,
     atomic_write_bytes,
     check_episode,
+    check_outside,
     copy_episode,
     manifest_recording,
     read_manifest,
@@ -119,8 +120,7 @@ def rerender(source: Path, out: Path, ranges: VisualRanges, copies: int = 1, see
     if copies < 1:
         raise ValueError(f"copies must be 1 or more, got {copies}")
     manifest = read_manifest(source)
-    if out.resolve() == source.resolve() or source.resolve() in out.resolve().parents:
-        raise ValueError(f"--out {out} is the source dataset or inside it; give a new folder beside it")
+    check_outside(out, source)
     record = {"source": str(source), "source_fingerprint": source_fingerprint(manifest), "seed": seed,
               "copies": copies, "keep_source": keep_source, "stream": RERENDER_STREAM, "ranges": ranges.to_json()}
     bad = validate(source)

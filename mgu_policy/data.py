@@ -81,12 +81,21 @@ def read_manifest(data_dir: str | os.PathLike) -> dict[str, Any]:
         manifest = json.loads(path.read_text())
     except json.JSONDecodeError as err:
         raise ValueError(f"{path} is not valid JSON ({err}); regenerate with `mgu demos`") from err
+    if not isinstance(manifest, dict):
+        raise ValueError(f"{path} must hold a JSON object, got {type(manifest).__name__}; regenerate with `mgu demos`")
     version = manifest.get("schema_version")
     if version != SCHEMA_VERSION:
         raise ValueError(f"{path}: schema_version must be {SCHEMA_VERSION}, got {version!r}")
     for key in ("task_names", "cameras", "action_names", "episodes"):
         if key not in manifest:
             raise ValueError(f"{path} lacks the key {key!r}; regenerate with `mgu demos`")
+    if not isinstance(manifest["episodes"], list):
+        raise ValueError(f"{path}: 'episodes' must be a list; regenerate with `mgu demos`")
+    for i, e in enumerate(manifest["episodes"]):
+        file = e.get("file") if isinstance(e, dict) else None
+        if not isinstance(file, str) or not file or Path(file).is_absolute() or ".." in Path(file).parts:
+            raise ValueError(f"{path}: episode {i} needs a 'file' path inside the dataset folder, got {e!r}; "
+                             "regenerate with `mgu demos`")
     return manifest
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from kitchen_sim.dataset import read_manifest, validate
+from kitchen_sim.dataset import check_outside, read_manifest, validate
 from kitchen_sim.lerobot import layout as L
 from kitchen_sim.lerobot.writer import DatasetWriter, pyarrow_modules
 from kitchen_sim.progress import progress_bar
@@ -73,6 +73,7 @@ def convert(data: Path, out: Path, *, video: bool = False, progress: bool = True
     """
     pyarrow_modules()
     data, out, start = Path(data), Path(out), time.perf_counter()
+    check_outside(out, data, "the output folder")
     _check_out(out)
     bad = validate(data)
     if bad:
