@@ -22,6 +22,7 @@ LRSchedule = Literal["constant", "cosine"]
 ActionNormalisation = Literal["global", "within_task", "raw"]
 Encoder = Literal["paper", "coords", "keypoints"]
 LayoutStage = Literal["hidden", "fused", "views"]
+StepWeighting = Literal["none", "per_step"]
 
 
 @dataclass
@@ -124,6 +125,14 @@ class MGUConfig:
       object positions computed from the stored simulator state at training time only
       (privileged labels, standardised over the training split); the read-out is not used at
       inference and is not exported. A run trained with it says so in its name.
+    - ``step_weighting`` (``none``, the paper's: every step and joint counts the same in the
+      action terms); ``per_step`` weights each (task, step, joint) by the inverse of its
+      variance across the task's training episodes (normalised units, floored at
+      ``step_weight_floor``, 0.01), scaled to mean 1 over the training split
+      (:func:`mgu_policy.data.step_weights`). The action loss is otherwise dominated by the
+      steps where the motion differs most between episodes for any reason; this makes every
+      step's across-episode difference (where the layout shows) count alike. Training only:
+      the command is still the absolute target.
     - ``train_window`` (0: the whole episode, the paper's): each training sequence is a random
       window of that many steps (:func:`mgu_policy.data.crop_windows`), preceded by up to
       ``window_warmup`` (8) steps that run the recurrence from h = 0 without a loss (the
@@ -178,6 +187,8 @@ class MGUConfig:
     layout_weight: float = 0.0
     layout_stage: LayoutStage = "hidden"
     layout_dim: int = 14
+    step_weighting: StepWeighting = "none"
+    step_weight_floor: float = 0.01
 
     # training
     lr: float = 2e-3
@@ -243,6 +254,9 @@ class MGUConfig:
         check_action_normalisation(self)
         _check(self.encoder in get_args(Encoder),
                f"encoder must be one of {get_args(Encoder)}, got {self.encoder!r}")
+        _check(self.step_weighting in get_args(StepWeighting),
+               f"step_weighting must be one of {get_args(StepWeighting)}, got {self.step_weighting!r}")
+        _check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")
         _check(self.layout_stage in get_args(LayoutStage),
                f"layout_stage must be one of {get_args(LayoutStage)}, got {self.layout_stage!r}")
         _check(not (self.missing_view == "renormalise" and self.fusion == "concat"),

@@ -54,6 +54,7 @@ class EpisodeData:
     mask: torch.Tensor  # bool (N, T)
     files: list[str]
     layout: torch.Tensor | None = None  # float32 (N, T, L) privileged layout targets, or None
+    weights: torch.Tensor | None = None  # float32 (N, T, A) per-entry action-loss weights, or None
 
     def __len__(self) -> int:
         return int(self.task.shape[0])
@@ -61,14 +62,19 @@ class EpisodeData:
     def normalised(self, mean: torch.Tensor, std: torch.Tensor) -> EpisodeData:
         """A view with actions mapped to (a - mean) / std (padding stays zero)."""
         action = (self.action - mean) / std * self.mask.unsqueeze(-1)
-        return EpisodeData(self.images, self.task, action, self.mask, self.files, self.layout)
+        return EpisodeData(self.images, self.task, action, self.mask, self.files, self.layout, self.weights)
 
     def with_layout(self, mean: torch.Tensor, std: torch.Tensor) -> EpisodeData:
         """A view with the layout targets standardised to (x - mean) / std (padding zero)."""
         if self.layout is None:
             return self
         layout = (self.layout - mean) / std * self.mask.unsqueeze(-1)
-        return EpisodeData(self.images, self.task, self.action, self.mask, self.files, layout)
+        return EpisodeData(self.images, self.task, self.action, self.mask, self.files, layout, self.weights)
+
+    def with_weights(self, table: torch.Tensor) -> EpisodeData:
+        """A view whose ``weights`` are ``table[task]`` ``(N, T, A)`` (see :func:`step_weights`)."""
+        weights = table[self.task][:, :self.action.shape[1]] * self.mask.unsqueeze(-1)
+        return EpisodeData(self.images, self.task, self.action, self.mask, self.files, self.layout, weights)
 
 
 def read_manifest(data_dir: str | os.PathLike) -> dict[str, Any]:
@@ -252,6 +258,28 @@ def load_split(data_dir: str | os.PathLike, split: str, *, verify: bool = True,
     return data
 
 
+def step_weights(data: EpisodeData, num_tasks: int, floor: float) -> torch.Tensor:
+    """Action-loss weights ``(num_tasks, T, A)``: 1 / max(variance across the task's episodes, floor).
+
+    The variance is of ``data.action`` (normalised units) at each (task, step, joint) over the
+    task's episodes real at that step; entries no episode reaches get weight 0. The table is
+    scaled so that its mean over the real (episode, step, joint) entries of ``data`` is 1.
+    """
+    n, steps, dims = data.action.shape
+    table = torch.zeros(num_tasks, steps, dims)
+    for task in range(num_tasks):
+        mine = data.task == task
+        if not bool(mine.any()):
+            continue
+        actions, mask = data.action[mine], data.mask[mine].unsqueeze(-1).float()  # (n_t, T, A), (n_t, T, 1)
+        count = mask.sum(dim=0)  # (T, 1)
+        mean = (actions * mask).sum(dim=0) / count.clamp_min(1)
+        var = ((actions - mean).square() * mask).sum(dim=0) / count.clamp_min(1)
+        table[task] = torch.where(count > 0, 1.0 / var.clamp_min(floor), torch.zeros_like(var))
+    per_entry = table[data.task] * data.mask.unsqueeze(-1)
+    return table / (per_entry.sum() / (data.mask.sum() * dims)).clamp_min(1e-12)
+
+
 def layout_stats(data: EpisodeData) -> tuple[torch.Tensor, torch.Tensor]:
     """Mean and std ``(L,)`` of the layout targets over the real steps (std floored at 1e-4)."""
     if data.layout is None:
@@ -306,6 +334,8 @@ def batches(
         }
         if data.layout is not None:
             batch["layout"] = data.layout[idx].to(device)
+        if data.weights is not None:
+            batch["weights"] = data.weights[idx].to(device)
         yield batch
 
 
@@ -344,6 +374,7 @@ def crop_windows(batch: Batch, window: int, warmup: int, generator: torch.Genera
         new_mask[i, :start - begin] = False
     out = {**batch, "images": {cam: cut(x) for cam, x in batch["images"].items()},
            "action": cut(batch["action"]), "mask": new_mask}
-    if "layout" in batch:
-        out["layout"] = cut(batch["layout"])
+    for key in ("layout", "weights"):
+        if key in batch:
+            out[key] = cut(batch[key])
     return out

@@ -134,6 +134,7 @@ def policy_loss(
     lambda2: float,
     lambda3: float,
     future_offset: int,
+    weights: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """Eq. (12), averaged over valid steps of the batch.
 
@@ -148,17 +149,23 @@ def policy_loss(
         kl_per_step: ``(B, T)`` clipped KL, or None to leave the term out.
         lambda1: weight of the action term; lambda2, lambda3 of the others.
         future_offset: F.
+        weights: optional ``(B, T, A)`` per-entry weights of the squared errors (the step
+            weighting of :func:`mgu_policy.data.step_weights`); the future term uses those of
+            step t + F.
 
     Returns:
         The total loss and its unweighted terms ``action``, ``future``, ``kl``.
     """
     steps = action.shape[1]
-    action_mse = (pred_now - action).square().mean(dim=-1)  # (B, T)
+    sq_now = (pred_now - action).square()
+    action_mse = (sq_now if weights is None else sq_now * weights).mean(dim=-1)  # (B, T)
     terms = {"action": masked_mean(action_mse, mask)}
 
     if future_offset < steps:
         both_real = mask[:, :-future_offset] & mask[:, future_offset:]  # (B, T - F)
         future_mse = (pred_future[:, :-future_offset] - action[:, future_offset:]).square()
+        if weights is not None:
+            future_mse = future_mse * weights[:, future_offset:]
         terms["future"] = masked_mean(future_mse.mean(dim=-1), both_real)
     else:
         terms["future"] = pred_future.sum() * 0.0

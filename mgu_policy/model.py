@@ -218,6 +218,7 @@ class MGUPolicy(Policy):
             pred_now, self.head_future(hiddens), action, mask,
             kl if c.use_kl else None,
             lambda1=c.lambda1, lambda2=c.lambda2, lambda3=c.lambda3, future_offset=c.future_offset,
+            weights=batch.get("weights"),
         )
         parts = {"action": c.lambda1 * terms["action"], "future": c.lambda2 * terms["future"]}
         if c.use_kl:

@@ -32,6 +32,7 @@ from mgu_policy.data import (
     layout_stats,
     load_split,
     read_meta,
+    step_weights,
 )
 from mgu_policy.diagnostics import SamplePool, joint_rmse, term_grad_norms
 from mgu_policy.policy import Policy
@@ -167,6 +168,9 @@ def train(
         raise ValueError(f"{data_dir} has no episodes with split 'train'")
     mean, std = action_stats(train_data, config.action_normalisation)
     train_data, val_data = train_data.normalised(mean, std), val_data.normalised(mean, std)
+    if getattr(config, "step_weighting", "none") == "per_step":
+        table = step_weights(train_data, config.num_tasks, config.step_weight_floor)
+        train_data, val_data = train_data.with_weights(table), val_data.with_weights(table)
     if wants_layout:
         if train_data.layout.shape[-1] != config.layout_dim:
             raise ValueError(f"the layout targets have {train_data.layout.shape[-1]} numbers, the "

@@ -157,7 +157,7 @@ def _layout_of_file(path):
 
 
 AIMING = {"encoder": "keypoints", "num_keypoints": 3, "sample_latents": False, "layout_weight": 50.0,
-          "layout_dim": 7, "shift_max_px": 1}
+          "layout_dim": 7, "shift_max_px": 1, "step_weighting": "per_step", "train_window": 6, "window_warmup": 2}
 
 
 def test_training_with_every_option_resumes_bit_identical(tiny_dataset, tmp_path, monkeypatch):
@@ -374,3 +374,36 @@ def test_weights_that_turn_non_finite_stop_the_run_naming_the_epoch(tiny_dataset
     last = load_file(tmp_path / "run/last/model.safetensors")  # epoch 1's, finite
     assert all(bool(torch.isfinite(v).all()) for v in last.values())
     assert len((tmp_path / "run/metrics.jsonl").read_text().splitlines()) == 1
+
+
+def test_step_weights_are_the_inverse_across_episode_variance_with_mean_one():
+    from mgu_policy.data import EpisodeData, step_weights
+
+    g = torch.Generator().manual_seed(0)
+    action = torch.randn(40, 5, 2, generator=g)
+    action[:, :, 1] *= 3.0  # joint 1 varies 3x more across episodes: a ninth of the weight
+    action[:20, 2, 0] = 0.5  # task 0 at step 2: no variation, floored
+    data = EpisodeData({}, torch.tensor([0] * 20 + [1] * 20), action, torch.ones(40, 5, dtype=torch.bool), [])
+    table = step_weights(data, 2, floor=0.01)
+    assert table.shape == (2, 5, 2)
+    per_entry = table[data.task]
+    assert per_entry.mean().item() == pytest.approx(1.0, rel=1e-5)
+    ratio = (table[:, [0, 1, 3, 4], 0] / table[:, [0, 1, 3, 4], 1]).median().item()
+    assert ratio == pytest.approx(9.0, rel=0.5)
+    assert table[0, 2, 0].item() == pytest.approx(table.max().item())  # the floor: the largest weight
+    weighted = data.with_weights(table)
+    assert torch.equal(weighted.weights, per_entry)
+
+
+def test_weights_enter_the_action_terms():
+    from mgu_policy.losses import policy_loss
+
+    pred, target = torch.zeros(1, 6, 2), torch.ones(1, 6, 2)
+    mask = torch.ones(1, 6, dtype=torch.bool)
+    weights = torch.ones(1, 6, 2)
+    weights[0, :, 1] = 3.0
+    _, plain = policy_loss(pred, pred, target, mask, None, lambda1=1, lambda2=1, lambda3=0, future_offset=2)
+    _, weighted = policy_loss(pred, pred, target, mask, None, lambda1=1, lambda2=1, lambda3=0, future_offset=2,
+                              weights=weights)
+    assert plain["action"].item() == 1.0 and weighted["action"].item() == pytest.approx(2.0)
+    assert weighted["future"].item() == pytest.approx(2.0)
