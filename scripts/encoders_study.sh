@@ -30,8 +30,14 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [kp_det]="data/noisy_corr|proposed|--set encoder=keypoints --set sample_latents=false"
   [det_layout]="data/noisy_corr|proposed|--set sample_latents=false --set layout_weight=1000"
   [kp]="data/noisy_corr|proposed|--set encoder=keypoints"
+  # added 14:35, before they ran (results/encoders.md, "Cells added"): against det
+  [det_steps]="data/noisy_corr|proposed|--set sample_latents=false --set step_weighting=per_step"
+  [det_pre]="data/noisy_corr|proposed|--set sample_latents=false --set pretrain_steps=1500"
+  [det_window]="data/noisy_corr|proposed|--set sample_latents=false --set train_window=20 --epochs 300"
+  # data/kitchen = `mgu demos --per-task 36 --out data/kitchen` (the expert's clean demonstrations)
+  [det_clean]="data/kitchen|proposed|--set sample_latents=false"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
