@@ -65,7 +65,7 @@ def layout_spread(text: str) -> float:
     """An argparse ``type=``: a demonstrations' layout spread, 0 to MAX_LAYOUT_SPREAD."""
     from kitchen_sim.layout import MAX_LAYOUT_SPREAD
 
-    return float_in(0.0, MAX_LAYOUT_SPREAD, " (times the benchmark's position range)")(text)
+    return float_in(0.0, MAX_LAYOUT_SPREAD, " (times the benchmark's position range)")(text) + 0.0  # -0 is 0
 
 
 def grasp_miss_rate(text: str) -> float:

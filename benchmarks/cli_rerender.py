@@ -29,15 +29,18 @@ def add_rerender(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--out", type=folder_arg, required=True, help="new (or empty) folder for the copies")
     s.add_argument("--copies", type=positive_int, default=1, metavar="K", help="copies of every episode (default 1)")
     s.add_argument("--camera-deg", type=factor("camera_deg", " degrees"), default=0.0, metavar="D",
-                   help="turn each camera about a random axis by up to D degrees, per episode (default 0)")
+                   help=f"turn each camera about a random axis by up to D degrees, per episode (0 to "
+                        f"{LIMITS['camera_deg']:g}; default 0)")
     s.add_argument("--camera-cm", type=factor("camera_cm", " cm"), default=0.0, metavar="C",
-                   help="move each camera in a random direction by up to C cm, per episode (default 0)")
+                   help=f"move each camera in a random direction by up to C cm, per episode (0 to "
+                        f"{LIMITS['camera_cm']:g}; default 0)")
     s.add_argument("--light", type=factor("light", ""), default=0.0, metavar="L",
                    help=f"scale every light by a factor in [1-L, 1+L], tint its colour by up to L x {LIGHT_TINT:g} "
-                        f"per channel and turn the ceiling light by up to L x {LIGHT_TILT_DEG:g} degrees (default 0)")
+                        f"per channel and turn the ceiling light by up to L x {LIGHT_TILT_DEG:g} degrees (0 to "
+                        f"{LIMITS['light']:g}; default 0)")
     s.add_argument("--colours", type=factor("colours", ""), default=0.0, metavar="S",
                    help="shift the colour of the counter, the sink and each prop by up to S per RGB channel "
-                        "(colours in [0, 1]; default 0)")
+                        f"(colours in [0, 1]; S from 0 to {LIMITS['colours']:g}; default 0)")
     s.add_argument("--distractors", type=int_in(0, LIMITS["distractors"]), default=0, metavar="N",
                    help=f"stand N visual-only objects on the counter (0 to {LIMITS['distractors']}; default 0)")
     s.add_argument("--seed", type=seed_int, default=0, help="rerender seed (default 0): the same seed, the same copies")

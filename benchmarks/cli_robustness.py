@@ -17,7 +17,7 @@ def add_robustness(sub: argparse._SubParsersAction) -> None:
         description="Score the trained runs of every requested row (training seeds 0..N-1 with --train-seeds N, "
                     "pooled) on the evaluation seeds, nominally (none) and "
                     "under each named visual condition; each condition is a pure function of the rollout seed, the "
-                    "same for every model. Writes PREFIX.json, PREFIX.md (Wilson 95 %% intervals) and PREFIX.png "
+                    "same for every model. Writes PREFIX.json, PREFIX.md (Wilson 95 % intervals) and PREFIX.png "
                     "(success against perturbation size).")
     add_scoring_options(s, visual_condition_names(), Path("results/robustness_suite"), "(none is always scored)")
     s.set_defaults(func=cmd_robustness)

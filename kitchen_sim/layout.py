@@ -56,7 +56,7 @@ def sample_layout(rng: np.random.Generator, spread: float = 1.0) -> Layout:
     """
     if not 0 <= spread <= MAX_LAYOUT_SPREAD:  # also refuses nan
         raise ValueError(f"layout spread must be from 0 to {MAX_LAYOUT_SPREAD:g}, got {spread}")
-    half = POSITION_RANGE * spread
+    half = POSITION_RANGE * (float(spread) + 0.0)  # + 0.0: -0.0 becomes 0.0, an empty range numpy accepts
 
     def jitter(name: str) -> tuple[float, float]:
         x, y = NOMINAL[name]

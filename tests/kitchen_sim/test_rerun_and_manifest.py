@@ -73,3 +73,20 @@ def test_outputs_never_land_inside_inputs(copy, argv, capsys):
     err = capsys.readouterr().err
     assert "inside it; give a folder beside the dataset" in err and "Traceback" not in err
     assert sorted(p.relative_to(copy) for p in copy.rglob("*")) == before
+
+
+def test_small_faults_of_item_11(tmp_path, capsys):
+    import numpy as np
+
+    from benchmarks.cli import main
+    from kitchen_sim.layout import sample_layout
+
+    layout = sample_layout(np.random.default_rng(0), -0.0)  # a layout spread of -0 is 0, not a numpy error
+    assert layout == sample_layout(np.random.default_rng(0), 0.0)
+    for command in (["robustness", "--help"], ["rerender", "--help"]):
+        with pytest.raises(SystemExit):
+            main(command)
+    out = capsys.readouterr().out
+    flat = " ".join(out.split())  # help text wraps lines
+    assert "%%" not in flat and "95 % intervals" in flat
+    assert "0 to 20" in flat and "0 to 10" in flat and "0 to 0.9" in flat  # rerender's limits in its help
