@@ -11,6 +11,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
 from mgu_policy.config import load_config, save_config
+from mgu_policy.files import share_path_like_open
 from mgu_policy.policy import Policy
 
 CONFIG_FILE = "config.json"
@@ -33,6 +34,7 @@ def save(policy: Policy, run_dir: str | os.PathLike) -> Path:
     os.close(fd)
     try:
         save_file(state, tmp, metadata={"model": str(policy.config.model)})
+        share_path_like_open(tmp)
         os.replace(tmp, run_dir / WEIGHTS_FILE)
     finally:
         if os.path.exists(tmp):

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, get_args
 
+from mgu_policy.files import share_like_open
+
 DEFAULT_CAMERAS = ("top", "side", "hand")
 DEFAULT_IMAGE_SHAPES = {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
 DEFAULT_TASKS = ("lid_opening", "pan_transport", "ball_transport", "lid_closing", "lid_transport")
@@ -430,6 +432,7 @@ def save_config(config: Any, path: str | os.PathLike) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    share_like_open(fd)
     with os.fdopen(fd, "w") as f:
         json.dump(config_to_dict(config), f, indent=2)
         f.write("\n")

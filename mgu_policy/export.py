@@ -69,6 +69,7 @@ from mgu_policy.deploy import (
     PARITY_TOL,
     deploy_manifest,
 )
+from mgu_policy.files import share_like_mkdir
 from mgu_policy.hashing import file_sha256
 from mgu_policy.onnx_graphs import ACTChunkGraph, MGUStepGraph, io_spec
 
@@ -213,6 +214,7 @@ def export(checkpoint_dir: str | os.PathLike, out_dir: str | os.PathLike,
 
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
+    share_like_mkdir(tmp)
     try:
         graph = MGUStepGraph(policy) if config.model == "mgu" else ACTChunkGraph(policy)
         # The exporter restores the module's train/eval flag afterwards (recursively): the

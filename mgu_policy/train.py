@@ -35,6 +35,7 @@ from mgu_policy.data import (
     step_weights,
 )
 from mgu_policy.diagnostics import SamplePool, joint_rmse, term_grad_norms
+from mgu_policy.files import share_like_open
 from mgu_policy.policy import Policy
 from mgu_policy.pretrain import PretrainFn, pretrain_encoders
 from mgu_policy.rows import KEEP_RULES
@@ -410,6 +411,7 @@ def _save_state(out: Path, policy: Policy, optimizer: torch.optim.Optimizer,
     path = out / STATE_FILE
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    share_like_open(fd)
     os.close(fd)
     torch.save(state, tmp)
     os.replace(tmp, path)
@@ -452,6 +454,7 @@ def _append_jsonl(path: Path, record: dict) -> None:
 
 def _write_json(path: Path, data: dict) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    share_like_open(fd)
     with os.fdopen(fd, "w") as f:
         json.dump(data, f, indent=2)
     os.replace(tmp, path)

@@ -18,7 +18,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from kitchen_sim.dataset import check_outside, read_manifest, validate
+from kitchen_sim.dataset import _umask, check_outside, read_manifest, validate
 from kitchen_sim.lerobot import layout as L
 from kitchen_sim.lerobot.writer import DatasetWriter, pyarrow_modules
 from kitchen_sim.progress import progress_bar
@@ -84,6 +84,7 @@ def convert(data: Path, out: Path, *, video: bool = False, progress: bool = True
         raise ValueError(f"{data} holds no episodes; record some with `mgu demos --out {data}`")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=PARTIAL, dir=out.parent))
+    os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700: give it the mode mkdir would
     try:
         writer = DatasetWriter(tmp, manifest, video)
         with progress_bar(len(entries), "convert", unit="episode", disable=not progress) as bar:
