@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
+import shutil
 import sys
 import time
 import traceback
@@ -121,10 +122,16 @@ def cmd_train(args) -> int:
     check_overrides(args.variant, overrides)
     done = finished_run(Path(args.out))
     record = Path(args.out) / "train_command.json"
+    new_folder = not Path(args.out).exists()
     if done is None or (args.epochs is not None and done.get("epochs") != args.epochs) or not record.is_file():
         _write_config(record, args)  # a reused run keeps its record; one copied from `mgu table` gets this one
-    run = train_row(args.data, args.variant, Path(args.out), args.epochs, args.seed, args.device,
-                    args.selection_rollouts, args.eval_every, overrides=overrides, keep=args.keep)
+    try:
+        run = train_row(args.data, args.variant, Path(args.out), args.epochs, args.seed, args.device,
+                        args.selection_rollouts, args.eval_every, overrides=overrides, keep=args.keep)
+    except BaseException:  # a run that never started leaves no folder holding only its command
+        if new_folder and {p.name for p in Path(args.out).iterdir()} <= {"train_command.json", ".mgu.lock"}:
+            shutil.rmtree(args.out, ignore_errors=True)
+        raise
     print((run / "summary.json").read_text())
     return 0
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import json
 import re
 from collections.abc import Callable
@@ -124,9 +125,20 @@ def dask_arg(text: str) -> str:
     return text
 
 
+def _usable_path(text: str) -> Path:
+    """``Path(text)``, once the file system accepts its form (each name within its length limit)."""
+    path = Path(text)
+    try:
+        path.exists()
+    except OSError as err:  # ENAMETOOLONG and the like: the path cannot even be looked up
+        raise argparse.ArgumentTypeError(f"{text[:60]}...: {err.strerror}; give a shorter path (each name in it "
+                                         f"at most {os.pathconf('/', 'PC_NAME_MAX')} bytes)") from None
+    return path
+
+
 def folder_arg(text: str) -> Path:
     """An argparse ``type=``: a folder to write into; it may not exist yet, but it may not be a file."""
-    path = Path(text)
+    path = _usable_path(text)
     if path.exists() and not path.is_dir():
         raise argparse.ArgumentTypeError(f"{path} is an existing file; give a folder (an existing or a new one)")
     return path
@@ -134,7 +146,7 @@ def folder_arg(text: str) -> Path:
 
 def file_arg(text: str) -> Path:
     """An argparse ``type=``: a file to write; it may not be an existing folder."""
-    path = Path(text)
+    path = _usable_path(text)
     if path.is_dir():
         raise argparse.ArgumentTypeError(f"{path} is a folder; give a file path (e.g. {path / 'results.json'})")
     return path

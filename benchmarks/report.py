@@ -42,9 +42,13 @@ def read_metrics(run: Path) -> list[dict]:
     for number, line in enumerate(path.read_text().splitlines(), start=1):
         if line.strip():
             try:
-                records.append(json.loads(line))
+                record = json.loads(line)
             except json.JSONDecodeError as err:
                 raise ValueError(f"{path} line {number} is not JSON ({err})") from err
+            if not isinstance(record, dict) or not isinstance(record.get("epoch"), int):
+                raise ValueError(f"{path} line {number} is not an epoch's record (a JSON object with an integer "
+                                 f"'epoch'); give a run folder written by `mgu train --out RUN`")
+            records.append(record)
     if not records:
         raise ValueError(f"{path} has no epochs yet; train for at least one")
     return records

@@ -15,6 +15,9 @@ import subprocess
 import sys
 
 BACKENDS = ("egl", "osmesa")
+# what mujoco accepts in MUJOCO_GL (its gl_context module refuses anything else at import)
+KNOWN_MUJOCO_GL = ("egl", "osmesa", "glfw", "glx", "wgl", "cgl", "enable", "enabled", "on", "true", "1",
+                   "disable", "disabled", "off", "false", "0")
 LIBRARIES = {"egl": ("libEGL.so.1", "libEGL.so"),
              "osmesa": ("libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so")}
 INSTALL_HINT = (
@@ -79,6 +82,9 @@ def select_backend() -> str:
     """
     chosen = os.environ.get("MUJOCO_GL")
     if chosen:
+        if chosen.lower().strip() not in KNOWN_MUJOCO_GL:
+            raise RenderBackendError(f"MUJOCO_GL={chosen!r} is not a GL backend MuJoCo knows; set MUJOCO_GL=egl "
+                                     "or MUJOCO_GL=osmesa (or unset it, and one is chosen), then run `mgu doctor`")
         os.environ.setdefault("PYOPENGL_PLATFORM", chosen if chosen in BACKENDS else "")
         return chosen
     if "mujoco" in sys.modules:  # too late to choose; mujoco picked its default

@@ -175,6 +175,9 @@ def _read_episode(path: Path, meta: DatasetMeta) -> tuple[dict[str, Any], Any, s
                 raise ValueError(f"{path} has no dataset /{key}; cameras in the manifest are "
                                  f"{list(meta.camera_names)}")
             images[cam] = f[key][()]
+        if "action" not in f or "task" not in f.attrs:
+            raise ValueError(f"{path} has no /action dataset or no 'task' attribute: not an episode file of "
+                             "docs/dataset_format.md; regenerate it with `mgu demos`")
         action, task = f["action"][()], f.attrs["task"]
     steps = len(action)
     for cam, frames in images.items():
