@@ -359,7 +359,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
-        print(f"mgu {args.command}: interrupted; run the same command again to resume", file=sys.stderr)
+        again = ("nothing was written; run the same command again to convert from the start"
+                 if args.command == "convert" else "run the same command again to resume")
+        print(f"mgu {args.command}: interrupted; {again}", file=sys.stderr)
         return 130
     except Exception as exc:
         if args.debug:

@@ -212,6 +212,9 @@ def read_manifest(root: Path) -> dict:
     """
     path = Path(root) / MANIFEST
     if not path.exists():
+        if Path(root).name.endswith(".partial"):  # `mgu rerender`'s folder while it writes
+            raise FileNotFoundError(f"{path} is missing: {root} is an unfinished `mgu rerender` output; run the same "
+                                    "`mgu rerender` command again to finish it (the dataset appears without .partial)")
         raise FileNotFoundError(f"{path} is missing: {root} is not a dataset (make one with `mgu demos --out {root}`)")
     try:
         manifest = json.loads(path.read_text())

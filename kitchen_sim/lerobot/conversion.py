@@ -21,6 +21,7 @@ import numpy as np
 from kitchen_sim.dataset import _umask, check_outside, read_manifest, validate
 from kitchen_sim.lerobot import layout as L
 from kitchen_sim.lerobot.writer import DatasetWriter, pyarrow_modules
+from kitchen_sim.lock import exclusive
 from kitchen_sim.progress import progress_bar
 
 PARTIAL = ".partial"  # suffix of the folder a conversion writes into before it is renamed to OUT
@@ -83,6 +84,15 @@ def convert(data: Path, out: Path, *, video: bool = False, progress: bool = True
     if not entries:
         raise ValueError(f"{data} holds no episodes; record some with `mgu demos --out {data}`")
     out.parent.mkdir(parents=True, exist_ok=True)
+    with exclusive(out.with_name(f".{out.name}.lock"), f"mgu convert {data} --to lerobot {out}"):
+        # under the lock no other convert into `out` runs: a partial folder left is a killed run's
+        for stale in out.parent.glob(f".{out.name}.*{PARTIAL}"):
+            shutil.rmtree(stale, ignore_errors=True)
+        return _convert(data, out, manifest, entries, video, progress, start)
+
+
+def _convert(data: Path, out: Path, manifest: dict, entries: list[dict], video: bool, progress: bool,
+             start: float) -> dict:
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=PARTIAL, dir=out.parent))
     os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700: give it the mode mkdir would
     try:

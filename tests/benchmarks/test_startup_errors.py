@@ -63,3 +63,32 @@ def test_a_metrics_file_of_the_wrong_shape(tmp_path, capsys, body):
     line = one_error_line(capsys, ["report", "--run", str(tmp_path / "run"), "--out", str(tmp_path / "c.png")])
     assert "is not an epoch's record" in line
     assert not (tmp_path / "c.png").exists()
+
+
+def test_validate_on_an_unfinished_rerender_points_at_rerender(tmp_path, capsys):
+    (tmp_path / "copies.partial").mkdir()
+    line = one_error_line(capsys, ["validate", str(tmp_path / "copies.partial")])
+    assert "unfinished `mgu rerender` output" in line and "mgu demos" not in line
+
+
+def test_a_killed_conversions_partial_folder_is_cleaned_by_the_next_run(small_dataset, tmp_path):
+    pytest.importorskip("pyarrow")
+    from kitchen_sim.lerobot import convert
+
+    stale = tmp_path / ".lr.abc123.partial"
+    (stale / "data").mkdir(parents=True)
+    convert(small_dataset, tmp_path / "lr", progress=False)
+    assert not stale.exists() and (tmp_path / "lr" / "meta" / "info.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lr"]  # no lock or partial left beside it
+
+
+def test_an_interrupted_convert_does_not_promise_a_resume(small_dataset, tmp_path, capsys, monkeypatch):
+    import kitchen_sim.lerobot.conversion as conversion
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(conversion, "_convert", interrupted)
+    assert main(["convert", str(small_dataset), "--to", "lerobot", str(tmp_path / "lr")]) == 130
+    err = capsys.readouterr().err
+    assert "convert from the start" in err and "resume" not in err
