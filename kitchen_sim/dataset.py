@@ -9,6 +9,7 @@ import hashlib
 import json
 import os
 import tempfile
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -83,51 +84,69 @@ def atomic_write_bytes(path: Path, write) -> None:
     try:
         write(Path(tmp))
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError) and exc.errno is not None and exc.filename is None:
+            raise OSError(exc.errno, exc.strerror, str(path)) from exc  # name the file that failed
         raise
+
+
+def hdf5_image(fill) -> bytes:
+    """The bytes of the HDF5 file that `fill(f)` writes, built in memory.
+
+    HDF5's in-memory (core) driver gives exactly the bytes a file on disk would hold; writing
+    them with plain file I/O afterwards turns a full disk into an `OSError` (ENOSPC) instead of
+    an HDF5 flush failure that can crash the process when it exits.
+    """
+    f = h5py.File(f"episode-{uuid.uuid4().hex}", "w", driver="core", backing_store=False)
+    try:
+        fill(f)
+        f.flush()
+        return f.id.get_file_image()
+    finally:
+        f.close()
 
 
 def write_episode(root: Path, ep: Episode) -> Path:
     """Write `ep` under `root` atomically; returns its path."""
     path = Path(root) / episode_path(ep.task, ep.seed)
 
-    def write(tmp: Path) -> None:
-        with h5py.File(tmp, "w") as f:
-            _write_images(f, ep.images)
-            f["observations/qpos"] = ep.qpos_obs.astype(np.float32)
-            f["action"] = ep.action.astype(np.float32)
-            f["sim/qpos"] = ep.sim_qpos.astype(np.float64)
-            f["sim/qvel"] = ep.sim_qvel.astype(np.float64)
-            f["sim/time"] = ep.sim_time.astype(np.float64)
-            a = f.attrs
-            a["schema_version"] = SCHEMA_VERSION
-            a["task"] = ep.task
-            a["task_index"] = C.TASK_NAMES.index(ep.task)
-            a["task_names"] = json.dumps(list(C.TASK_NAMES))
-            a["seed"] = ep.seed
-            a["success"] = bool(ep.success)
-            a["stages"] = json.dumps({k: bool(v) for k, v in ep.stages.items()})
-            a["control_period"] = C.CONTROL_PERIOD
-            a["cameras"] = json.dumps(camera_specs(ep.image_scale))
-            a["action_names"] = json.dumps(list(C.ACTION_NAMES))
-            a["action_low"] = C.ACTION_LOW
-            a["action_high"] = C.ACTION_HIGH
-            a["expert_phases"] = json.dumps(ep.phases)
-            a["versions"] = json.dumps(versions())
-            if ep.noise_std > 0:  # absent on nominal demos, whose files stay as they always were
-                a["action_noise_std"] = float(ep.noise_std)
-            if ep.noise_corr_steps > 0:  # absent on white-noise demos, whose files stay as they were
-                a["action_noise_corr_steps"] = float(ep.noise_corr_steps)
-            if ep.layout_spread != 1.0:  # absent on the benchmark's layouts
-                a["layout_spread"] = float(ep.layout_spread)
-            if ep.image_scale != 1.0:  # absent on the benchmark's image sizes
-                a["image_scale"] = float(ep.image_scale)
-            if ep.grasp_miss_rate > 0:  # absent on demos without missed grasps
-                a["grasp_miss_rate"] = float(ep.grasp_miss_rate)
-                a["grasp_miss_offset"] = json.dumps(ep.grasp_miss_offset)
+    def fill(f: h5py.File) -> None:
+        _write_images(f, ep.images)
+        f["observations/qpos"] = ep.qpos_obs.astype(np.float32)
+        f["action"] = ep.action.astype(np.float32)
+        f["sim/qpos"] = ep.sim_qpos.astype(np.float64)
+        f["sim/qvel"] = ep.sim_qvel.astype(np.float64)
+        f["sim/time"] = ep.sim_time.astype(np.float64)
+        a = f.attrs
+        a["schema_version"] = SCHEMA_VERSION
+        a["task"] = ep.task
+        a["task_index"] = C.TASK_NAMES.index(ep.task)
+        a["task_names"] = json.dumps(list(C.TASK_NAMES))
+        a["seed"] = ep.seed
+        a["success"] = bool(ep.success)
+        a["stages"] = json.dumps({k: bool(v) for k, v in ep.stages.items()})
+        a["control_period"] = C.CONTROL_PERIOD
+        a["cameras"] = json.dumps(camera_specs(ep.image_scale))
+        a["action_names"] = json.dumps(list(C.ACTION_NAMES))
+        a["action_low"] = C.ACTION_LOW
+        a["action_high"] = C.ACTION_HIGH
+        a["expert_phases"] = json.dumps(ep.phases)
+        a["versions"] = json.dumps(versions())
+        if ep.noise_std > 0:  # absent on nominal demos, whose files stay as they always were
+            a["action_noise_std"] = float(ep.noise_std)
+        if ep.noise_corr_steps > 0:  # absent on white-noise demos, whose files stay as they were
+            a["action_noise_corr_steps"] = float(ep.noise_corr_steps)
+        if ep.layout_spread != 1.0:  # absent on the benchmark's layouts
+            a["layout_spread"] = float(ep.layout_spread)
+        if ep.image_scale != 1.0:  # absent on the benchmark's image sizes
+            a["image_scale"] = float(ep.image_scale)
+        if ep.grasp_miss_rate > 0:  # absent on demos without missed grasps
+            a["grasp_miss_rate"] = float(ep.grasp_miss_rate)
+            a["grasp_miss_offset"] = json.dumps(ep.grasp_miss_offset)
 
-    atomic_write_bytes(path, write)
+    image = hdf5_image(fill)
+    atomic_write_bytes(path, lambda tmp: tmp.write_bytes(image))
     return path
 
 
@@ -151,8 +170,8 @@ def copy_episode(src: Path, dst: Path, images: dict[str, np.ndarray], attrs: dic
         `dst`.
     """
 
-    def write(tmp: Path) -> None:
-        with h5py.File(src, "r") as source, h5py.File(tmp, "w") as f:
+    def fill(f: h5py.File) -> None:
+        with h5py.File(src, "r") as source:
             for name in source:
                 if name != "observations":
                     source.copy(source[name], f, name)
@@ -163,7 +182,8 @@ def copy_episode(src: Path, dst: Path, images: dict[str, np.ndarray], attrs: dic
             f.attrs.update(dict(source.attrs))
             f.attrs.update(attrs)
 
-    atomic_write_bytes(Path(dst), write)
+    image = hdf5_image(fill)
+    atomic_write_bytes(Path(dst), lambda tmp: tmp.write_bytes(image))
     return Path(dst)
 
 

@@ -117,7 +117,11 @@ def _take(path: Path, me: dict) -> None:
                     f"finish, or delete {path} if that process is gone") from None
             path.unlink(missing_ok=True)  # stale: its process is gone, or it was an earlier attempt
             continue
-        with os.fdopen(fd, "w") as f:
-            json.dump(me, f)
+        try:
+            with os.fdopen(fd, "w") as f:
+                json.dump(me, f)
+        except OSError as err:  # a full disk: no half-written lock stays, and the message names it
+            path.unlink(missing_ok=True)
+            raise OSError(err.errno, err.strerror, str(path)) from err
         return
     raise LockedError(f"could not take {path}: another run keeps taking it; try again")

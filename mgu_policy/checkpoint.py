@@ -3,15 +3,15 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import torch
 from safetensors import SafetensorError
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load_file
+from safetensors.torch import save as safetensors_bytes
 
 from mgu_policy.config import load_config, save_config
-from mgu_policy.files import share_path_like_open
+from mgu_policy.files import atomic_write
 from mgu_policy.policy import Policy
 
 CONFIG_FILE = "config.json"
@@ -30,15 +30,8 @@ def save(policy: Policy, run_dir: str | os.PathLike) -> Path:
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().contiguous() for k, v in policy.state_dict().items()}
-    fd, tmp = tempfile.mkstemp(dir=run_dir, prefix=f".{WEIGHTS_FILE}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        save_file(state, tmp, metadata={"model": str(policy.config.model)})
-        share_path_like_open(tmp)
-        os.replace(tmp, run_dir / WEIGHTS_FILE)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    data = safetensors_bytes(state, metadata={"model": str(policy.config.model)})  # what save_file would write
+    atomic_write(run_dir / WEIGHTS_FILE, lambda f: f.write(data), binary=True)
     save_config(policy.config, run_dir / CONFIG_FILE)
     return run_dir
 

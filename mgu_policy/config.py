@@ -6,12 +6,11 @@ import dataclasses
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, get_args
 
-from mgu_policy.files import share_like_open
+from mgu_policy.files import atomic_write
 
 DEFAULT_CAMERAS = ("top", "side", "hand")
 DEFAULT_IMAGE_SHAPES = {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
@@ -429,14 +428,7 @@ def _plain(value: Any) -> Any:
 
 def save_config(config: Any, path: str | os.PathLike) -> None:
     """Write ``config`` as indented JSON, atomically (temporary file then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    share_like_open(fd)
-    with os.fdopen(fd, "w") as f:
-        json.dump(config_to_dict(config), f, indent=2)
-        f.write("\n")
-    os.replace(tmp, path)
+    atomic_write(path, lambda f: f.write(json.dumps(config_to_dict(config), indent=2) + "\n"))
 
 
 def load_config(path: str | os.PathLike) -> Any:

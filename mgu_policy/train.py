@@ -6,7 +6,6 @@ import json
 import math
 import os
 import random
-import tempfile
 import time
 from collections import defaultdict
 from collections.abc import Callable, Sequence
@@ -35,7 +34,7 @@ from mgu_policy.data import (
     step_weights,
 )
 from mgu_policy.diagnostics import SamplePool, joint_rmse, term_grad_norms
-from mgu_policy.files import share_like_open
+from mgu_policy.files import atomic_write
 from mgu_policy.policy import Policy
 from mgu_policy.pretrain import PretrainFn, pretrain_encoders
 from mgu_policy.rows import KEEP_RULES
@@ -408,13 +407,7 @@ def _save_state(out: Path, policy: Policy, optimizer: torch.optim.Optimizer,
              "scheduler": scheduler.state_dict(),
              "generators": {k: g.get_state() for k, g in generators.items()},
              "rng": _rng_states(), "run": json.dumps(run)}
-    path = out / STATE_FILE
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    share_like_open(fd)
-    os.close(fd)
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    atomic_write(out / STATE_FILE, lambda f: torch.save(state, f), binary=True)
 
 
 def _resume(out: Path, config: Any, policy: Policy, optimizer: torch.optim.Optimizer,
@@ -453,8 +446,4 @@ def _append_jsonl(path: Path, record: dict) -> None:
 
 
 def _write_json(path: Path, data: dict) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    share_like_open(fd)
-    with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=2)
-    os.replace(tmp, path)
+    atomic_write(path, lambda f: json.dump(data, f, indent=2))
