@@ -41,7 +41,9 @@ def add_scoring_options(s: argparse.ArgumentParser, conditions: list[str], out: 
     s.add_argument("--dask", type=dask_arg, metavar="local|tcp://HOST:PORT",
                    help="do the rollouts as Dask tasks (a condition and task, at most 10 seeds each): `local` "
                         "starts one single-threaded worker per core on 127.0.0.1, tcp://HOST:PORT submits to a "
-                        "running scheduler (workers share --runs and --cache); --workers is then unused")
+                        "running scheduler (workers share --runs and --cache); --workers is then unused. "
+                        "A scheduler runs the pickled code it is sent, and its workers run ours: use only a "
+                        "cluster you trust")
     s.add_argument("--out", type=Path, default=out, help=f"output prefix (default {out})")
 
 

@@ -43,7 +43,9 @@ def add_table(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--dask", type=dask_arg, metavar="local|tcp://HOST:PORT",
                    help="run every training and shard of rollouts as a Dask task: `local` starts one "
                         "single-threaded worker per core on 127.0.0.1, tcp://HOST:PORT submits to a running "
-                        "scheduler (workers share --data, --runs and --cache); --workers is then unused")
+                        "scheduler (workers share --data, --runs and --cache); --workers is then unused. "
+                        "A scheduler runs the pickled code it is sent, and its workers run ours: use only a "
+                        "cluster you trust")
     add_extra_options(s)
     s.set_defaults(func=cmd_table)
 

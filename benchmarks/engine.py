@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import socket
+import struct
 import sys
 import time
 import uuid
@@ -38,6 +40,7 @@ from kitchen_sim.seeds import EVALUATION
 
 SHARD_ROLLOUTS = 10  # rollouts per Dask task, at most
 CONNECT_TIMEOUT_S = 6  # how long a scheduler may take to answer
+MAX_HANDSHAKE_BYTES = 1 << 24  # a scheduler's first message is a few hundred bytes
 INSTALL_HINT = 'pip install -e ".[cluster]"'
 
 
@@ -363,12 +366,49 @@ def connect(address: str):
         ClusterError: no scheduler answers there within CONNECT_TIMEOUT_S seconds.
     """
     distributed = _import_distributed()
+    start_one = ("start one with `dask scheduler --host HOST` and workers with `dask worker tcp://HOST:8786 "
+                 "--nthreads 1`, or use --dask local")
+    probe_scheduler(address, start_one)
     try:
         return distributed.Client(address, timeout=CONNECT_TIMEOUT_S)
     except (OSError, TimeoutError) as err:
-        raise ClusterError(f"no Dask scheduler answers at {address} (waited {CONNECT_TIMEOUT_S} s); start one "
-                           "with `dask scheduler --host HOST` and workers with `dask worker tcp://HOST:8786 "
-                           "--nthreads 1`, or use --dask local") from err
+        raise ClusterError(f"no Dask scheduler answers at {address} (waited {CONNECT_TIMEOUT_S} s); {start_one}") from err
+    except (MemoryError, ValueError, EOFError) as err:  # bytes that are not Dask's, read as a message length
+        raise ClusterError(f"{address} does not speak Dask's protocol ({type(err).__name__}); {start_one}") from None
+
+
+def probe_scheduler(address: str, fix: str) -> None:
+    """Refuse, within CONNECT_TIMEOUT_S, a peer at ``tcp://HOST:PORT`` that is not a Dask scheduler.
+
+    A scheduler writes its handshake as soon as a connection opens: an 8-byte little-endian
+    length, then that many bytes. A peer that accepts and stays silent (or waits for a request,
+    as a web server does) would otherwise hold `distributed.Client` far past its timeout, and one
+    that writes something else (a banner) would be read as a message of absurd length.
+
+    Raises:
+        ClusterError: nobody listens there, the peer sends no handshake in time, or not Dask's.
+    """
+    host, _, port = address.removeprefix("tcp://").rpartition(":")
+    try:
+        peer = socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S)
+    except (OSError, ValueError) as err:
+        raise ClusterError(f"no Dask scheduler answers at {address} ({err}); {fix}") from None
+    with peer:
+        try:
+            head = b""
+            while len(head) < 8:
+                chunk = peer.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+        except TimeoutError:
+            raise ClusterError(f"{address} accepted the connection but sent no Dask handshake within "
+                               f"{CONNECT_TIMEOUT_S} s: is another service listening on that port? {fix}") from None
+        except OSError as err:
+            raise ClusterError(f"no Dask scheduler answers at {address} ({err}); {fix}") from None
+    if len(head) < 8 or not 0 < struct.unpack("<Q", head)[0] < MAX_HANDSHAKE_BYTES:
+        raise ClusterError(f"{address} does not speak Dask's protocol (its first bytes: {head[:8]!r}); is another "
+                           f"service listening on that port? {fix}")
 
 
 def _check_workers(client, where: str) -> None:

@@ -182,3 +182,56 @@ def test_a_finished_trainings_rollouts_run_before_the_trainings_still_queued(tmp
         assert order[start] == f"train mgu_only_seed{s}"
         assert sorted(order[start + 1:start + per_cell]) == sorted(f"rollouts mgu_only_seed{s} {c}" for c in shards)
     assert len(order) == 3 * per_cell
+
+
+def _fake_peer(reply: bytes | None):
+    """A listener on 127.0.0.1 that accepts and then sends `reply` once asked (None: stays silent)."""
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+    held = []
+
+    def serve():
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            held.append(conn)
+            if reply is not None:
+                try:
+                    conn.settimeout(1)
+                    conn.recv(1024)
+                except OSError:
+                    pass
+                conn.sendall(reply)
+
+    threading.Thread(target=serve, daemon=True).start()
+    return server, held
+
+
+@pytest.mark.parametrize("reply", [None, b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n",
+                                   b"SSH-2.0-OpenSSH_9.6\r\n"], ids=["silent", "http", "banner"])
+def test_a_peer_that_does_not_speak_dask_is_one_line_within_the_promised_time(tmp_path, capsys, reply):
+    server, held = _fake_peer(reply)
+    port = server.getsockname()[1]
+    started = time.perf_counter()
+    try:
+        code = main(_table_argv(tmp_path, tmp_path / "data", "x", "--dask", f"tcp://127.0.0.1:{port}"))
+    finally:
+        server.close()
+        for conn in held:
+            conn.close()
+    elapsed = time.perf_counter() - started
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and elapsed < engine.CONNECT_TIMEOUT_S + 3, elapsed
+    assert err.startswith(f"mgu table: error: tcp://127.0.0.1:{port} ") and "\n" not in err, err
+    assert "another service" in err and "Traceback" not in err
+
+
+def test_a_real_scheduler_passes_the_handshake_probe(monkeypatch):
+    monkeypatch.setattr(engine, "local_workers", lambda: 1)
+    with engine.open_engine("local", workers=1) as dask:
+        engine.probe_scheduler(dask.client.scheduler.address, "")  # raises if it were refused
