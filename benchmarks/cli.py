@@ -138,8 +138,10 @@ def cmd_train(args) -> int:
 
 def cmd_eval(args) -> int:
     from benchmarks.evaluation import run_eval
+    from benchmarks.plugin_cli import apply_step_timeout
 
     spec = _agent_spec(args)
+    apply_step_timeout(args)
     code = run_eval(args, spec, _tasks(args.tasks))
     _write_config(Path(args.out).with_name(Path(args.out).stem + "_config.json"), args)
     return code

@@ -59,8 +59,10 @@ def add_table(sub: argparse._SubParsersAction) -> None:
 
 def cmd_table(args: argparse.Namespace) -> int:
     from benchmarks.cli import _beside, _write_config
+    from benchmarks.plugin_cli import apply_step_timeout
     from benchmarks.table_run import run_table
 
+    apply_step_timeout(args)
     code = run_table(args, args.command_line)
     _write_config(_beside(args.out, "config"), args)  # after: a refused command leaves the last record
     return code

@@ -23,7 +23,8 @@ def run_eval(args: argparse.Namespace, spec: str, tasks: list[str]) -> int:
     The JSON holds the command, the agent spec, the protocol version, the track, the agent's
     fingerprint, its image scale where it is not the benchmark's, the summary (errors counted) and
     every rollout; rollouts that ended in a policy error are also reported on stderr. Returns 0:
-    errors are failures of the policy, not of the run.
+    errors are failures of the policy, not of the run; 1 when every rollout ended in one (a policy
+    that never runs is not a score).
     """
     out = Path(args.out)
     with exclusive(out.with_name(out.name + ".lock"), f"mgu eval --out {out}"):
@@ -53,6 +54,10 @@ def run_eval(args: argparse.Namespace, spec: str, tasks: list[str]) -> int:
     print("\n".join(lines[table_start:]))
     if errors:
         report_errors(errors, len(results), out)
+    if results and len(errors) == len(results):
+        print(f"mgu eval: every one of the {len(results)} rollouts ended in a policy error; the policy never "
+              "ran a whole episode (see the messages above)", file=sys.stderr)
+        return 1
     return 0
 
 

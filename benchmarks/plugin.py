@@ -10,13 +10,16 @@ is a `PolicyError`: that rollout is recorded as an error and the evaluation goes
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
 import importlib.util
 import inspect
 import json
 import os
+import signal
 import sys
+import threading
 import traceback
 from pathlib import Path
 
@@ -134,17 +137,61 @@ class PluginAgent(Agent):
     def begin(self, env) -> None:
         self.task, self.step = env.task.name, 0
         try:
-            self.policy.reset(self.task)
-        except Exception as err:
+            with bounded_call(f"reset({self.task!r})"):
+                self.policy.reset(self.task)
+        except (Exception, SystemExit) as err:
             raise PolicyError(f"reset({self.task!r}) raised {_raised(err)}; fix reset() there") from err
 
     def act(self, obs):
         step, self.step = self.step, self.step + 1
         try:
-            action = self.policy.act(policy_observation(obs, self.task, self.track))
-        except Exception as err:
+            with bounded_call(f"step {step}: act()"):
+                action = self.policy.act(policy_observation(obs, self.task, self.track))
+        except StepTimeout as err:
+            raise PolicyError(str(err)) from None
+        except (Exception, SystemExit) as err:  # sys.exit() in act() ends this rollout, not the evaluation
             raise PolicyError(f"step {step}: act() raised {_raised(err)}; fix act() there") from err
         return checked_action(action, step)
+
+
+STEP_TIMEOUT_ENV = "MGU_PLUGIN_STEP_TIMEOUT_S"  # `mgu eval --step-timeout` sets it for its worker processes
+DEFAULT_STEP_TIMEOUT_S = 10.0  # a control step is 0.1 s of robot time; ten seconds of thinking is a hang
+
+
+class StepTimeout(Exception):
+    """A plug-in's reset() or act() ran past the per-step time limit."""
+
+
+def step_timeout_s() -> float:
+    """The per-call time limit of a plug-in (``MGU_PLUGIN_STEP_TIMEOUT_S``, default 10 s; 0: none)."""
+    try:
+        value = float(os.environ.get(STEP_TIMEOUT_ENV, DEFAULT_STEP_TIMEOUT_S))
+    except ValueError:
+        return DEFAULT_STEP_TIMEOUT_S
+    return value if value >= 0 and np.isfinite(value) else DEFAULT_STEP_TIMEOUT_S
+
+
+@contextlib.contextmanager
+def bounded_call(what: str):
+    """Run the block under the per-step time limit (SIGALRM, main thread only), with anything the
+    plug-in prints sent to stderr: the command's own output on stdout stays the results'."""
+    limit = step_timeout_s()
+    timed = limit > 0 and threading.current_thread() is threading.main_thread() and hasattr(signal, "setitimer")
+
+    def expire(signum, frame):
+        raise StepTimeout(f"{what} ran past the {limit:g} s limit per step (`mgu eval --step-timeout`); "
+                          "make it faster, or raise the limit")
+
+    previous = signal.signal(signal.SIGALRM, expire) if timed else None
+    if timed:
+        signal.setitimer(signal.ITIMER_REAL, limit)
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        if timed:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
 
 
 def checked_action(action, step: int) -> np.ndarray:
@@ -156,28 +203,39 @@ def checked_action(action, step: int) -> np.ndarray:
                           f"numbers; {ACTION_RULE}") from None
     if values.shape != (len(C.ACTION_NAMES),):
         raise PolicyError(f"step {step}: act() returned an action of shape {values.shape}; {ACTION_RULE}")
-    if not np.isfinite(values).all():
-        raise PolicyError(f"step {step}: act() returned a non-finite action {values.round(4).tolist()}; "
-                          f"{ACTION_RULE}, never NaN or inf")
+    if not np.isfinite(values).all() or (np.abs(values) > np.finfo(np.float32).max).any():
+        raise PolicyError(f"step {step}: act() returned a non-finite action {values.tolist()} (in float32, "
+                          f"the env's type); {ACTION_RULE}, never NaN, inf or beyond float32's range")
     return values.astype(np.float32)
 
 
 def plugin_identity(spec: str) -> bytes:
     """What a plug-in is, for its fingerprint: the spec (class, arguments, track), the bytes of its
-    source (its file, or every file of its module's top-level package) and of every file or folder
-    an argument names."""
+    source (for FILE.py, every module beside the file and in the packages there, which it may import;
+    for a module, every file of its top-level package) and of every file or folder an argument names."""
     parsed = parse_spec(spec)
     digest = hashlib.sha256(spec.encode())
     where, _ = _split_target(parsed["target"])
     paths = _source_files(where) + [Path(v) for v in parsed["args"].values() if isinstance(v, str) and v]
     for path in paths:
-        if path.is_dir():
+        if path.is_dir() and _is_file(where) and path == Path(where).parent:
+            files = _python_tree(path)  # a file plug-in's folder: its modules, not whatever else lies there
+        elif path.is_dir():
             files = sorted(p for p in path.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
         else:
             files = [path] if path.is_file() else []
         for f in files:
             digest.update(f"{f.relative_to(path) if f != path else f.name}:{file_sha256(f)}".encode())
     return digest.digest()
+
+
+def _python_tree(folder: Path) -> list[Path]:
+    """The ``.py`` files of ``folder`` and of the packages (folders with ``__init__.py``) under it."""
+    files = sorted(folder.glob("*.py"))
+    for sub in sorted(p for p in folder.iterdir() if p.is_dir() and (p / "__init__.py").is_file()
+                      and not p.name.startswith(".")):
+        files += _python_tree(sub)
+    return files
 
 
 def _split_target(target: str) -> tuple[str, str]:
@@ -222,8 +280,8 @@ def _import(where: str, name: str):
 
 
 def _source_files(where: str) -> list[Path]:
-    if _is_file(where):
-        return [Path(where)]
+    if _is_file(where):  # the file's folder: a helper module beside it that it imports is part of it
+        return [Path(where).parent]
     try:
         found = importlib.util.find_spec(where.partition(".")[0])
     except (ImportError, ValueError):

@@ -3,10 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import os
 import re
 
 from benchmarks.cli_args import key_texts, key_values
-from benchmarks.plugin import TARGET_FORM, check_interface, load_class, plugin_spec
+from benchmarks.plugin import (
+    DEFAULT_STEP_TIMEOUT_S,
+    STEP_TIMEOUT_ENV,
+    TARGET_FORM,
+    check_interface,
+    load_class,
+    plugin_spec,
+)
 from benchmarks.protocol import TRACKS
 
 ROW_NAME = re.compile(r"[A-Za-z0-9_-]+")
@@ -21,6 +29,29 @@ def add_policy_options(parser: argparse.ArgumentParser, agents) -> None:
     parser.add_argument("--track", choices=list(TRACKS),
                         help="what the plug-in sees: vision (default) = the three images and the task; proprio = "
                              "the joint state too (its results are labelled proprio and compare only with each other)")
+    add_step_timeout(parser)
+
+
+def add_step_timeout(parser: argparse.ArgumentParser) -> None:
+    """`--step-timeout SECONDS`: the per-call time limit of a plug-in's reset() and act()."""
+    parser.add_argument("--step-timeout", type=_seconds, default=DEFAULT_STEP_TIMEOUT_S, metavar="SECONDS",
+                        help=f"a plug-in call (reset or act) that runs longer ends its rollout as an error naming "
+                             f"the step (default {DEFAULT_STEP_TIMEOUT_S:g}; 0: no limit)")
+
+
+def apply_step_timeout(args: argparse.Namespace) -> None:
+    """Hand `--step-timeout` to the rollout processes (they read it from the environment)."""
+    os.environ[STEP_TIMEOUT_ENV] = repr(float(getattr(args, "step_timeout", DEFAULT_STEP_TIMEOUT_S)))
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
+    if not (value >= 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds >= 0, got {text}")
+    return value
 
 
 def eval_plugin_spec(args: argparse.Namespace) -> str | None:
@@ -53,6 +84,7 @@ def add_extra_options(parser: argparse.ArgumentParser) -> None:
                              "this machine with --workers processes, also with --dask")
     parser.add_argument("--extra-arg", action="append", metavar="NAME.KEY=VALUE",
                         help="a constructor argument of the extra row NAME (repeatable; JSON values, else text)")
+    add_step_timeout(parser)
 
 
 def extra_specs(extra: list[str] | None, extra_arg: list[str] | None, variants: list[str]) -> dict[str, str]:

@@ -93,3 +93,44 @@ class NeedsModel(Hold):
 
 def not_a_class():
     return Hold()
+
+
+class ExitsAtStep1(Hold):
+    """Calls sys.exit() inside act(): one error rollout, not the end of the evaluation."""
+
+    def act(self, observation):
+        if self.step == 1:
+            import sys
+
+            sys.exit(3)
+        return super().act(observation)
+
+
+class HugeAction(Hold):
+    """Returns 1e300, finite in float64 but infinite in the env's float32."""
+
+    def act(self, observation):
+        return [1e300, *HOME[1:]]
+
+
+class SlowAtStep2(Hold):
+    """Thinks for 30 s at step 2: past any sensible per-step limit."""
+
+    def act(self, observation):
+        if self.step == 2:
+            import time
+
+            time.sleep(30)
+        return super().act(observation)
+
+
+class Chatty(Hold):
+    """Prints on every call: its output goes to stderr, never into the results on stdout."""
+
+    def reset(self, task):
+        print("CHATTY reset")
+        super().reset(task)
+
+    def act(self, observation):
+        print("CHATTY act")
+        return super().act(observation)

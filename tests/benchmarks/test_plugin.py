@@ -63,9 +63,9 @@ def test_the_proprio_track_passes_it_and_says_so_in_every_result(tmp_path, capsy
 ])
 def test_a_bad_action_or_an_exception_is_an_error_rollout_and_the_run_goes_on(name, message, tmp_path, capsys):
     code, err = run_cli(eval_argv(tmp_path, name, tasks=("lid_opening", "ball_transport")), capsys)
-    assert code == 0, err  # the run finished: its summary is written
-    result = written(tmp_path)
+    result = written(tmp_path)  # the run finished: its summary is written
     failed = [r for r in result["rollouts"] if "error" in r]
+    assert code == (1 if len(failed) == 2 else 0), err  # non-zero when the policy never ran an episode
     assert len(failed) == result["summary"]["overall"]["errors"] >= 1
     assert all(message in r["error"] and not r["success"] for r in failed)
     assert message in err and f"{len(failed)} of 2 rollouts ended in a policy error" in err
@@ -77,13 +77,13 @@ def test_a_bad_action_or_an_exception_is_an_error_rollout_and_the_run_goes_on(na
 
 
 def test_an_error_rollout_is_cached_like_any_other(tmp_path, capsys, monkeypatch):
-    assert run_cli(eval_argv(tmp_path, "WrongShape"), capsys)[0] == 0
+    assert run_cli(eval_argv(tmp_path, "WrongShape"), capsys)[0] == 1  # its only rollout errored
 
     def must_not_run(*a, **k):
         raise AssertionError("a cached rollout ran again")
 
     monkeypatch.setattr(rollout, "run_rollout", must_not_run)
-    assert run_cli(eval_argv(tmp_path, "WrongShape"), capsys)[0] == 0
+    assert run_cli(eval_argv(tmp_path, "WrongShape"), capsys)[0] == 1
     assert written(tmp_path)["summary"]["overall"]["errors"] == 1
 
 
@@ -94,7 +94,7 @@ def test_an_error_rollout_is_cached_like_any_other(tmp_path, capsys, monkeypatch
                        "as --policy-arg KEY=VALUE"),
     ("Hold", ("--policy-arg", "speed=2"), "Hold(offset=0.0, label='') cannot be built with the "
                                           "arguments speed"),
-    ("Missing", (), "has no 'Missing' (classes defined there: BrokenInit, Hold, NaNAtStep2, NeedsModel, NoAct"),
+    ("Missing", (), "has no 'Missing' (classes defined there: BrokenInit, Chatty, ExitsAtStep1, Hold, HugeAction"),
     ("not_a_class", (), "is a function, not a class"),
     ("BrokenInit", (), "BrokenInit() raised RuntimeError: weights missing (at plugins.py:"),
     ("Hold", ("--policy-arg", "offset"), "--policy-arg takes KEY=VALUE (e.g. data=data/kitchen), got 'offset'"),
@@ -180,3 +180,39 @@ def test_a_progress_bar_names_a_plugin_by_its_class_and_track_not_its_json():
     spec = plugin_spec("examples/mean_replay.py:MeanReplay", {"data": "data/noisy"}, "vision")
     assert spec_label(spec) == "MeanReplay (vision)"
     assert spec_label("expert") == "expert"
+
+
+@pytest.mark.parametrize("name, extra, message", [
+    ("ExitsAtStep1", (), "step 1: act() raised SystemExit: 3"),
+    ("HugeAction", (), "step 0: act() returned a non-finite action [1e+300, "),
+    ("SlowAtStep2", ("--step-timeout", "0.5"), "step 2: act() ran past the 0.5 s limit per step"),
+])
+def test_a_plugin_that_exits_overflows_or_hangs_is_an_error_rollout(name, extra, message, tmp_path, capsys):
+    code, err = run_cli(eval_argv(tmp_path, name, *extra, tasks=("lid_opening", "ball_transport")), capsys)
+    result = written(tmp_path)
+    assert result["summary"]["overall"]["n"] == 2  # both rollouts ran: the evaluation went on
+    assert all(message in r["error"] for r in result["rollouts"]), [r.get("error") for r in result["rollouts"]]
+    assert code == 1 and "every one of the 2 rollouts ended in a policy error" in err
+
+
+def test_what_a_plugin_prints_goes_to_stderr_not_into_the_results(tmp_path, capsys):
+    from benchmarks.cli import main
+
+    code = main(eval_argv(tmp_path, "Chatty"))
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "CHATTY" in captured.err and "CHATTY" not in captured.out and "| overall |" in captured.out
+
+
+def test_the_cache_key_covers_a_helper_module_beside_the_plugin_file(tmp_path):
+    from benchmarks.plugin import plugin_identity
+
+    (tmp_path / "helper.py").write_text("GAIN = 1.0\n")
+    (tmp_path / "mine.py").write_text("from helper import GAIN\n\nclass P:\n    pass\n")
+    (tmp_path / "big.bin").write_bytes(b"not python")
+    spec = plugin_spec(f"{tmp_path / 'mine.py'}:P", {}, "vision")
+    before = plugin_identity(spec)
+    (tmp_path / "big.bin").write_bytes(b"other bytes")
+    assert plugin_identity(spec) == before  # only the modules count, not whatever else lies there
+    (tmp_path / "helper.py").write_text("GAIN = 2.0\n")
+    assert plugin_identity(spec) != before
