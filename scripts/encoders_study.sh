@@ -49,7 +49,7 @@ for cell in "${@:-${ORDER[@]}}"; do
   $mgu eval --checkpoint "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
   .venv/bin/python -m benchmarks.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
   if .venv/bin/python -c "import benchmarks.perception" 2>/dev/null; then
-    .venv/bin/python -m benchmarks.perception "$run" --data "$data" --out "$run/perception" > /dev/null
+    .venv/bin/python -m benchmarks.perception "$run" --out "$run/perception" > /dev/null
   fi
   mkdir -p "$RESULTS/$cell.tmp"
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,tuning.json,tuning_config.json} \
