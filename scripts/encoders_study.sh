@@ -36,8 +36,12 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [det_window]="data/noisy_corr|proposed|--set sample_latents=false --set train_window=20 --epochs 300"
   # data/kitchen = `mgu demos --per-task 36 --out data/kitchen` (the expert's clean demonstrations)
   [det_clean]="data/kitchen|proposed|--set sample_latents=false"
+  # added 14:58 after kp_det_layout's 38/100 (arm gain 1.5 on the lid B tasks: it continues its own
+  # arm), before they ran: one lever each on the recipe, sampled latents kept; against recipe 53
+  [steps]="data/noisy_corr|proposed|--set step_weighting=per_step"
+  [pre]="data/noisy_corr|proposed|--set pretrain_steps=1500"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
