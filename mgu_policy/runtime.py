@@ -149,8 +149,12 @@ def _session(path: Path, threads: int):
     options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
     options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
     options.log_severity_level = 3
-    return ort.InferenceSession(str(path), sess_options=options,
-                                providers=["CPUExecutionProvider"])
+    try:
+        return ort.InferenceSession(str(path), sess_options=options, providers=["CPUExecutionProvider"])
+    except Exception as err:  # onnxruntime's own error kinds (InvalidProtobuf, InvalidGraph, ...)
+        raise ExportError(f"{path} is not a graph onnxruntime can load ({type(err).__name__}: "
+                          f"{str(err).splitlines()[0][:160]}); export the checkpoint again "
+                          "(`mgu export --checkpoint RUN --out EXPORT`)") from None
 
 
 class PolicyRuntime:

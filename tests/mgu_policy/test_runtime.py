@@ -158,6 +158,21 @@ def test_tampered_onnx_is_refused(export_copy):
         PolicyRuntime(export_copy)
 
 
+def test_a_corrupt_graph_with_regenerated_checksums_is_an_export_error(export_copy):
+    import hashlib
+
+    (export_copy / "policy.onnx").write_bytes(b"not a protobuf")
+    listing = export_copy / "checksums.sha256"
+    lines = []
+    for line in listing.read_text().splitlines():
+        digest, name = line.split(maxsplit=1)
+        name = name.strip().lstrip("*")
+        lines.append(f"{hashlib.sha256((export_copy / name).read_bytes()).hexdigest()}  {name}")
+    listing.write_text("\n".join(lines) + "\n")  # the checksums now agree with the corrupt file
+    with pytest.raises(ExportError, match="policy.onnx is not a graph onnxruntime can load"):
+        PolicyRuntime(export_copy)
+
+
 @pytest.mark.parametrize("name", ["deploy.json", "model.safetensors", "checksums.sha256"])
 def test_missing_or_edited_files_are_refused(export_copy, name):
     if name == "deploy.json":
