@@ -101,11 +101,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, required=True, help="output prefix: writes OUT.json and OUT_cells.md")
     p.add_argument("--max-minutes", type=float, default=45.0, help="longest training a winner may take (45)")
     p.add_argument("--bar", type=float, default=0.10, help="score difference below which cells tie (0.10)")
+    p.add_argument("--baseline", type=str, action="append", default=[], metavar="NAME=CELL_FOLDER",
+                   help="a finished cell from elsewhere that takes part in the choice, e.g. "
+                        "recipe=results/recipe/proposed_corrnoise (repeatable)")
     args = p.parse_args(argv)
     if not args.root.is_dir():
         p.error(f"no study folder at {args.root}; run scripts/encoders_study.sh first")
     cells = {f.name: row for f in sorted(args.root.iterdir())
              if f.is_dir() and f.name not in ("eval", "reference") and (row := cell_row(f)) is not None}
+    for item in args.baseline:
+        name, sep, folder = str(item).partition("=")
+        row = cell_row(Path(folder)) if sep else None
+        if row is None:
+            p.error(f"--baseline {item}: give NAME=FOLDER of a finished cell (its tuning.json)")
+        cells[name] = row
     if not cells:
         p.error(f"{args.root} holds no finished cell (no <cell>/tuning.json)")
     winner = choose(cells, args.max_minutes, args.bar)

@@ -56,3 +56,14 @@ def test_no_cells_is_one_clear_error(tmp_path, capsys):
     with pytest.raises(SystemExit):
         encoders_report.main([str(tmp_path / "empty"), "--out", str(tmp_path / "o")])
     assert "no finished cell" in capsys.readouterr().err
+
+
+def test_a_baseline_cell_from_elsewhere_takes_part(tmp_path):
+    root = tmp_path / "encoders"
+    _cell(root, "kp", 38, 44, encoder="keypoints")
+    base = _cell(tmp_path / "recipe", "proposed_corrnoise", 53, 42)
+    assert encoders_report.main([str(root), "--baseline", f"recipe={base}", "--out", str(tmp_path / "o")]) == 0
+    report = json.loads((tmp_path / "o.json").read_text())
+    assert report["winner"] == "recipe" and report["chosen"] == "paper"
+    with pytest.raises(SystemExit):
+        encoders_report.main([str(root), "--baseline", str(base), "--out", str(tmp_path / "o")])
