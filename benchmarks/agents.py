@@ -125,6 +125,17 @@ class ExportedAgent(Agent):
         return self.runtime.telemetry()
 
 
+def mgu_run_policy(parser, run: Path):
+    """The MGU-family policy of a run folder's ``best/`` for a probe's command line, in eval mode;
+    ``parser.error`` (exit 2, one line) when there is none or it is another model."""
+    if not (Path(run) / "best").exists():
+        parser.error(f"{run} holds no trained checkpoint (no best/); train one with `mgu train`")
+    policy = PolicyAgent(Path(run) / "best").policy
+    if getattr(policy.config, "model", None) != "mgu":
+        parser.error(f"{run} is not an MGU-family policy: the probe reads its view latents")
+    return policy.eval()
+
+
 def kitchen_image_scale(source: Path, shapes: dict) -> float:
     """The image scale a policy from `source` was trained at, from its (height, width) per camera.
 

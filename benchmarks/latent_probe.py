@@ -185,15 +185,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--control", action="store_true", help="also probe an untrained policy of the same config")
     p.add_argument("--out", type=Path, required=True, help="output prefix: writes .json and .md")
     args = p.parse_args(argv)
-    if not (args.run / "best").exists():
-        p.error(f"{args.run} holds no trained checkpoint (no best/); train one with `mgu train`")
     if args.seeds < 3:
         p.error(f"--seeds must be at least 3 (a leave-one-out fit per task needs episodes), got {args.seeds}")
-    from benchmarks.agents import PolicyAgent
+    from benchmarks.agents import mgu_run_policy
 
-    policy = PolicyAgent(args.run / "best").policy
-    if getattr(policy.config, "model", None) != "mgu":
-        p.error(f"{args.run} is not an MGU-family policy: the probe reads its view latents")
+    policy = mgu_run_policy(p, args.run)
     policies = {"trained": policy, **({"untrained (control)": untrained_twin(policy)} if args.control else {})}
     episodes = {label: collect(pol, args.tasks, args.seeds) for label, pol in policies.items()}
     results = {label: readouts(rows) for label, rows in episodes.items()}

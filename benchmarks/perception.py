@@ -174,16 +174,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=30, help="tuning seeds per task (default 30)")
     p.add_argument("--out", type=Path, required=True, help="output prefix: writes .json and .md")
     args = p.parse_args(argv)
-    if not (args.run / "best").exists():
-        p.error(f"{args.run} holds no trained checkpoint (no best/); train one with `mgu train`")
     if args.seeds < 3:
         p.error(f"--seeds must be at least 3 (a leave-one-out fit per task), got {args.seeds}")
-    from benchmarks.agents import PolicyAgent
+    from benchmarks.agents import mgu_run_policy
 
-    policy = PolicyAgent(args.run / "best").policy
-    if getattr(policy.config, "model", None) != "mgu":
-        p.error(f"{args.run} is not an MGU-family policy: the probe reads its view latents")
-    policy.eval()
+    policy = mgu_run_policy(p, args.run)
     rows = collect(policy, args.tasks, args.seeds)
     result = readouts(rows)
     command = " ".join(["python -m benchmarks.perception", *(sys.argv[1:] if argv is None else argv)])

@@ -156,6 +156,23 @@ def _layout_of_file(path):
     return np.concatenate([action, action[:, :2] * 2], axis=1)  # (T, 7)
 
 
+def crash_then_resume(monkeypatch, run) -> None:
+    """``run()`` killed (KeyboardInterrupt) at batch 6, i.e. batch 2 of epoch 2, then ``run()`` again."""
+    real_augment, calls = train_module.augment_batch, {"n": 0}
+
+    def crash_in_second_epoch(*args):
+        calls["n"] += 1
+        if calls["n"] == 6:
+            raise KeyboardInterrupt
+        return real_augment(*args)
+
+    monkeypatch.setattr(train_module, "augment_batch", crash_in_second_epoch)
+    with pytest.raises(KeyboardInterrupt):
+        run()
+    monkeypatch.setattr(train_module, "augment_batch", real_augment)
+    run()
+
+
 AIMING = {"encoder": "keypoints", "num_keypoints": 3, "sample_latents": False, "layout_weight": 50.0,
           "layout_dim": 7, "shift_max_px": 1, "step_weighting": "per_step", "train_window": 6, "window_warmup": 2}
 
@@ -168,20 +185,7 @@ def test_training_with_every_option_resumes_bit_identical(tiny_dataset, tmp_path
                      layout_fn=_layout_of_file)
 
     run(tmp_path / "straight", 3)
-    calls = {"n": 0}
-    real_augment = train_module.augment_batch
-
-    def crash_in_second_epoch(*args):
-        calls["n"] += 1
-        if calls["n"] == 6:
-            raise KeyboardInterrupt
-        return real_augment(*args)
-
-    monkeypatch.setattr(train_module, "augment_batch", crash_in_second_epoch)
-    with pytest.raises(KeyboardInterrupt):
-        run(tmp_path / "crashed", 3)
-    monkeypatch.setattr(train_module, "augment_batch", real_augment)
-    run(tmp_path / "crashed", 3)
+    crash_then_resume(monkeypatch, lambda: run(tmp_path / "crashed", 3))
     from safetensors.torch import load_file
 
     straight = load_file(tmp_path / "straight/last/model.safetensors")
@@ -320,20 +324,7 @@ def test_a_run_with_pretraining_records_it_and_resumes_bit_identical(tiny_datase
     run(tmp_path / "straight")
     record = json.loads((tmp_path / "straight/pretrain.json").read_text())
     assert record["layouts"] == 12 and record["steps"] == 5 and "pretrain_loss_top" in record
-    real_augment = train_module.augment_batch
-    count = {"n": 0}
-
-    def crash(*args):
-        count["n"] += 1
-        if count["n"] == 6:
-            raise KeyboardInterrupt
-        return real_augment(*args)
-
-    monkeypatch.setattr(train_module, "augment_batch", crash)
-    with pytest.raises(KeyboardInterrupt):
-        run(tmp_path / "crashed")
-    monkeypatch.setattr(train_module, "augment_batch", real_augment)
-    run(tmp_path / "crashed")
+    crash_then_resume(monkeypatch, lambda: run(tmp_path / "crashed"))
     assert calls == [12, 12]  # the resumed run does not pre-train again
     from safetensors.torch import load_file
 
