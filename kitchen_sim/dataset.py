@@ -1,4 +1,4 @@
-"""Episode files: record one expert episode, write it atomically, keep a manifest, validate.
+"""Episode files: write one atomically (HDF5), keep the manifest, validate a dataset.
 
 The layout is documented in docs/dataset_format.md (ACT/ALOHA style, one HDF5 per episode).
 """
