@@ -23,7 +23,7 @@ LRSchedule = Literal["constant", "cosine"]
 ActionNormalisation = Literal["global", "within_task", "raw"]
 Encoder = Literal["paper", "coords", "keypoints"]
 LayoutStage = Literal["hidden", "fused", "views"]
-StepWeighting = Literal["none", "per_step"]
+StepWeighting = Literal["none", "per_step", "keyframe"]
 
 
 @dataclass
@@ -132,8 +132,13 @@ class MGUConfig:
       ``step_weight_floor``, 0.01), scaled to mean 1 over the training split
       (:func:`mgu_policy.data.step_weights`). The action loss is otherwise dominated by the
       steps where the motion differs most between episodes for any reason; this makes every
-      step's across-episode difference (where the layout shows) count alike. Training only:
-      the command is still the absolute target.
+      step's across-episode difference (where the layout shows) count alike. ``keyframe``
+      weights each step of each episode by how far its action is from the linear extrapolation
+      of the two before, 2 a_{t-1} - a_{t-2} (normalised units, squared, floored at
+      ``step_weight_floor`` times its mean, mean 1; :func:`mgu_policy.data.keyframe_weights`):
+      the steps a policy cannot get by continuing its own motion count most (after Wen et al.,
+      "Keyframe-focused visual imitation learning", 2021, against the copycat shortcut).
+      Training only: the command is still the absolute target.
     - ``train_window`` (0: the whole episode, the paper's): each training sequence is a random
       window of that many steps (:func:`mgu_policy.data.crop_windows`), preceded by up to
       ``window_warmup`` (8) steps that run the recurrence from h = 0 without a loss (the

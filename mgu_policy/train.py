@@ -28,6 +28,7 @@ from mgu_policy.data import (
     check_compatible,
     crop_windows,
     dataset_fingerprint,
+    keyframe_weights,
     layout_stats,
     load_split,
     read_meta,
@@ -168,9 +169,13 @@ def train(
         raise ValueError(f"{data_dir} has no episodes with split 'train'")
     mean, std = action_stats(train_data, config.action_normalisation)
     train_data, val_data = train_data.normalised(mean, std), val_data.normalised(mean, std)
-    if getattr(config, "step_weighting", "none") == "per_step":
+    weighting = getattr(config, "step_weighting", "none")
+    if weighting == "per_step":
         table = step_weights(train_data, config.num_tasks, config.step_weight_floor)
         train_data, val_data = train_data.with_weights(table), val_data.with_weights(table)
+    elif weighting == "keyframe":
+        train_data = train_data.with_entry_weights(keyframe_weights(train_data, config.step_weight_floor))
+        val_data = val_data.with_entry_weights(keyframe_weights(val_data, config.step_weight_floor))
     if wants_layout:
         if train_data.layout.shape[-1] != config.layout_dim:
             raise ValueError(f"the layout targets have {train_data.layout.shape[-1]} numbers, the "

@@ -398,3 +398,30 @@ def test_weights_enter_the_action_terms():
                               weights=weights)
     assert plain["action"].item() == 1.0 and weighted["action"].item() == pytest.approx(2.0)
     assert weighted["future"].item() == pytest.approx(2.0)
+
+
+def test_keyframe_weights_single_out_the_steps_a_continued_motion_misses():
+    from mgu_policy.data import EpisodeData, keyframe_weights
+
+    t = torch.arange(10, dtype=torch.float32)
+    action = torch.stack([0.1 * t, torch.zeros(10)], dim=1).unsqueeze(0).repeat(2, 1, 1)  # straight lines
+    action[0, 6:, 1] = 1.0  # episode 0: a jump at step 6 (a phase change)
+    mask = torch.ones(2, 10, dtype=torch.bool)
+    mask[1, 8:] = False  # episode 1 ends at step 8
+    data = EpisodeData({}, torch.tensor([0, 0]), action, mask, [])
+    w = keyframe_weights(data, floor=0.01)
+    assert w.shape == (2, 10, 2) and torch.equal(w[..., 0], w[..., 1])
+    assert w[0, 6, 0] == w.max() and w[0, 7, 0] > w[0, 5, 0]  # the jump, and the step after it
+    assert w[mask].mean().item() == pytest.approx(1.0, rel=1e-5)
+    assert (w[1, 8:] == 0).all()  # padding
+    assert w[1, 3, 0] == pytest.approx(w[0, 3, 0].item())  # both floored where the motion continues
+
+
+def test_a_run_with_keyframe_weighting_trains_and_its_validation_rmse_stays_unweighted(tiny_dataset, tmp_path):
+    plain = train(tiny_dataset, "proposed", tmp_path / "a", epochs=1, overrides=dict(SMALL_ARCH), progress=False)
+    keyed = train(tiny_dataset, "proposed", tmp_path / "b", epochs=1, progress=False,
+                  overrides={**SMALL_ARCH, "step_weighting": "keyframe"})
+    assert keyed["config"]["step_weighting"] == "keyframe" and plain["status"] == keyed["status"]
+    a, b = (json.loads((tmp_path / x / "metrics.jsonl").read_text().splitlines()[0]) for x in ("a", "b"))
+    assert a["train_action"] != b["train_action"]  # the weights enter the loss
+    assert "val_rmse_waist" in b  # the per-joint RMSE is of the plain errors
