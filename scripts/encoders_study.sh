@@ -40,8 +40,10 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # arm), before they ran: one lever each on the recipe, sampled latents kept; against recipe 53
   [steps]="data/noisy_corr|proposed|--set step_weighting=per_step"
   [pre]="data/noisy_corr|proposed|--set pretrain_steps=1500"
+  # added 15:09, before it ran: the steps a continued motion misses count most (against copycat)
+  [keyframe]="data/noisy_corr|proposed|--set step_weighting=keyframe"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
