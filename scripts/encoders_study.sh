@@ -42,8 +42,10 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [pre]="data/noisy_corr|proposed|--set pretrain_steps=1500"
   # added 15:09, before it ran: the steps a continued motion misses count most (against copycat)
   [keyframe]="data/noisy_corr|proposed|--set step_weighting=keyframe"
+  # added 15:26 after det's 62/100 (the best so far), before they ran: det with each other lever
+  [det_keyframe]="data/noisy_corr|proposed|--set sample_latents=false --set step_weighting=keyframe"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
