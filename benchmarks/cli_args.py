@@ -50,14 +50,14 @@ def float_in(low: float, high: float, unit: str = "") -> Callable[[str], float]:
 
 def noise_std(text: str) -> float:
     """An argparse ``type=``: a recovery-demo noise std in radians, 0 to MAX_NOISE_STD."""
-    from kitchen_sim.generate import MAX_NOISE_STD
+    from kitchen_sim.recording_settings import MAX_NOISE_STD
 
     return float_in(0.0, MAX_NOISE_STD, " rad")(text)
 
 
 def noise_corr(text: str) -> float:
     """An argparse ``type=``: a recovery-demo noise correlation time, 0 to MAX_NOISE_CORR_STEPS steps."""
-    from kitchen_sim.generate import MAX_NOISE_CORR_STEPS
+    from kitchen_sim.recording_settings import MAX_NOISE_CORR_STEPS
 
     return float_in(0.0, MAX_NOISE_CORR_STEPS, " control steps")(text)
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from kitchen_sim import constants as C
 from kitchen_sim.image_scale import camera_shapes
+from kitchen_sim.recording_settings import RecordingSettings
 
 SCHEMA_VERSION = 1
 MANIFEST = "manifest.json"
@@ -193,30 +194,28 @@ def camera_specs(image_scale: float = 1.0) -> dict[str, dict]:
     return {cam: {"height": shapes[cam][0], "width": shapes[cam][1], "fovy": C.CAMERA_FOVY} for cam in C.CAMERAS}
 
 
-def write_manifest(root: Path, entries: list[dict], noise_std: float = 0.0, extra: dict | None = None,
-                   noise_corr_steps: float = 0.0, layout_spread: float = 1.0, image_scale: float = 1.0,
-                   grasp_miss_rate: float = 0.0) -> Path:
+def write_manifest(root: Path, entries: list[dict], recording: RecordingSettings | None = None,
+                   extra: dict | None = None) -> Path:
     """Write `manifest.json` under `root` atomically, episodes sorted by task order and seed.
 
     Args:
         entries: one per episode file, as in docs/dataset_format.md.
-        noise_std: the recovery-demo noise (rad) every episode was recorded with.
-        noise_corr_steps: its correlation time in control steps (written only when > 0).
-        layout_spread: the layouts' position range, in units of the benchmark's (written only when not 1).
-        image_scale: the images' size, in units of the benchmark's (written only when not 1).
-        grasp_miss_rate: the chance of a pushed-off first grasp per episode (written only when > 0).
+        recording: how every episode was recorded (`RecordingSettings`; None: nominal demos). The
+            noise std is always written; its correlation time only when > 0, the layout spread and
+            image scale only when not 1, the grasp miss rate only when > 0.
         extra: more top-level keys (a re-rendered dataset's `rerender` record).
 
     Returns:
         The manifest's path.
     """
+    r = recording or RecordingSettings()
     entries = sorted(entries, key=lambda e: (C.TASK_NAMES.index(e["task"]), e["seed"]))
-    body = {"schema_version": SCHEMA_VERSION, "task_names": list(C.TASK_NAMES), "cameras": camera_specs(image_scale),
-            "action_names": list(C.ACTION_NAMES), "action_noise_std": float(noise_std),
-            **({"action_noise_corr_steps": float(noise_corr_steps)} if noise_corr_steps > 0 else {}),
-            **({"layout_spread": float(layout_spread)} if layout_spread != 1.0 else {}),
-            **({"image_scale": float(image_scale)} if image_scale != 1.0 else {}),
-            **({"grasp_miss_rate": float(grasp_miss_rate)} if grasp_miss_rate > 0 else {}), **(extra or {}),
+    body = {"schema_version": SCHEMA_VERSION, "task_names": list(C.TASK_NAMES), "cameras": camera_specs(r.image_scale),
+            "action_names": list(C.ACTION_NAMES), "action_noise_std": r.noise_std,
+            **({"action_noise_corr_steps": r.noise_corr_steps} if r.noise_corr_steps > 0 else {}),
+            **({"layout_spread": r.layout_spread} if r.layout_spread != 1.0 else {}),
+            **({"image_scale": r.image_scale} if r.image_scale != 1.0 else {}),
+            **({"grasp_miss_rate": r.grasp_miss_rate} if r.grasp_miss_rate > 0 else {}), **(extra or {}),
             "episodes": entries}
     path = Path(root) / MANIFEST
     atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(body, indent=1)))
@@ -277,21 +276,16 @@ def check_manifest_shape(manifest, path: Path) -> None:
             raise ValueError(f"{path}: episode {i}'s file {file!r} leaves the dataset folder; refused ({fix})")
 
 
-RECORDING_KEYS = (("action_noise_std", 0.0), ("action_noise_corr_steps", 0.0), ("layout_spread", 1.0),
-                  ("image_scale", 1.0), ("grasp_miss_rate", 0.0))  # attribute / manifest key, default
-
-
-def episode_recording(path: Path) -> tuple[float, float, float, float, float]:
-    """How an episode file was recorded: (noise std in rad, its correlation time in control steps,
-    layout spread, image scale, grasp miss rate); (0, 0, 1, 1, 0) for nominal demos, each value its
-    default where absent."""
+def episode_recording(path: Path) -> RecordingSettings:
+    """How an episode file was recorded (`RecordingSettings`; the defaults for nominal demos, whose
+    files carry none of the attributes)."""
     with h5py.File(path, "r") as f:
-        return tuple(float(f.attrs.get(key, default)) for key, default in RECORDING_KEYS)
+        return RecordingSettings.stored(f.attrs)
 
 
-def manifest_recording(manifest: dict) -> tuple[float, float, float, float, float]:
-    """`episode_recording`'s five values for a whole dataset, from its parsed manifest."""
-    return tuple(float(manifest.get(key, default)) for key, default in RECORDING_KEYS)
+def manifest_recording(manifest: dict) -> RecordingSettings:
+    """`episode_recording` for a whole dataset, from its parsed manifest."""
+    return RecordingSettings.stored(manifest)
 
 
 def check_episode(path: Path, expected: dict | None = None, image_scale: float | None = None) -> list[str]:
@@ -372,7 +366,7 @@ def validate(root: Path) -> dict[str, list[str]]:
     listed = set()
     for entry in manifest["episodes"]:
         listed.add(entry["file"])
-        problems = check_episode(root / entry["file"], entry, manifest_recording(manifest)[3])
+        problems = check_episode(root / entry["file"], entry, manifest_recording(manifest).image_scale)
         if problems:
             bad[entry["file"]] = problems
     for path in root.rglob("*.hdf5"):

@@ -14,6 +14,7 @@ import multiprocessing as mp
 import os
 import signal
 from collections.abc import Iterable
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from kitchen_sim import constants as C
@@ -29,16 +30,12 @@ from kitchen_sim.dataset import (
     write_manifest,
 )
 from kitchen_sim.env import EnvPool
-from kitchen_sim.grasp_miss import MAX_MISS_RATE
-from kitchen_sim.image_scale import camera_shapes
-from kitchen_sim.layout import MAX_LAYOUT_SPREAD
 from kitchen_sim.lock import folder_lock
 from kitchen_sim.progress import progress_bar
+from kitchen_sim.recording_settings import RecordingSettings
 from kitchen_sim.seeds import DEMO
 
 FAILURES = "failures.json"
-MAX_NOISE_STD = 0.2  # rad: beyond it a demonstration shows noise more than it shows the task
-MAX_NOISE_CORR_STEPS = 60.0  # control steps: an episode's length; beyond it the noise is one offset
 
 
 
@@ -56,30 +53,36 @@ def _init_worker() -> None:
     _WORKER_ENVS = EnvPool()
 
 
-Job = tuple[str, str, int, float, float, float, float, float]  # root, task, seed, then the recording's five values
-Recording = tuple[float, float, float, float, float]  # `kitchen_sim.dataset.episode_recording`'s values
+@dataclass(frozen=True)
+class DemoJob:
+    """One demonstration to record: (task, seed) under a dataset's settings, into `root`."""
+
+    root: str
+    task: str
+    seed: int
+    recording: RecordingSettings
 
 
-def _pool_run(job: Job) -> tuple[str, int, bool, dict, str | None]:
+def _pool_run(job: DemoJob) -> tuple[str, int, bool, dict, str | None]:
     """`_run` in a pool worker, with the worker's envs."""
     return _run(job, _WORKER_ENVS)
 
 
-def _run(job: Job, envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
-    """Record (task, seed) with the job's noise, layout spread, image scale and miss rate; write the episode
-    file if the expert succeeded.
+def _run(job: DemoJob, envs: EnvPool) -> tuple[str, int, bool, dict, str | None]:
+    """Record (task, seed) with the job's recording settings; write the episode file if the
+    expert succeeded.
 
     Returns (task, seed, success, stages, sha256 of the file); a failure has no file, and its
     stages carry the reason under `error` when the episode stopped early.
     """
     from kitchen_sim.recording import record_episode
 
-    root, task, seed, noise_std, noise_corr_steps, layout_spread, image_scale, grasp_miss_rate = job
-    ep = record_episode(task, seed, envs=envs, noise_std=noise_std, noise_corr_steps=noise_corr_steps,
-                        layout_spread=layout_spread, image_scale=image_scale, grasp_miss_rate=grasp_miss_rate)
+    r, task, seed = job.recording, job.task, job.seed
+    ep = record_episode(task, seed, envs=envs, noise_std=r.noise_std, noise_corr_steps=r.noise_corr_steps,
+                        layout_spread=r.layout_spread, image_scale=r.image_scale, grasp_miss_rate=r.grasp_miss_rate)
     if not ep.success:
         return task, seed, False, dict(ep.stages, **({"error": ep.error} if ep.error else {})), None
-    path = write_episode(Path(root), ep)
+    path = write_episode(Path(job.root), ep)
     return task, seed, True, ep.stages, sha256(path)
 
 
@@ -127,21 +130,10 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
             raise ValueError(f"unknown task {t!r}; valid tasks: {', '.join(C.TASK_NAMES)}")
     if not 0 <= val_per_task < per_task:
         raise ValueError(f"val_per_task must be in [0, per_task), got {val_per_task} with per_task={per_task}")
-    if not noise_std >= 0 or noise_std > MAX_NOISE_STD:
-        raise ValueError(f"noise must be in [0, {MAX_NOISE_STD}] rad, got {noise_std}")
-    if not 0 <= noise_corr_steps <= MAX_NOISE_CORR_STEPS:
-        raise ValueError(f"noise correlation must be in [0, {MAX_NOISE_CORR_STEPS}] control steps, got {noise_corr_steps}")
-    if noise_corr_steps > 0 and noise_std == 0:
-        raise ValueError("a noise correlation needs noise: give --noise STD as well")
-    if not 0 <= layout_spread <= MAX_LAYOUT_SPREAD:
-        raise ValueError(f"layout spread must be in [0, {MAX_LAYOUT_SPREAD:g}], got {layout_spread}")
-    camera_shapes(image_scale)  # a bad scale is refused before anything is written
-    if not 0 <= grasp_miss_rate <= MAX_MISS_RATE:
-        raise ValueError(f"grasp miss rate must be in [0, {MAX_MISS_RATE:g}], got {grasp_miss_rate}")
+    recording = RecordingSettings(noise_std, noise_corr_steps, layout_spread, image_scale,
+                                  grasp_miss_rate)  # every value checked before anything is written
     with folder_lock(out, f"mgu demos --out {out}", wait_s=wait_s):
-        return _generate(out, per_task, val_per_task, tasks, workers, progress,
-                         (float(noise_std), float(noise_corr_steps), float(layout_spread), float(image_scale),
-                          float(grasp_miss_rate)))
+        return _generate(out, per_task, val_per_task, tasks, workers, progress, recording)
 
 
 def _remove_temporaries(out: Path, tasks: list[str]) -> None:
@@ -151,14 +143,13 @@ def _remove_temporaries(out: Path, tasks: list[str]) -> None:
 
 
 def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], workers: int,
-              progress: bool, recording: Recording) -> dict:
-    noise_std, noise_corr_steps, layout_spread, image_scale, grasp_miss_rate = recording
+              progress: bool, recording: RecordingSettings) -> dict:
     manifest = out / MANIFEST
     if manifest.is_file():
         before = manifest_recording(json.loads(manifest.read_text()))
         if before != recording:
-            raise ValueError(f"{out} holds demonstrations recorded with {recording_label(before)}, not "
-                             f"{recording_label(recording)}; give each noise level, layout spread, image scale and miss rate "
+            raise ValueError(f"{out} holds demonstrations recorded with {before.label()}, not "
+                             f"{recording.label()}; give each noise level, layout spread, image scale and miss rate "
                              "its own --out")
     kept = _check_rerun(out, per_task, val_per_task, tasks) if manifest.is_file() else []
     _remove_temporaries(out, tasks)
@@ -172,8 +163,8 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             except (OSError, KeyError, ValueError):
                 recorded = None  # unreadable: check_episode below says so, and it is recorded again
             if recorded is not None and recorded != recording:
-                raise ValueError(f"{path} was recorded with {recording_label(recorded)}, not "
-                                 f"{recording_label(recording)}; "
+                raise ValueError(f"{path} was recorded with {recorded.label()}, not "
+                                 f"{recording.label()}; "
                                  "give demonstrations of another noise level, layout spread, image scale or miss rate "
                                  "their own --out")
             if check_episode(path):
@@ -196,7 +187,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
                     next_seed[t] += 1
                     if seed in good[t] or str(seed) in failures.get(t, {}):
                         continue
-                    jobs.append((str(out), t, seed, *recording))
+                    jobs.append(DemoJob(str(out), t, seed, recording))
                     missing -= 1
             if not jobs:
                 short = [t for t in tasks if len(good[t]) < per_task]
@@ -241,12 +232,9 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             split = "val" if i >= per_task - val_per_task else "train"
             entries.append({"file": episode_path(t, seed), "sha256": good[t][seed], "task": t,
                             "seed": seed, "split": split, "length": C.EPISODE_STEPS})
-    write_manifest(out, entries, noise_std, noise_corr_steps=noise_corr_steps, layout_spread=layout_spread,
-                   image_scale=image_scale, grasp_miss_rate=grasp_miss_rate)
+    write_manifest(out, entries, recording)
     n_fail = {t: len(failures.get(t, {})) for t in tasks}
-    return {"episodes": len(entries), "failures": n_fail, "noise_std": noise_std,
-            "noise_corr_steps": noise_corr_steps, "layout_spread": layout_spread, "image_scale": image_scale,
-            "grasp_miss_rate": grasp_miss_rate, "out": str(out)}
+    return {"episodes": len(entries), "failures": n_fail, **asdict(recording), "out": str(out)}
 
 
 def _check_rerun(out: Path, per_task: int, val_per_task: int, tasks: list[str]) -> list[dict]:
@@ -272,17 +260,6 @@ def _check_rerun(out: Path, per_task: int, val_per_task: int, tasks: list[str]) 
                              f"{per_task} ({val_per_task} validation), which would change its splits: give the "
                              f"dataset's --per-task {len(mine)} --val-per-task {val}, or a new --out")
     return [e for e in episodes if e.get("task") not in tasks]
-
-
-def recording_label(recording: Recording) -> str:
-    """(std, correlation steps, layout spread, image scale, miss rate) as words: "noise 0.02 rad",
-    "noise 0.03 rad AR(1) over 8 steps", "noise 0.0 rad, layout spread 1.6", "noise 0.0 rad, image
-    scale 2", "noise 0.0 rad, grasp miss rate 0.3"."""
-    std, corr, spread, scale, miss = recording
-    return (f"noise {std} rad" + (f" AR(1) over {corr:g} steps" if corr > 0 else "")
-            + (f", layout spread {spread:g}" if spread != 1.0 else "")
-            + (f", image scale {scale:g}" if scale != 1.0 else "")
-            + (f", grasp miss rate {miss:g}" if miss > 0 else ""))
 
 
 def _load_failures(out: Path) -> dict:

@@ -25,6 +25,7 @@ from kitchen_sim.env import EnvPool
 from kitchen_sim.experts import ScriptedExpert
 from kitchen_sim.grasp_miss import MissSchedule, miss_offset
 from kitchen_sim.kinematics import UnreachableError, inverse_pointing_down
+from kitchen_sim.recording_settings import RecordingSettings
 
 NOISE_STREAM = 13  # the noise generator of a recovery demo: default_rng([seed, NOISE_STREAM])
 ARM_JOINTS = 4  # waist, shoulder, elbow, wrist_angle get noise; the gripper never does
@@ -98,10 +99,7 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
         ValueError: `noise_std` or `noise_corr_steps` is negative or not finite, or
             `grasp_miss_rate` is outside [0, 1].
     """
-    if noise_std < 0 or not np.isfinite(noise_std):
-        raise ValueError(f"noise_std must be a finite number >= 0 (radians), got {noise_std}")
-    if noise_corr_steps < 0 or not np.isfinite(noise_corr_steps):
-        raise ValueError(f"noise_corr_steps must be a finite number >= 0 (control steps), got {noise_corr_steps}")
+    RecordingSettings(noise_std, noise_corr_steps, layout_spread, image_scale, grasp_miss_rate)  # checks each
     if envs is None:
         with EnvPool() as own:
             return record_episode(task, seed, render, own, noise_std, noise_corr_steps, layout_spread, image_scale,

@@ -177,7 +177,8 @@ def _start(partial: Path, record: dict) -> None:
 
 def _rerender(source: Path, partial: Path, manifest: dict, record: dict, workers: int, progress: bool) -> dict:
     _start(partial, record)
-    noise_std, noise_corr_steps, layout_spread, image_scale, grasp_miss_rate = manifest_recording(manifest)  # kept
+    recording = manifest_recording(manifest)  # the copies keep their source's
+    image_scale = recording.image_scale
     entries, jobs, digests = [], [], {}
     for entry in manifest["episodes"]:
         copies = [0] if record["keep_source"] else []
@@ -219,7 +220,6 @@ def _rerender(source: Path, partial: Path, manifest: dict, record: dict, workers
             pool.close()
             pool.join()
     entries = [{**e, "sha256": digests[e["file"]]} for e in entries]
-    write_manifest(partial, entries, noise_std, extra={"rerender": record}, noise_corr_steps=noise_corr_steps,
-                   layout_spread=layout_spread, image_scale=image_scale, grasp_miss_rate=grasp_miss_rate)
+    write_manifest(partial, entries, recording, extra={"rerender": record})
     (partial / PLAN).unlink()
     return {"episodes": len(entries), "rendered": len(jobs), "kept": kept}

@@ -88,7 +88,7 @@ def test_a_missed_grasp_dataset_validates_trains_and_keeps_its_rate(tmp_path):
     assert summary["episodes"] == 10 and summary["grasp_miss_rate"] == 0.5
     assert validate(data) == {} and read_manifest(data)["grasp_miss_rate"] == 0.5
     files = sorted(data.glob("*/episode_*.hdf5"))
-    assert all(episode_recording(f)[4] == 0.5 for f in files)
+    assert all(episode_recording(f).grasp_miss_rate == 0.5 for f in files)
     with h5py.File(files[0]) as f:
         assert "grasp_miss_offset" in f.attrs
     run = train_row(data, "mgu_only", tmp_path / "run", 1, 0, "cpu", 0, 1)

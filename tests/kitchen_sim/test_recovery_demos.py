@@ -104,7 +104,7 @@ def test_an_expert_that_fails_every_seed_is_a_clear_error_not_a_traceback(tmp_pa
     from kitchen_sim import generate as gen
 
     monkeypatch.setattr(gen, "DEMO", dataclasses.replace(DEMO, capacity=3))
-    monkeypatch.setattr(gen, "_run", lambda job, envs: (job[1], job[2], False, {"error": "out of reach"}, None))
+    monkeypatch.setattr(gen, "_run", lambda job, envs: (job.task, job.seed, False, {"error": "out of reach"}, None))
     code = main(["demos", "--out", str(tmp_path / "d"), "--tasks", "lid_opening", "--per-task", "2",
                  "--val-per-task", "1", "--workers", "1", "--noise", "0.04"])
     err = capsys.readouterr().err
@@ -143,7 +143,7 @@ def test_a_noise_correlation_needs_noise_and_one_dataset_holds_one_correlation(t
 
     assert main(["demos", "--out", str(tmp_path / "d"), "--noise-corr", "8"]) == 2
     assert "a noise correlation needs noise" in capsys.readouterr().err
-    monkeypatch.setattr(gen, "_run", lambda job, envs: (job[1], job[2], False, {}, None))
+    monkeypatch.setattr(gen, "_run", lambda job, envs: (job.task, job.seed, False, {}, None))
     (tmp_path / "w").mkdir()
     (tmp_path / "w" / "manifest.json").write_text('{"action_noise_std": 0.03, "episodes": []}')
     with pytest.raises(ValueError, match="noise 0.03 rad, not noise 0.03 rad AR.1. over 8 steps"):
