@@ -125,7 +125,10 @@ class MGUConfig:
       view's latent mean, one read-out each), at every real step. The ``layout_dim`` targets are
       object positions computed from the stored simulator state at training time only
       (privileged labels, standardised over the training split); the read-out is not used at
-      inference and is not exported. A run trained with it says so in its name.
+      inference and is not exported, unless ``layout_to_head``: then both action heads read
+      [h_t, the read-out's layout estimate] (``layout_stage`` must be ``hidden``), so the layout
+      the GRU state holds reaches the command as a ready feature; the read-out then is part of
+      the policy at inference and in the export. A run trained with it says so in its name.
     - ``step_weighting`` (``none``, the paper's: every step and joint counts the same in the
       action terms); ``per_step`` weights each (task, step, joint) by the inverse of its
       variance across the task's training episodes (normalised units, floored at
@@ -193,6 +196,7 @@ class MGUConfig:
     layout_weight: float = 0.0
     layout_stage: LayoutStage = "hidden"
     layout_dim: int = 14
+    layout_to_head: bool = False
     step_weighting: StepWeighting = "none"
     step_weight_floor: float = 0.01
 
@@ -260,6 +264,8 @@ class MGUConfig:
         check_action_normalisation(self)
         _check(self.encoder in get_args(Encoder),
                f"encoder must be one of {get_args(Encoder)}, got {self.encoder!r}")
+        _check(not self.layout_to_head or (self.layout_weight > 0 and self.layout_stage == "hidden"),
+               "layout_to_head needs the layout read-out on h_t: layout_weight > 0 and layout_stage='hidden'")
         _check(self.step_weighting in get_args(StepWeighting),
                f"step_weighting must be one of {get_args(StepWeighting)}, got {self.step_weighting!r}")
         _check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")

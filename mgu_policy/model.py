@@ -101,8 +101,9 @@ class MGUPolicy(Policy):
         self.gate = make_gate(c.fusion, num_views, c.latent_dim, c.gru_hidden, c.gate_hidden)
         fused_dim = c.latent_dim * (num_views if c.fusion == "concat" else 1)
         self.gru = nn.GRUCell(fused_dim + c.num_tasks, c.gru_hidden)
-        self.head_now = _mlp(c.gru_hidden, c.head_hidden, c.action_dim)
-        self.head_future = _mlp(c.gru_hidden, c.head_hidden, c.action_dim)
+        head_in = c.gru_hidden + (c.layout_dim if c.layout_to_head else 0)
+        self.head_now = _mlp(head_in, c.head_hidden, c.action_dim)
+        self.head_future = _mlp(head_in, c.head_hidden, c.action_dim)
         self.decoders = nn.ModuleDict({
             cam: ViewDecoder(c.image_shapes[cam], c.encoder_channels, c.latent_dim)
             for cam in c.camera_names
@@ -145,6 +146,16 @@ class MGUPolicy(Policy):
             latent = _sample(fused_mean, fused_var, sample)  # (B, D)
         hidden = self.gru(torch.cat([latent, task_onehot], dim=-1), hidden)
         return Step(hidden, view_means, view_vars, view_latents, weights, fused_mean, fused_var)
+
+    def head_input(self, hidden: torch.Tensor) -> torch.Tensor:
+        """What the action heads read: h_t, and with ``layout_to_head`` also its layout read-out."""
+        if not self.config.layout_to_head:
+            return hidden
+        return torch.cat([hidden, self.layout_readout(hidden)], dim=-1)
+
+    def command(self, hidden: torch.Tensor) -> torch.Tensor:
+        """The de-normalised command ``(B, A)`` of the current step's head from h_t ``(B, H)``."""
+        return self.head_now(self.head_input(hidden)) * self.action_std + self.action_mean
 
     def stacked_view_weights(self) -> ViewWeights:
         """The encoders' recurrent layers stacked over views (differentiable)."""
@@ -213,9 +224,10 @@ class MGUPolicy(Policy):
         entries = kl_entries(seq.fused_mean, seq.fused_var, seq.view_means, seq.view_vars)
         per_dim = c.kl_reduction == "mean"
         kl = bounded_kl(entries, c.kl_clip, c.kl_reading, per_dim)  # (B, T)
-        pred_now = self.head_now(hiddens)
+        head_input = self.head_input(hiddens)
+        pred_now = self.head_now(head_input)
         loss, terms = policy_loss(
-            pred_now, self.head_future(hiddens), action, mask,
+            pred_now, self.head_future(head_input), action, mask,
             kl if c.use_kl else None,
             lambda1=c.lambda1, lambda2=c.lambda2, lambda3=c.lambda3, future_offset=c.future_offset,
             weights=batch.get("weights"),
@@ -303,7 +315,7 @@ class MGUPolicy(Policy):
             mask = torch.tensor([present], device=device)
         s = self.step(features, self._hidden, onehot, sample=False, present=mask)
         self._hidden = s.hidden
-        action = self.head_now(s.hidden)[0] * self.action_std + self.action_mean
+        action = self.command(s.hidden)[0]
         self._telemetry = {
             "gate_weights": s.weights[0],
             "view_latents": s.view_means[0],

@@ -73,7 +73,7 @@ class MGUStepGraph(nn.Module):
                     for enc, img in zip(p.encoders.values(), images, strict=True)]
         s = p.step(features, hidden.unsqueeze(0), onehot.unsqueeze(0), sample=False,
                    present=present)
-        command = p.head_now(s.hidden)[0] * p.action_std + p.action_mean
+        command = p.command(s.hidden)[0]
         return command, s.hidden[0], s.weights[0]
 
 

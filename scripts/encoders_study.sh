@@ -44,8 +44,11 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [keyframe]="data/noisy_corr|proposed|--set step_weighting=keyframe"
   # added 15:26 after det's 62/100 (the best so far), before they ran: det with each other lever
   [det_keyframe]="data/noisy_corr|proposed|--set sample_latents=false --set step_weighting=keyframe"
+  # added 15:36 after det's read-outs (h_t holds the object to 0.32 cm, its command to 0.81): the
+  # head reads the layout read-out too (privileged labels in training)
+  [det_layout_head]="data/noisy_corr|proposed|--set sample_latents=false --set layout_weight=1000 --set layout_to_head=true"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"

@@ -425,3 +425,20 @@ def test_a_run_with_keyframe_weighting_trains_and_its_validation_rmse_stays_unwe
     a, b = (json.loads((tmp_path / x / "metrics.jsonl").read_text().splitlines()[0]) for x in ("a", "b"))
     assert a["train_action"] != b["train_action"]  # the weights enter the loss
     assert "val_rmse_waist" in b  # the per-joint RMSE is of the plain errors
+
+
+def test_layout_to_head_feeds_the_read_out_to_both_heads_and_exports_with_parity(exported):
+    torch.manual_seed(0)
+    policy = build_policy(make_config("proposed", layout_weight=10.0, layout_to_head=True)).train()
+    assert policy.head_now[0].in_features == 64 + 14 and policy.head_future[0].in_features == 64 + 14
+    objective = policy.objective(_batch())
+    objective.loss.backward()
+    assert policy.layout_readout.weight.grad.abs().sum() > 0
+    with pytest.raises(ValueError, match="layout_to_head needs"):
+        make_config("proposed", layout_to_head=True)
+    with pytest.raises(ValueError, match="layout_to_head needs"):
+        make_config("proposed", layout_weight=1.0, layout_stage="fused", layout_to_head=True)
+    ckpt, out = exported("proposed", layout_weight=10.0, layout_to_head=True)
+    assert export_module.verify_parity(checkpoint.load(ckpt), out / "policy.onnx") <= export_module.PARITY_TOL
+    worst, _ = rollout_parity(ckpt, out)
+    assert worst <= TOL
