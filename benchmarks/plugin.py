@@ -144,6 +144,8 @@ class PluginAgent(Agent):
 
     def act(self, obs):
         step, self.step = self.step, self.step + 1
+        if _STEP_SINK is not None:
+            _STEP_SINK.value = step
         try:
             with bounded_call(f"step {step}: act()"):
                 action = self.policy.act(policy_observation(obs, self.task, self.track))
@@ -152,6 +154,16 @@ class PluginAgent(Agent):
         except (Exception, SystemExit) as err:  # sys.exit() in act() ends this rollout, not the evaluation
             raise PolicyError(f"step {step}: act() raised {_raised(err)}; fix act() there") from err
         return checked_action(action, step)
+
+
+_STEP_SINK = None  # a shared integer a supervising process reads when this one dies (report_steps_to)
+
+
+def report_steps_to(value) -> None:
+    """Write the step of every `act()` call into `value` (a `multiprocessing.Value("i")`), so that
+    the process supervising this one can name the step at which it died."""
+    global _STEP_SINK
+    _STEP_SINK = value
 
 
 STEP_TIMEOUT_ENV = "MGU_PLUGIN_STEP_TIMEOUT_S"  # `mgu eval --step-timeout` sets it for its worker processes
@@ -185,13 +197,23 @@ def bounded_call(what: str):
     previous = signal.signal(signal.SIGALRM, expire) if timed else None
     if timed:
         signal.setitimer(signal.ITIMER_REAL, limit)
+    real_exit, os._exit = os._exit, _refuse_exit  # os._exit() in a plug-in ends its rollout, not the process
     try:
         with contextlib.redirect_stdout(sys.stderr):
             yield
     finally:
+        os._exit = real_exit
         if timed:
             signal.setitimer(signal.ITIMER_REAL, 0)
             signal.signal(signal.SIGALRM, previous)
+
+
+class ProcessExit(Exception):
+    """A plug-in called ``os._exit()``, which would have ended the evaluation's process."""
+
+
+def _refuse_exit(status: int = 0) -> None:
+    raise ProcessExit(f"os._exit({status}) (it would have ended the evaluation); return an action instead")
 
 
 def checked_action(action, step: int) -> np.ndarray:

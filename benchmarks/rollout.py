@@ -13,12 +13,14 @@ import multiprocessing as mp
 import os
 import signal
 from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 import numpy as np
 
 from benchmarks.agents import Agent, PolicyError, make_agent
-from benchmarks.plugin import spec_label
+from benchmarks.plugin import PLUGIN_KIND, report_steps_to, spec_label
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
 from kitchen_sim.env import EnvPool, KitchenEnv
@@ -111,11 +113,76 @@ class RolloutWorker:
 _WORKER: RolloutWorker | None = None  # a pool worker process's state, made by _worker_init
 
 
-def _worker_init() -> None:
+def _worker_init(step=None) -> None:
     global _WORKER
     os.environ.setdefault("LP_NUM_THREADS", "1")
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: leaving the pool terminates it
+    if step is not None:
+        report_steps_to(step)
     _WORKER = RolloutWorker()
+
+
+def run_in_pool(jobs: list[tuple[str, str, int, str, str]], workers: int, record: Callable[[dict], None]) -> None:
+    """Run `jobs` in `workers` spawned processes, `record`ing each result as it comes.
+
+    A worker process that dies (a plug-in that segfaults or kills itself, the kernel's OOM killer)
+    does not hang the evaluation: the jobs not yet done then run one at a time in a fresh worker,
+    and the job whose worker dies is recorded as an error rollout naming the step it reached (a
+    plug-in's) or, for the project's own agents, stops the evaluation with a `RuntimeError`.
+    """
+    ctx = mp.get_context("spawn")
+    pending = {job[4]: job for job in jobs}
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init)
+    try:
+        futures = {pool.submit(_pool_job, job): job for job in jobs}
+        for future in as_completed(futures):
+            res = future.result()
+            del pending[futures[future][4]]
+            record(res)
+    except BrokenProcessPool:
+        pass
+    finally:  # Ctrl-C: the rollouts not started are dropped, the running ones (about a second) finish
+        pool.shutdown(wait=True, cancel_futures=True)
+    step = ctx.Value("i", -1)
+    while pending:  # after a worker died: one job at a time, each in a worker that may die alone
+        with ProcessPoolExecutor(1, mp_context=ctx, initializer=_worker_init, initargs=(step,)) as pool:
+            while pending:
+                job = next(iter(pending.values()))
+                done = _cached(job)
+                if done is None:
+                    step.value = -1
+                    try:
+                        done = pool.submit(_pool_job, job).result()
+                    except BrokenProcessPool:
+                        record(_died(job, step.value))
+                        del pending[job[4]]
+                        break
+                record(done)
+                del pending[job[4]]
+
+
+def _cached(job: tuple[str, str, int, str, str]) -> dict | None:
+    """The result a worker wrote for `job` before its pool broke, or None."""
+    try:
+        return json.loads(Path(job[4]).read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def _died(job: tuple[str, str, int, str, str], step: int) -> dict:
+    """The error rollout of a job whose worker process died (cached like any rollout)."""
+    spec, task, seed, condition, path = job
+    if spec.partition(":")[0] != PLUGIN_KIND:
+        raise RuntimeError(f"the rollout worker died rolling out {spec_label(spec)} on {task} seed {seed} "
+                           "(killed, e.g. out of memory?); run the command again: finished rollouts are cached")
+    where = f"at step {step}" if step >= 0 else "before its first step"
+    result = {"task": task, "seed": seed, "condition": condition, "success": False, "stages": {},
+              "steps": max(step, 0), "physics_unstable": False, "actions": [],
+              "error": f"the plug-in's process died {where} (a crash, or it killed itself); fix act() there"}
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result))
+    return result
 
 
 def _pool_job(job: tuple[str, str, int, str, str]) -> dict:
@@ -187,18 +254,17 @@ def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterabl
     seed_list = seeds.seed_range(seed_range).seeds
     bar = progress_bar(len(jobs) + len(results), f"eval {spec_label(spec)}", unit="rollout", initial=len(results),
                        disable=not progress)
+    def record(res: dict) -> None:
+        results[(res["condition"], res["task"], res["seed"])] = res
+        bar.update()
+
     if workers > 1 and len(jobs) > 1:
-        with mp.get_context("spawn").Pool(workers, initializer=_worker_init) as pool:
-            for res in pool.imap_unordered(_pool_job, jobs):
-                results[(res["condition"], res["task"], res["seed"])] = res
-                bar.update()
+        run_in_pool(jobs, workers, record)
     elif jobs:
         worker = RolloutWorker()
         try:
             for job in jobs:
-                res = worker.run(job)
-                results[(res["condition"], res["task"], res["seed"])] = res
-                bar.update()
+                record(worker.run(job))
         finally:
             worker.close()
     bar.close()

@@ -134,3 +134,26 @@ class Chatty(Hold):
     def act(self, observation):
         print("CHATTY act")
         return super().act(observation)
+
+
+class HardExitsAtStep1(Hold):
+    """Calls os._exit() inside act(), which would end the evaluation's process: one error rollout."""
+
+    def act(self, observation):
+        if self.step == 1:
+            import os
+
+            os._exit(3)
+        return super().act(observation)
+
+
+class KillsItselfAtStep2OnLids(Hold):
+    """Kills its own process (SIGKILL) at step 2 of the lid tasks: a worker that dies mid-rollout."""
+
+    def act(self, observation):
+        if self.step == 2 and self.task.startswith("lid"):
+            import os
+            import signal
+
+            os.kill(os.getpid(), signal.SIGKILL)
+        return super().act(observation)

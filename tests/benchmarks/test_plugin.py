@@ -94,7 +94,7 @@ def test_an_error_rollout_is_cached_like_any_other(tmp_path, capsys, monkeypatch
                        "as --policy-arg KEY=VALUE"),
     ("Hold", ("--policy-arg", "speed=2"), "Hold(offset=0.0, label='') cannot be built with the "
                                           "arguments speed"),
-    ("Missing", (), "has no 'Missing' (classes defined there: BrokenInit, Chatty, ExitsAtStep1, Hold, HugeAction"),
+    ("Missing", (), "has no 'Missing' (classes defined there: BrokenInit, Chatty, ExitsAtStep1, HardExitsAtStep1, Hold, HugeAction"),
     ("not_a_class", (), "is a function, not a class"),
     ("BrokenInit", (), "BrokenInit() raised RuntimeError: weights missing (at plugins.py:"),
     ("Hold", ("--policy-arg", "offset"), "--policy-arg takes KEY=VALUE (e.g. data=data/kitchen), got 'offset'"),
@@ -184,6 +184,7 @@ def test_a_progress_bar_names_a_plugin_by_its_class_and_track_not_its_json():
 
 @pytest.mark.parametrize("name, extra, message", [
     ("ExitsAtStep1", (), "step 1: act() raised SystemExit: 3"),
+    ("HardExitsAtStep1", (), "step 1: act() raised ProcessExit: os._exit(3)"),
     ("HugeAction", (), "step 0: act() returned a non-finite action [1e+300, "),
     ("SlowAtStep2", ("--step-timeout", "0.5"), "step 2: act() ran past the 0.5 s limit per step"),
 ])
@@ -216,3 +217,16 @@ def test_the_cache_key_covers_a_helper_module_beside_the_plugin_file(tmp_path):
     assert plugin_identity(spec) == before  # only the modules count, not whatever else lies there
     (tmp_path / "helper.py").write_text("GAIN = 2.0\n")
     assert plugin_identity(spec) != before
+
+
+def test_a_plugin_whose_worker_process_dies_is_an_error_rollout_not_a_hang(tmp_path, capsys):
+    """In a pool of 2 the lid tasks' worker kills itself at step 2: those rollouts are errors naming
+    the step, the other task's rollouts score, and the evaluation ends."""
+    argv = eval_argv(tmp_path, "KillsItselfAtStep2OnLids", tasks=("lid_opening", "ball_transport"), rollouts=2)
+    argv[argv.index("--workers") + 1] = "2"
+    code, err = run_cli(argv, capsys)
+    rollouts = written(tmp_path)["rollouts"]
+    assert code == 0 and len(rollouts) == 4
+    lids = [r for r in rollouts if r["task"] == "lid_opening"]
+    assert all("the plug-in's process died at step 2" in r["error"] for r in lids), lids
+    assert not any("error" in r for r in rollouts if r["task"] == "ball_transport")
