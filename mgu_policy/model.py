@@ -204,22 +204,7 @@ class MGUPolicy(Policy):
         means) and ``action_sq_err`` (``(N, A)``, normalised units)."""
         c = self.config
         action, mask = batch["action"], batch["mask"]
-        b, t_len = mask.shape
-        frames = {cam: images_to_float(batch["images"][cam]) for cam in self.cameras}
-        features = [  # per view (B, T, F)
-            enc.features(frames[cam].flatten(0, 1)).view(b, t_len, -1)
-            for cam, enc in self.encoders.items()
-        ]
-        task_onehot = F.one_hot(batch["task"], c.num_tasks).to(action.dtype)
-        hidden = action.new_zeros(b, c.gru_hidden)
-        stacked = self.stacked_view_weights() if self.batched_views else None
-        sample = self.training and c.sample_latents
-        steps = []
-        for t in range(t_len):
-            steps.append(self.step([f[:, t] for f in features], hidden, task_onehot,
-                                   sample, stacked=stacked))
-            hidden = steps[-1].hidden
-        seq = Step(*(torch.stack(x, dim=1) for x in zip(*steps, strict=True)))  # (B, T, ...)
+        frames, seq = self.sequence(batch, sample=self.training and c.sample_latents)
         hiddens = seq.hidden  # (B, T, H)
         entries = kl_entries(seq.fused_mean, seq.fused_var, seq.view_means, seq.view_vars)
         per_dim = c.kl_reduction == "mean"
@@ -270,6 +255,27 @@ class MGUPolicy(Policy):
         metrics = {name: float(value.detach()) for name, value in terms.items()}
         metrics["loss"] = float(loss.detach())
         return Objective(loss, metrics, parts, samples)
+
+    def sequence(self, batch: Batch, sample: bool) -> tuple[dict[str, torch.Tensor], Step]:
+        """The recurrence over a batch of demonstration sequences (teacher-forced: every step
+        sees the recorded frames): the frames as floats ``{camera: (B, T, 3, H, W)}`` and every
+        step's :class:`Step`, stacked to ``(B, T, ...)``; latents sampled when ``sample``."""
+        c = self.config
+        b, t_len = batch["mask"].shape
+        frames = {cam: images_to_float(batch["images"][cam]) for cam in self.cameras}
+        features = [  # per view (B, T, F)
+            enc.features(frames[cam].flatten(0, 1)).view(b, t_len, -1)
+            for cam, enc in self.encoders.items()
+        ]
+        task_onehot = F.one_hot(batch["task"], c.num_tasks).to(batch["action"].dtype)
+        hidden = batch["action"].new_zeros(b, c.gru_hidden)
+        stacked = self.stacked_view_weights() if self.batched_views else None
+        steps = []
+        for t in range(t_len):
+            steps.append(self.step([f[:, t] for f in features], hidden, task_onehot,
+                                   sample, stacked=stacked))
+            hidden = steps[-1].hidden
+        return frames, Step(*(torch.stack(x, dim=1) for x in zip(*steps, strict=True)))
 
     def reset(self) -> None:
         """Forget h_t and the telemetry: the next ``act`` starts an episode."""

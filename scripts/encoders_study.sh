@@ -47,15 +47,25 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # added 15:36 after det's read-outs (h_t holds the object to 0.32 cm, its command to 0.81): the
   # head reads the layout read-out too (privileged labels in training)
   [det_layout_head]="data/noisy_corr|proposed|--set sample_latents=false --set layout_weight=1000 --set layout_to_head=true"
+  # added 17:00 (second session), before it ran: 4x the layouts at det's steps (35 epochs of 700
+  # episodes = 1,225 steps); data/noisy_corr144 = the recipe's demos command with --per-task 144
+  [det_data4]="data/noisy_corr144|proposed|--set sample_latents=false --epochs 35"
+  # added 17:00, before it ran: no training; det's head refitted by ridge (benchmarks.head_refit)
+  [det_refit]="data/noisy_corr|refit:runs/encoders/det|"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
   run=$ROOT/$cell
   if [ -f "$RESULTS/$cell/tuning.json" ]; then echo "cell $cell: done (in $RESULTS/$cell)"; continue; fi
-  echo "cell $cell: training $variant on $data ($(date -u +%H:%M))"
-  eval "$mgu train --data $data --variant $variant --out $run ${COMMON[*]} $extra"
+  if [[ $variant == refit:* ]]; then  # a trained cell's head refitted by ridge, no training
+    echo "cell $cell: refitting ${variant#refit:}'s head on $data ($(date -u +%H:%M))"
+    [ -d "$run" ] || .venv/bin/python -m benchmarks.head_refit "${variant#refit:}" --data "$data" --out "$run"
+  else
+    echo "cell $cell: training $variant on $data ($(date -u +%H:%M))"
+    eval "$mgu train --data $data --variant $variant --out $run ${COMMON[*]} $extra"
+  fi
   echo "cell $cell: scoring on the tuning seeds ($(date -u +%H:%M))"
   $mgu eval --checkpoint "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
   .venv/bin/python -m benchmarks.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
@@ -65,7 +75,7 @@ for cell in "${@:-${ORDER[@]}}"; do
   mkdir -p "$RESULTS/$cell.tmp"
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,tuning.json,tuning_config.json} \
      "$run"/sensitivity.{json,md} "$RESULTS/$cell.tmp/"
-  cp "$run"/perception.{json,md} "$RESULTS/$cell.tmp/" 2>/dev/null || true
+  cp "$run"/perception.{json,md} "$run"/refit.json "$RESULTS/$cell.tmp/" 2>/dev/null || true
   rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
   echo "cell $cell: finished ($(date -u +%H:%M))"
 done
