@@ -11,6 +11,7 @@ from benchmarks.protocol import TRACK_NOTES, result_labels
 from benchmarks.rollout import evaluate
 from benchmarks.stats import summarise
 from kitchen_sim import seeds
+from kitchen_sim.dataset import atomic_write_text
 from kitchen_sim.lock import exclusive
 
 BULKY = ("actions", "latents", "gates")  # kept in the rollout cache, left out of the results file
@@ -33,7 +34,7 @@ def run_eval(args: argparse.Namespace, spec: str, tasks: list[str]) -> int:
     summary = summarise(results)
     labels = result_labels(spec)
     slim = [{k: v for k, v in r.items() if k not in BULKY} for r in results]
-    out.write_text(json.dumps({"command": args.command_line, "agent": spec, **labels, "summary": summary,
+    atomic_write_text(out, json.dumps({"command": args.command_line, "agent": spec, **labels, "summary": summary,
                                "rollouts": slim}))
     lines = [f"# Evaluation of `{spec}`\n", f"Command: `{args.command_line}`\n",
              f"Protocol {labels['protocol_version']} (docs/benchmark_protocol.md), track `{labels['track']}`: "
@@ -50,7 +51,7 @@ def run_eval(args: argparse.Namespace, spec: str, tasks: list[str]) -> int:
     if errors:
         lines.append(f"\n{len(errors)} of {len(results)} rollouts ended in a policy error (counted as failures); "
                      f"each rollout's `error` is in {out.name}.")
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    atomic_write_text(out.with_suffix(".md"), "\n".join(lines) + "\n")
     print("\n".join(lines[table_start:]))
     if errors:
         report_errors(errors, len(results), out)

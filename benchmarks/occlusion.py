@@ -22,6 +22,7 @@ from benchmarks.study_figures import mean_gates, plot_gates
 from benchmarks.table_cells import committed_occlusion
 from benchmarks.table_run import run_dir
 from kitchen_sim import constants as C
+from kitchen_sim.dataset import atomic_write_text
 
 
 def train_command(variant: str, run: Path) -> str:
@@ -213,7 +214,7 @@ def run_occlusion(args, command: str) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     record = dict(scoring_record(command, args, conditions, table, missing), gates=gates)
-    out.with_suffix(".json").write_text(json.dumps(record, indent=1))
+    atomic_write_text(out.with_suffix(".json"), json.dumps(record, indent=1))
     for variant, by_condition in gates.items():  # what the gate does when a camera is lost
         plot_gates(by_condition, out.with_name(f"{out.stem}_gates_{variant}.png"),
                    f"{ROW_LABELS.get(variant, variant)}: mean gate weight per view")
@@ -226,7 +227,7 @@ def run_occlusion(args, command: str) -> int:
         lines.append(f"| {ROW_LABELS.get(variant, variant)} | " + " | ".join(cell(r) for r in row.values()) + " |")
     lines += gate_lines(gates)
     lines += missing_line(missing, "no committed occlusion rollouts" if getattr(args, "cells", None) else "no trained model")
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    atomic_write_text(out.with_suffix(".md"), "\n".join(lines) + "\n")
     plot_occlusion(table, conditions, out.with_suffix(".png"))
     print("\n".join(lines))
     return 0

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from kitchen_sim import constants as C
+from kitchen_sim.dataset import atomic_write_text
 from kitchen_sim.env import EnvPool
 from kitchen_sim.seeds import TUNING
 
@@ -125,9 +126,9 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(f"benchmarks.placement: {err}")
     fits = {task: fit([r for r in rows if r["task"] == task]) for task in args.tasks}
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.with_suffix(".json").write_text(json.dumps({"command": command, "fits": fits, "episodes": rows},
+    atomic_write_text(args.out.with_suffix(".json"), json.dumps({"command": command, "fits": fits, "episodes": rows},
                                                         indent=1) + "\n")
-    args.out.with_suffix(".md").write_text(markdown(spec, fits, command))
+    atomic_write_text(args.out.with_suffix(".md"), markdown(spec, fits, command))
     print(args.out.with_suffix(".md").read_text())
 
 

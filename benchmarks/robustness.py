@@ -15,6 +15,7 @@ from pathlib import Path
 from benchmarks.conditions import VISUAL_CONDITIONS, visual_condition_names
 from benchmarks.occlusion import cell, missing_line, rollout_engine, score_rows, scoring_record
 from benchmarks.paper import ROW_LABELS
+from kitchen_sim.dataset import atomic_write_text
 
 
 def run_robustness(args, command: str) -> int:
@@ -36,7 +37,7 @@ def run_robustness(args, command: str) -> int:
     sizes = {c: {"family": v.family, "size": v.size, "unit": v.unit}
              for c, v in VISUAL_CONDITIONS.items() if c in conditions}
     record = {**scoring_record(command, args, conditions, table, missing), "sizes": sizes}
-    out.with_suffix(".json").write_text(json.dumps(record, indent=1))
+    atomic_write_text(out.with_suffix(".json"), json.dumps(record, indent=1))
     labels = [ROW_LABELS.get(v, v) for v in table]
     lines = ["# Robustness to visual change\n", f"Command: `{command}`\n",
              f"Overall success over the five tasks ({args.rollouts} rollouts per task per condition, the same "
@@ -45,7 +46,7 @@ def run_robustness(args, command: str) -> int:
              "| Condition | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
     lines += [f"| {c} | " + " | ".join(cell(table[v][c]) for v in table) + " |" for c in conditions]
     lines += missing_line(missing)
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    atomic_write_text(out.with_suffix(".md"), "\n".join(lines) + "\n")
     plot_robustness(table, sizes, out.with_suffix(".png"))
     print("\n".join(lines))
     return 0

@@ -23,6 +23,7 @@ from benchmarks.agents import Agent, PolicyError, make_agent
 from benchmarks.plugin import PLUGIN_KIND, report_steps_to, spec_label
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
+from kitchen_sim.dataset import atomic_write_text
 from kitchen_sim.env import EnvPool, KitchenEnv
 from kitchen_sim.progress import progress_bar
 
@@ -99,11 +100,7 @@ class RolloutWorker:
         spec, task, seed, condition, path = job
         agent = self.agent(spec)
         result = run_rollout(agent, self.envs.get(task, agent.image_scale), seed, condition)
-        out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-        tmp.write_text(json.dumps(result))
-        os.replace(tmp, out)
+        atomic_write_text(Path(path), json.dumps(result))
         return result
 
     def close(self) -> None:
@@ -179,9 +176,7 @@ def _died(job: tuple[str, str, int, str, str], step: int) -> dict:
     result = {"task": task, "seed": seed, "condition": condition, "success": False, "stages": {},
               "steps": max(step, 0), "physics_unstable": False, "actions": [],
               "error": f"the plug-in's process died {where} (a crash, or it killed itself); fix act() there"}
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result))
+    atomic_write_text(Path(path), json.dumps(result))
     return result
 
 

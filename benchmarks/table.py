@@ -9,6 +9,7 @@ from pathlib import Path
 
 from benchmarks.paper import PAPER_TABLE1, ROW_LABELS, TASK_ORDER
 from benchmarks.stats import pooled, summarise
+from kitchen_sim.dataset import atomic_write_text
 from kitchen_sim.lock import folder_lock
 from kitchen_sim.progress import progress_bar
 
@@ -104,7 +105,7 @@ def row_summary(per_seed: list[dict]) -> dict:
 def write_table(rows: dict[str, dict], out: Path, command: str, meta: dict) -> list[Path]:
     """Write `out`.md / .csv / .json from row summaries (variant -> row_summary)."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    (out.with_suffix(".json")).write_text(json.dumps({"command": command, **meta, "rows": rows}, indent=1))
+    atomic_write_text(out.with_suffix(".json"), json.dumps({"command": command, **meta, "rows": rows}, indent=1))
     with open(out.with_suffix(".csv"), "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["variant", *[f"{t}_k" for t in TASK_ORDER], "n_per_task", "overall_rate",
@@ -142,7 +143,7 @@ def write_table(rows: dict[str, dict], out: Path, command: str, meta: dict) -> l
     if any(errors.values()):
         lines.append("Rollouts that ended in a policy error (counted as failures): "
                      + ", ".join(f"{v} {e}" for v, e in errors.items() if e) + ".")
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    atomic_write_text(out.with_suffix(".md"), "\n".join(lines) + "\n")
     return [out.with_suffix(s) for s in (".md", ".csv", ".json")]
 
 

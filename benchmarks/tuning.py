@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from benchmarks.stats import wilson
+from kitchen_sim.dataset import atomic_write_text
 
 
 def sweep_rows(root: Path) -> list[dict]:
@@ -59,7 +60,7 @@ def write_report(rows: list[dict], out: Path, title: str, command: str = "") -> 
         command: the command that made the report, named in the .md when given.
     """
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(rows, indent=1))
+    atomic_write_text(out.with_suffix(".json"), json.dumps(rows, indent=1))
     lines = [f"# {title}\n", "Each run trained with `mgu train` (command below); its best checkpoint "
              "(`selected by`) scored by `mgu eval --seed-range tuning` on the tuning seeds "
              "(2,000,000 + 10,000 k + 1,000 + i for task k): never the evaluation seeds of the tables.\n",
@@ -77,7 +78,7 @@ def write_report(rows: list[dict], out: Path, title: str, command: str = "") -> 
         lines.append(f"| {r['name']} | {r['epochs']} | {r['train_minutes']:.1f} | {r['best_val_loss']:.4f} "
                      f"({r['best_val_epoch']}) | {selected} | {score} | {interval} |")
     lines += ["", "Commands:", ""] + [f"- {r['name']}: `{r['command']}`" for r in rows]
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    atomic_write_text(out.with_suffix(".md"), "\n".join(lines) + "\n")
 
 
 def main() -> None:

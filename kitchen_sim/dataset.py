@@ -92,6 +92,11 @@ def atomic_write_bytes(path: Path, write) -> None:
         raise
 
 
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write `text` to `path` through `atomic_write_bytes`: the previous file or the new one, never half."""
+    atomic_write_bytes(Path(path), lambda tmp: tmp.write_text(text))
+
+
 def hdf5_image(fill) -> bytes:
     """The bytes of the HDF5 file that `fill(f)` writes, built in memory.
 

@@ -56,3 +56,72 @@ def test_the_lock_on_a_full_disk_names_its_file(tmp_path, capsys, monkeypatch):
     line = _one_line(capsys, ["demos", "--out", str(tmp_path / "d"), "--per-task", "2", "--val-per-task", "1",
                               "--tasks", "lid_opening", "--workers", "1"])
     assert ".mgu.lock" in line and not (tmp_path / "d" / ".mgu.lock").exists()
+
+
+def test_rerender_on_a_full_disk_keeps_its_partial_to_resume(tmp_path, capsys, monkeypatch):
+    """The copies' episode files find no room: one line naming the file, no OUT, no temporary file; the
+    same command resumes once there is room again."""
+    from kitchen_sim.dataset import validate
+    from kitchen_sim.generate import generate
+
+    source = tmp_path / "data"
+    generate(source, per_task=1, val_per_task=0, tasks=["lid_opening"], workers=1, progress=False)
+    argv = ["rerender", str(source), "--out", str(tmp_path / "copies"), "--copies", "1", "--workers", "1"]
+    with monkeypatch.context() as m:
+        m.setattr(pathlib.Path, "write_bytes", _enospc)
+        line = _one_line(capsys, argv)
+    assert "episode_000000" in line and not (tmp_path / "copies").exists()
+    assert not list(tmp_path.rglob(".*.tmp"))
+    assert main(argv) == 0 and validate(tmp_path / "copies") == {}
+
+
+def test_convert_on_a_full_disk_leaves_nothing(tmp_path, capsys, monkeypatch):
+    import pytest
+
+    pytest.importorskip("pyarrow")
+    import pyarrow.parquet as pq
+
+    from tests.kitchen_sim.lerobot_data import write_small_dataset
+
+    data = write_small_dataset(tmp_path / "data")
+    monkeypatch.setattr(pq.ParquetWriter, "write_table", _enospc)
+    _one_line(capsys, ["convert", str(data), "--to", "lerobot", str(tmp_path / "lr")])
+    assert not (tmp_path / "lr").exists() and _hidden(tmp_path) == []
+
+
+def test_export_on_a_full_disk_keeps_the_previous_export(tmp_path, capsys, monkeypatch):
+    import shutil
+
+    from mgu_policy.hashing import file_sha256
+    from tests.mgu_policy.export_helpers import SMALL_MGU, make_export
+
+    ckpt, previous = make_export("proposed", tmp_path, **SMALL_MGU)
+    before = {p.name: file_sha256(p) for p in previous.iterdir()}
+    monkeypatch.setattr(shutil, "copyfile", _enospc)  # the weights' copy finds no room
+    _one_line(capsys, ["export", "--checkpoint", str(ckpt), "--out", str(previous)])
+    assert {p.name: file_sha256(p) for p in previous.iterdir()} == before
+    assert _hidden(tmp_path) == []
+
+
+def test_eval_on_a_full_disk_keeps_the_previous_results(tmp_path, capsys, monkeypatch):
+    """The results file finds no room: one line, the previous complete results stay as they were, no
+    temporary file is left (the rollouts themselves are cached and reused by the rerun)."""
+    out = tmp_path / "eval.json"
+    argv = ["eval", "--expert", "--tasks", "lid_opening", "--rollouts", "1", "--workers", "1",
+            "--cache", str(tmp_path / "cache"), "--out", str(out)]
+    assert main(argv) == 0
+    capsys.readouterr()
+    before = out.read_bytes(), out.with_suffix(".md").read_bytes()
+    real = pathlib.Path.write_text
+
+    def results_find_no_room(self, *args, **kwargs):  # as a full disk does: opened, truncated, then no room
+        if "eval" in self.name:
+            open(self, "w").close()
+            _enospc()
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(pathlib.Path, "write_text", results_find_no_room)
+    monkeypatch.setattr(pathlib.Path, "write_bytes", lambda self, *a, **k: _enospc())
+    _one_line(capsys, argv)
+    assert (out.read_bytes(), out.with_suffix(".md").read_bytes()) == before
+    assert _hidden(tmp_path) == []

@@ -94,7 +94,8 @@ def test_an_error_rollout_is_cached_like_any_other(tmp_path, capsys, monkeypatch
                        "as --policy-arg KEY=VALUE"),
     ("Hold", ("--policy-arg", "speed=2"), "Hold(offset=0.0, label='') cannot be built with the "
                                           "arguments speed"),
-    ("Missing", (), "has no 'Missing' (classes defined there: BrokenInit, Chatty, ExitsAtStep1, HardExitsAtStep1, Hold, HugeAction"),
+    ("Missing", (), "has no 'Missing' (classes defined there: BrokenInit, Chatty, ExitsAtStep1, "
+                    "HardExitsAtStep1, Hold, HugeAction"),
     ("not_a_class", (), "is a function, not a class"),
     ("BrokenInit", (), "BrokenInit() raised RuntimeError: weights missing (at plugins.py:"),
     ("Hold", ("--policy-arg", "offset"), "--policy-arg takes KEY=VALUE (e.g. data=data/kitchen), got 'offset'"),
