@@ -101,21 +101,25 @@ def cmd_demos(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from kitchen_sim.dataset import read_manifest, validate
+    from kitchen_sim.dataset import kitchen_size_note, read_manifest, validate
 
     bad = validate(args.dir)
-    n = len(read_manifest(args.dir)["episodes"])
+    manifest = read_manifest(args.dir)
+    n = len(manifest["episodes"])
     for name, problems in sorted(bad.items()):
         for p in problems:
             print(f"BAD {name}: {p}")
     print(f"{n - len([b for b in bad if 'extra' not in bad[b][0]])}/{n} episodes sound"
           + (f", {len(bad)} problem file(s)" if bad else ""))
+    note = kitchen_size_note(manifest)
+    if note:
+        print(note)
     return 1 if bad else 0
 
 
 def cmd_train(args) -> int:
     from benchmarks.table import finished_run, train_row
-    from kitchen_sim.dataset import check_outside
+    from kitchen_sim.dataset import check_outside, validate, validation_refusal
 
     check_outside(Path(args.out), Path(args.data))
     overrides = _overrides(args.set)
@@ -126,6 +130,9 @@ def cmd_train(args) -> int:
     if done is None or (args.epochs is not None and done.get("epochs") != args.epochs) or not record.is_file():
         _write_config(record, args)  # a reused run keeps its record; one copied from `mgu table` gets this one
     try:
+        bad = validate(Path(args.data))  # train what `mgu validate` passes, and nothing else
+        if bad:
+            raise ValueError(validation_refusal(Path(args.data), bad, "trained"))
         run = train_row(args.data, args.variant, Path(args.out), args.epochs, args.seed, args.device,
                         args.selection_rollouts, args.eval_every, overrides=overrides, keep=args.keep)
     except BaseException:  # a run that never started leaves no folder holding only its command

@@ -127,6 +127,9 @@ def dask_arg(text: str) -> str:
 
 def _usable_path(text: str) -> Path:
     """``Path(text)``, once the file system accepts its form (each name within its length limit)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path names no file or folder (it would be the current folder); "
+                                         "give one, e.g. runs/my_run")
     path = Path(text)
     try:
         path.exists()

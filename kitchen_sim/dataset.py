@@ -293,7 +293,17 @@ def manifest_recording(manifest: dict) -> RecordingSettings:
     return RecordingSettings.stored(manifest)
 
 
-def check_episode(path: Path, expected: dict | None = None, image_scale: float | None = None) -> list[str]:
+def validation_refusal(data: Path, bad: dict[str, list[str]], what: str) -> str:
+    """Why a dataset that fails `mgu validate` is not `what` ("converted", "trained"), in its words."""
+    lines = [f"{name}: {p}" for name, problems in sorted(bad.items()) for p in problems]
+    more = f" (and {len(lines) - 5} more)" if len(lines) > 5 else ""
+    return (f"{data} fails `mgu validate` ({len(bad)} bad file(s)): " + "; ".join(lines[:5]) + more +
+            f"; nothing was {what}: rerun the `mgu demos` command that made it (its arguments are in "
+            f"{Path(data) / 'demos_config.json'}) to rewrite those episodes, then try again")
+
+
+def check_episode(path: Path, expected: dict | None = None, image_scale: float | None = None,
+                  shapes: dict[str, tuple[int, int]] | None = None) -> list[str]:
     """Problems with one episode file (empty when it is sound; `["missing"]` when it is absent).
 
     Checks the images (uint8, the camera's shape, the last chunk readable), the action and joint
@@ -305,6 +315,8 @@ def check_episode(path: Path, expected: dict | None = None, image_scale: float |
             `length` (those it has) must then match the file.
         image_scale: the image size the file must have (its dataset's); None takes the one the
             file says it was recorded at (its `image_scale` attribute, 1 where absent).
+        shapes: each camera's (height, width) the file must have, when its dataset declares them
+            (its manifest's `cameras`); they take the place of the sizes at `image_scale`.
     """
     problems: list[str] = []
     if not path.exists():
@@ -313,7 +325,8 @@ def check_episode(path: Path, expected: dict | None = None, image_scale: float |
         problems.append("checksum differs from the manifest (corrupted or modified)")
     try:
         with h5py.File(path, "r") as f:
-            shapes = camera_shapes(f.attrs.get("image_scale", 1.0) if image_scale is None else image_scale)
+            if shapes is None:
+                shapes = camera_shapes(f.attrs.get("image_scale", 1.0) if image_scale is None else image_scale)
             length = None
             for cam in C.CAMERAS:
                 key = f"observations/images/{cam}"
@@ -349,6 +362,31 @@ def check_episode(path: Path, expected: dict | None = None, image_scale: float |
     return problems
 
 
+def declared_shapes(manifest: dict) -> dict[str, tuple[int, int]] | None:
+    """Each camera's (height, width) as the manifest declares them (`cameras`), or None."""
+    cameras = manifest.get("cameras")
+    if not isinstance(cameras, dict) or set(cameras) != set(C.CAMERAS):
+        return None
+    try:
+        return {cam: (int(spec["height"]), int(spec["width"])) for cam, spec in cameras.items()}
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def kitchen_size_note(manifest: dict) -> str | None:
+    """A note when the manifest's cameras are not the kitchen's at its image scale (a sound dataset,
+    whose policies the kitchen cannot score), else None."""
+    shapes, scale = declared_shapes(manifest), manifest_recording(manifest).image_scale
+    try:
+        kitchen = camera_shapes(scale)
+    except ValueError:
+        kitchen = None
+    if shapes is None or shapes == kitchen:
+        return None
+    return (f"note: its images ({', '.join(f'{c} {h}x{w}' for c, (h, w) in shapes.items())}) are not the kitchen's "
+            f"at image scale {scale:g}: it trains, but `mgu eval` cannot score a policy trained on it")
+
+
 def validate(root: Path) -> dict[str, list[str]]:
     """Every bad file of the dataset at `root` with its problems; empty when all is sound.
 
@@ -369,9 +407,10 @@ def validate(root: Path) -> dict[str, list[str]]:
     manifest = read_manifest(root)
     bad: dict[str, list[str]] = {}
     listed = set()
+    shapes = declared_shapes(manifest)
     for entry in manifest["episodes"]:
         listed.add(entry["file"])
-        problems = check_episode(root / entry["file"], entry, manifest_recording(manifest).image_scale)
+        problems = check_episode(root / entry["file"], entry, manifest_recording(manifest).image_scale, shapes)
         if problems:
             bad[entry["file"]] = problems
     for path in root.rglob("*.hdf5"):

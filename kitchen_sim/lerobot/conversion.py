@@ -18,22 +18,13 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from kitchen_sim.dataset import _umask, check_outside, read_manifest, validate
+from kitchen_sim.dataset import _umask, check_outside, read_manifest, validate, validation_refusal
 from kitchen_sim.lerobot import layout as L
 from kitchen_sim.lerobot.writer import DatasetWriter, pyarrow_modules
 from kitchen_sim.lock import exclusive
 from kitchen_sim.progress import progress_bar
 
 PARTIAL = ".partial"  # suffix of the folder a conversion writes into before it is renamed to OUT
-
-
-def refusal(data: Path, bad: dict[str, list[str]]) -> str:
-    """Why a dataset that fails `mgu validate` is not converted, in `mgu validate`'s words."""
-    lines = [f"{name}: {p}" for name, problems in sorted(bad.items()) for p in problems]
-    more = f" (and {len(lines) - 5} more)" if len(lines) > 5 else ""
-    return (f"{data} fails `mgu validate` ({len(bad)} bad file(s)): " + "; ".join(lines[:5]) + more +
-            f"; nothing was converted: rerun the `mgu demos` command that made it (its arguments are in "
-            f"{data / 'demos_config.json'}) to rewrite those episodes, then convert again")
 
 
 def _check_out(out: Path) -> None:
@@ -78,7 +69,7 @@ def convert(data: Path, out: Path, *, video: bool = False, progress: bool = True
     _check_out(out)
     bad = validate(data)
     if bad:
-        raise ValueError(refusal(data, bad))
+        raise ValueError(validation_refusal(data, bad, "converted"))
     manifest = read_manifest(data)
     entries = ordered(manifest)
     if not entries:

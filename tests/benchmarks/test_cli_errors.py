@@ -116,7 +116,7 @@ CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
     ("out-existing-file", existing_file, "is an existing file; give a folder"),
     ("out-below-a-file", file_inside_the_path, "Not a directory; a part of the path is a file"),
     ("out-read-only", read_only_out, "choose a place you may write to"),
-    ("truncated-hdf5", truncated_episode, "is unreadable: Unable to synchronously open file"),
+    ("truncated-hdf5", truncated_episode, "fails `mgu validate` (1 bad file(s))"),
     ("eval-every-0", lambda t: train(t, "--eval-every", "0"), "argument --eval-every: must be an integer >= 1"),
     ("epochs-0", lambda t: train(t, "--epochs", "0"), "argument --epochs: must be an integer >= 1, got 0"),
     ("set-epochs-0", set_epochs_0, "epochs must be >= 1 to train a model, got 0"),

@@ -52,8 +52,27 @@ def test_an_episode_without_its_action_dataset_and_no_folder_left(tmp_path, caps
     (data / "manifest.json").write_text(json.dumps(manifest))
     line = one_error_line(capsys, ["train", "--data", str(data), "--variant", "proposed", "--out",
                                    str(tmp_path / "run"), "--selection-rollouts", "0"])
-    assert "has no /action dataset" in line
+    assert "fails `mgu validate`" in line and "no dataset action" in line
     assert not (tmp_path / "run").exists()  # not a folder holding only train_command.json
+
+
+def test_train_refuses_what_validate_rejects(tmp_path, capsys):
+    """Actions holding NaN pass the loader's shape checks; `mgu validate` rejects them, so train does."""
+    from benchmarks.cli import main
+
+    data = write_dataset(tmp_path / "data", steps=4, train_per_task=1, val_per_task=0)
+    manifest = json.loads((data / "manifest.json").read_text())
+    entry = manifest["episodes"][2]
+    with h5py.File(data / entry["file"], "a") as f:
+        f["action"][1, 0] = float("nan")
+    entry["sha256"] = file_sha256(data / entry["file"])
+    (data / "manifest.json").write_text(json.dumps(manifest))
+    assert main(["validate", str(data)]) == 1
+    capsys.readouterr()
+    line = one_error_line(capsys, ["train", "--data", str(data), "--variant", "proposed", "--out",
+                                   str(tmp_path / "run"), "--selection-rollouts", "0"])
+    assert f"{entry['file']}: action holds NaN/inf" in line and "nothing was trained" in line
+    assert not (tmp_path / "run").exists()
 
 
 @pytest.mark.parametrize("body", ["[1, 2]", '{"epoch": "one"}', "3"])
