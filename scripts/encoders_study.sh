@@ -52,8 +52,10 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [det_data4]="data/noisy_corr144|proposed|--set sample_latents=false --epochs 35"
   # added 17:00, before it ran: no training; det's head refitted by ridge (benchmarks.head_refit)
   [det_refit]="data/noisy_corr|refit:runs/encoders/det|"
+  # added 17:29, before it ran: det_window at 4,800 steps (if det_window's steps are cheap enough)
+  [det_window4]="data/noisy_corr|proposed|--set sample_latents=false --set train_window=20 --epochs 600"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
