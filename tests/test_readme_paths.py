@@ -23,3 +23,11 @@ def test_every_linked_file_exists():
     assert len(links) > 10
     missing = sorted(link for link in links if not (ROOT / link).exists())
     assert not missing, f"README links to files that are not in the checkout: {missing}"
+
+
+def test_every_file_the_results_page_links_exists():
+    page = ROOT / "docs" / "results.md"
+    links = set(re.findall(r"\]\(([^)#\s:]+)\)", page.read_text()))
+    assert len(links) > 10
+    missing = sorted(link for link in links if not (page.parent / link).exists())
+    assert not missing, f"docs/results.md links to files that are not in the checkout: {missing}"
