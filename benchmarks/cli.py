@@ -41,6 +41,8 @@ from benchmarks.cli_errors import close_progress_bars, expected_errors, problem
 from benchmarks.cli_rerender import add_rerender
 from benchmarks.cli_robustness import add_robustness
 from benchmarks.cli_table import add_table
+from benchmarks.cli_vocabulary import add_old_option, add_old_positional
+from benchmarks.cli_vocabulary import parse as parse_old_or_new
 from benchmarks.conditions import condition_names, visual_condition_names
 from benchmarks.plugin_cli import add_policy_options, eval_plugin_spec
 from kitchen_sim import constants as C
@@ -103,8 +105,8 @@ def cmd_demos(args) -> int:
 def cmd_validate(args) -> int:
     from kitchen_sim.dataset import kitchen_size_note, read_manifest, validate
 
-    bad = validate(args.dir)
-    manifest = read_manifest(args.dir)
+    bad = validate(args.data)
+    manifest = read_manifest(args.data)
     n = len(manifest["episodes"])
     for name, problems in sorted(bad.items()):
         for p in problems:
@@ -159,8 +161,8 @@ def _agent_spec(args) -> str:
     spec = eval_plugin_spec(args)  # None without --policy (which --policy-arg and --track then refuse)
     if spec:
         return spec
-    if args.checkpoint:
-        return f"run:{args.checkpoint}"
+    if args.run:
+        return f"run:{args.run}"
     if args.exported:
         return f"export:{args.exported}"
     return "expert" if args.expert else "random"
@@ -184,11 +186,11 @@ def cmd_video(args) -> int:
             raise ValueError(f"episode {args.episode} is unreadable: {err}; run `mgu validate` on its "
                              "dataset folder") from err
     else:
-        if not (args.checkpoint and args.task):
-            raise ValueError("give --episode FILE, or --checkpoint RUN with --task T [--seed S]")
+        if not (args.run and args.task):
+            raise ValueError("give --episode FILE, or --run RUN with --task T [--rollout-seed S]")
         from benchmarks.rollout_video import rollout_video
 
-        path = rollout_video(args.checkpoint, args.task, args.seed, args.out, condition=args.condition)
+        path = rollout_video(args.run, args.task, args.rollout_seed, args.out, condition=args.condition)
     _write_config(_beside(args.out, "config"), args)
     print(f"wrote {path}")
     return 0
@@ -215,7 +217,9 @@ def cmd_export(args) -> int:
     from benchmarks.agents import checkpoint_dir
     from mgu_policy.export import export
 
-    out = export(checkpoint_dir(Path(args.checkpoint)), args.out)
+    if args.run is None:
+        raise ValueError("the following arguments are required: --run (the run folder to export)")
+    out = export(checkpoint_dir(Path(args.run)), args.out)
     _write_config(_beside(args.out, "export_config"), args)  # beside: the export folder is checksummed
     print(f"wrote {out}")
     return 0
@@ -271,7 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_demos)
 
     s = sub.add_parser("validate", help="check every episode file against the manifest")
-    s.add_argument("dir", type=Path)
+    s.add_argument("--data", type=Path, help="dataset folder (required)")
+    add_old_positional(s, "DATA", "--data", "data", required=True, type=Path)
     s.set_defaults(func=cmd_validate)
 
     s = sub.add_parser("train", help="train one Table I row (resumes RUN/training_state)")
@@ -296,7 +301,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("eval", help="roll out a policy on the evaluation (or tuning) seeds")
     agent = s.add_mutually_exclusive_group(required=True)
-    agent.add_argument("--checkpoint", type=Path, help="run folder (uses RUN/best)")
+    agent.add_argument("--run", type=Path, help="run folder (uses RUN/best)")
+    add_old_option(agent, "--checkpoint", "--run", "run", type=Path)
     agent.add_argument("--exported", type=Path, help="folder written by `mgu export` (torch-free runtime)")
     agent.add_argument("--expert", action="store_true", help="the scripted expert (privileged yardstick)")
     agent.add_argument("--random", action="store_true", help="uniformly random actions")
@@ -319,9 +325,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("video", help="video of a demo episode or of a policy rollout")
     s.add_argument("--episode", type=Path, help="an episode .hdf5 file")
-    s.add_argument("--checkpoint", type=Path, help="run folder")
+    s.add_argument("--run", type=Path, help="run folder")
+    add_old_option(s, "--checkpoint", "--run", "run", type=Path)
     s.add_argument("--task", choices=C.TASK_NAMES)
-    s.add_argument("--seed", type=nonneg_int, default=1_000_000, help="environment seed (default 1000000)")
+    s.add_argument("--rollout-seed", type=nonneg_int, default=1_000_000, help="environment seed (default 1000000)")
+    add_old_option(s, "--seed", "--rollout-seed", "rollout_seed", type=nonneg_int)
     s.add_argument("--condition", default="none", choices=condition_names() + visual_condition_names(), metavar="NAME",
                    help="observation condition (see `mgu eval --help`; default none)")
     s.add_argument("--out", type=file_arg, required=True, help=".mp4 or .gif")
@@ -330,7 +338,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("plots", help="Fig. 4 (gate weights over time) and Fig. 5 (PCA of latents)")
     s.add_argument("--runs", type=Path, default=Path("runs/table1"))
     s.add_argument("--task", default="lid_opening", choices=C.TASK_NAMES)
-    s.add_argument("--seed", type=nonneg_int, default=1_000_000, help="environment seed (default 1000000)")
+    s.add_argument("--rollout-seed", type=nonneg_int, default=1_000_000, help="environment seed (default 1000000)")
+    add_old_option(s, "--seed", "--rollout-seed", "rollout_seed", type=nonneg_int)
     s.add_argument("--out", type=folder_arg, default=Path("results/figures"))
     s.set_defaults(func=cmd_plots)
 
@@ -340,14 +349,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_report)
 
     s = sub.add_parser("export", help="export a trained policy for the real robot (ONNX + deploy.json)")
-    s.add_argument("--checkpoint", type=Path, required=True)
+    s.add_argument("--run", type=Path, help="run folder (exports RUN/best; required)")
+    add_old_option(s, "--checkpoint", "--run", "run", type=Path)
     s.add_argument("--out", type=folder_arg, required=True, help="export folder")
     s.set_defaults(func=cmd_export)
 
     s = sub.add_parser("perf", help="speed figures (simulator, rendering, policies) to JSON")
     s.add_argument("--out", type=file_arg, default=Path("benchmarks/results/perf.json"))
     s.add_argument("--what", nargs="+", default=["env", "policy"], choices=["env", "policy", "demos"])
-    s.add_argument("--export", nargs="+", type=Path, default=[], help="export folders: time the torch-free runtime")
+    s.add_argument("--exported", nargs="+", type=Path, default=[], help="export folders: time the torch-free runtime")
+    add_old_option(s, "--export", "--exported", "exported", nargs="+", type=Path)
     s.set_defaults(func=cmd_perf)
 
     add_convert(sub)  # mgu convert DATA --to lerobot OUT (benchmarks/cli_convert.py)
@@ -358,7 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     """The parsed `argv`, with `command_line` (not an option: the invocation, for the records)."""
-    args = build_parser().parse_args(argv)
+    args = parse_old_or_new(build_parser(), argv)
     args.command_line = command_line(argv)
     return args
 

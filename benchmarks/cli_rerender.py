@@ -8,6 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from benchmarks.cli_args import MAX_WORKERS, float_in, folder_arg, int_in, positive_int, seed_int, workers_int
+from benchmarks.cli_vocabulary import add_old_option, add_old_positional
 from kitchen_sim.visual.ranges import LIGHT_TILT_DEG, LIGHT_TINT, LIMITS
 
 
@@ -25,7 +26,8 @@ def add_rerender(sub: argparse._SubParsersAction) -> None:
                     "`mgu validate` and `mgu train` read. Every factor is off by default; with all off the copies "
                     "reproduce the stored images. Copy k of an episode is a pure function of --seed, the episode and "
                     "k. OUT appears only when complete; the same command again resumes an interrupted run.")
-    s.add_argument("data", type=Path, metavar="DATA", help="dataset folder written by `mgu demos`")
+    s.add_argument("--data", type=Path, help="dataset folder written by `mgu demos` (required)")
+    add_old_positional(s, "DATA", "--data", "data", required=True, type=Path)
     s.add_argument("--out", type=folder_arg, required=True, help="new (or empty) folder for the copies")
     s.add_argument("--copies", type=positive_int, default=1, metavar="K", help="copies of every episode (default 1)")
     s.add_argument("--camera-deg", type=factor("camera_deg", " degrees"), default=0.0, metavar="D",
@@ -43,7 +45,9 @@ def add_rerender(sub: argparse._SubParsersAction) -> None:
                         f"(colours in [0, 1]; S from 0 to {LIMITS['colours']:g}; default 0)")
     s.add_argument("--distractors", type=int_in(0, LIMITS["distractors"]), default=0, metavar="N",
                    help=f"stand N visual-only objects on the counter (0 to {LIMITS['distractors']}; default 0)")
-    s.add_argument("--seed", type=seed_int, default=0, help="rerender seed (default 0): the same seed, the same copies")
+    s.add_argument("--copy-seed", type=seed_int, default=0,
+                   help="seed of the copies' draws (default 0): the same seed, the same copies")
+    add_old_option(s, "--seed", "--copy-seed", "copy_seed", type=seed_int)
     s.add_argument("--keep-source", action="store_true",
                    help="also put the source episodes, unchanged, in OUT (copy 0 of each)")
     s.add_argument("--workers", type=workers_int, default=2, help=f"processes, 1 to {MAX_WORKERS} (default 2)")
@@ -57,7 +61,7 @@ def cmd_rerender(args: argparse.Namespace) -> int:
 
     ranges = VisualRanges(camera_deg=args.camera_deg, camera_cm=args.camera_cm, light=args.light,
                           colours=args.colours, distractors=args.distractors)
-    summary = rerender(args.data, args.out, ranges, copies=args.copies, seed=args.seed,
+    summary = rerender(args.data, args.out, ranges, copies=args.copies, seed=args.copy_seed,
                        keep_source=args.keep_source, workers=args.workers)
     _write_config(Path(args.out) / "rerender_config.json", args)
     print(json.dumps(summary))

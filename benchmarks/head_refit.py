@@ -5,7 +5,7 @@
 Reads ``RUN/best``, refits the last layer of its current-step head on DATA's training episodes
 (the ridge strength chosen on its validation episodes, :mod:`mgu_policy.head_refit`) and writes
 ``NEW_RUN/best`` and ``NEW_RUN/last`` (the refitted policy), ``NEW_RUN/refit.json`` and copies of
-the run's summary, config, metrics and command, so that ``mgu eval --checkpoint NEW_RUN`` scores it.
+the run's summary, config, metrics and command, so that ``mgu eval --run NEW_RUN`` scores it.
 """
 
 from __future__ import annotations

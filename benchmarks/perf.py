@@ -111,7 +111,7 @@ def _synthetic_batch(config, batch: int, steps: int) -> dict:
 
 
 def run_perf(args) -> int:
-    """Measure what `args.what` (and `args.export`) asks for, merge it into `args.out`, print it.
+    """Measure what `args.what` (and `args.exported`) asks for, merge it into `args.out`, print it.
 
     Figures already in `args.out` from other `--what` runs are kept unless measured again;
     `commands` records, per section, the command that measured it (`command`: the latest).
@@ -119,8 +119,8 @@ def run_perf(args) -> int:
     """
     from benchmarks.perf_env import machine, measure_env
 
-    command = f"mgu perf --what {' '.join(args.what)}" + (f" --export {' '.join(map(str, args.export))}"
-                                                        if args.export else "") + f" --out {args.out}"
+    command = f"mgu perf --what {' '.join(args.what)}" + (f" --exported {' '.join(map(str, args.exported))}"
+                                                        if args.exported else "") + f" --out {args.out}"
     result = {"machine": machine(), "time": time.strftime("%Y-%m-%dT%H:%M:%S"), "command": command}
     if "env" in args.what:
         result["env"] = measure_env()
@@ -128,15 +128,15 @@ def run_perf(args) -> int:
         result["demos"] = demo_figures()
     if "policy" in args.what:
         result["policy"] = policy_figures()
-    if args.export:
-        result["runtime"] = runtime_figures(args.export)
+    if args.exported:
+        result["runtime"] = runtime_figures(args.exported)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.exists():  # keep figures measured by other `--what` runs
         previous = json.loads(out.read_text())
         previous.update(result)
         result = previous
-    measured = [*args.what, *(["runtime"] if args.export else [])]  # the sections this run wrote
+    measured = [*args.what, *(["runtime"] if args.exported else [])]  # the sections this run wrote
     result["commands"] = {**result.get("commands", {}), **dict.fromkeys(measured, command)}
     out.write_text(json.dumps(result, indent=1))
     print(json.dumps(result, indent=1))

@@ -105,7 +105,7 @@ def fig5(results: dict[str, dict], path: Path, task: str) -> None:
 
 
 def run_plots(args) -> int:
-    """Write both figures into `args.out` from rollouts of `args.task`, seed `args.seed`.
+    """Write both figures into `args.out` from rollouts of `args.task`, seed `args.rollout_seed`.
 
     Returns the exit code, 0.
 
@@ -114,14 +114,14 @@ def run_plots(args) -> int:
     """
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    proposed = _rollout(args.runs, "proposed", args.task, args.seed)
+    proposed = _rollout(args.runs, "proposed", args.task, args.rollout_seed)
     if proposed is None:
         raise FileNotFoundError(f"no trained `proposed` model under {args.runs}; run `mgu table` first")
     outcome = "success" if proposed["success"] else "failure"
-    fig4(proposed, out / "fig4_gates.png", f"{proposed['run']}, {args.task}, seed {args.seed} ({outcome})")
+    fig4(proposed, out / "fig4_gates.png", f"{proposed['run']}, {args.task}, seed {args.rollout_seed} ({outcome})")
     results = {"proposed": proposed}
     for v in FIG5_VARIANTS[1:]:
-        r = _rollout(args.runs, v, args.task, args.seed)
+        r = _rollout(args.runs, v, args.task, args.rollout_seed)
         if r is not None:
             results[v] = r
     fig5(results, out / "fig5_latents_pca.png", args.task)

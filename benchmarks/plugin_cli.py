@@ -64,7 +64,7 @@ def eval_plugin_spec(args: argparse.Namespace) -> str | None:
     if args.policy is None:
         if args.policy_arg or args.track:
             raise ValueError("--policy-arg and --track go with --policy MODULE:CLASS; drop them to evaluate "
-                             "--checkpoint, --exported, --expert or --random")
+                             "--run, --exported, --expert or --random")
         return None
     kwargs = key_values(args.policy_arg, "--policy-arg", "KEY=VALUE", "data=data/kitchen")
     return checked_spec(args.policy, kwargs, args.track or "vision")

@@ -113,7 +113,7 @@ def cells_markdown(cells: list[dict]) -> str:
         lines.append(f"| `{c['cell']}` | {per_task} | " + " | ".join(str(c["failures"][s]) for s in STAGE_LABELS) + " |")
     lines += ["", "Selection-seed success during training (2 rollouts per task, recorded, not used):", ""]
     lines += [f"- `{c['cell']}`: " + ", ".join(f"{e}: {r:.1f}" for e, r in c["selection_curve"]) for c in cells]
-    lines += ["", "Commands (each then `mgu eval --checkpoint RUN --seed-range tuning --rollouts 20 "
+    lines += ["", "Commands (each then `mgu eval --run RUN --seed-range tuning --rollouts 20 "
               "--workers 2 --out RUN/tuning.json`):", ""]
     lines += [f"- `{c['cell']}`: `{c['command']}`" for c in cells]
     return "\n".join(lines) + "\n"

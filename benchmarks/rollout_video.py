@@ -1,4 +1,4 @@
-"""`mgu video --checkpoint RUN --task T --seed S`: a policy rollout with its gate weights."""
+"""`mgu video --run RUN --task T --rollout-seed S`: a policy rollout with its gate weights."""
 
 from __future__ import annotations
 

@@ -99,7 +99,7 @@ def markdown(cells: list[dict], pts: list[dict]) -> str:
     lines += ["", "*val mid / final*: the validation action loss (ACT: L1) where the learning rate has fallen "
               "to half its peak, over its final value; above 1.10 the plan reads the cell as still learning "
               "at its step budget (under-trained), not saturated.",
-              "", "Commands (each then `mgu eval --checkpoint RUN --rollouts 20 --workers 2 --out RUN/eval.json`):",
+              "", "Commands (each then `mgu eval --run RUN --rollouts 20 --workers 2 --out RUN/eval.json`):",
               ""]
     lines += [f"- `{c['cell']}`: `{c['command']}`" for c in cells]
     return "\n".join(lines) + "\n"

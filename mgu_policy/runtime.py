@@ -54,7 +54,7 @@ def verify_export(export_dir: str | os.PathLike) -> dict[str, Any]:
             the file), or ``deploy.json`` is not this format.
     """
     root = Path(export_dir)
-    fix = "export the checkpoint again (`mgu export --checkpoint RUN --out EXPORT`)"
+    fix = "export the checkpoint again (`mgu export --run RUN --out EXPORT`)"
     if not root.is_dir():
         raise ExportError(f"no export folder at {root}; {fix}")
     listing = root / CHECKSUM_FILE
@@ -154,7 +154,7 @@ def _session(path: Path, threads: int):
     except Exception as err:  # onnxruntime's own error kinds (InvalidProtobuf, InvalidGraph, ...)
         raise ExportError(f"{path} is not a graph onnxruntime can load ({type(err).__name__}: "
                           f"{str(err).splitlines()[0][:160]}); export the checkpoint again "
-                          "(`mgu export --checkpoint RUN --out EXPORT`)") from None
+                          "(`mgu export --run RUN --out EXPORT`)") from None
 
 
 class PolicyRuntime:

@@ -136,7 +136,7 @@ for cell in "${@:-${ORDER[@]}}"; do
       --keep final --selection-rollouts 2 --eval-every "$every" \
       --set lr_schedule=cosine --set warmup_steps=50 $extra
   echo "cell $cell: scoring on the evaluation seeds ($(date -u +%H:%M))"
-  $mgu eval --checkpoint "$run" --rollouts "$ROLLOUTS" --workers 2 --out "$run/eval.json"
+  $mgu eval --run "$run" --rollouts "$ROLLOUTS" --workers 2 --out "$run/eval.json"
   # does it aim at the object or follow its own arm (results/recipe.md), on tuning seeds
   .venv/bin/python -m benchmarks.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
   # where it puts the object down against where the goal moved, on tuning seeds

@@ -69,7 +69,7 @@ for cell in "${@:-${ORDER[@]}}"; do
     eval "$mgu train --data $data --variant $variant --out $run ${COMMON[*]} $extra"
   fi
   echo "cell $cell: scoring on the tuning seeds ($(date -u +%H:%M))"
-  $mgu eval --checkpoint "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
+  $mgu eval --run "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
   .venv/bin/python -m benchmarks.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
   if .venv/bin/python -c "import benchmarks.perception" 2>/dev/null; then
     .venv/bin/python -m benchmarks.perception "$run" --out "$run/perception" > /dev/null

@@ -76,7 +76,7 @@ for cell in "${@:-${ORDER[@]}}"; do
   # shellcheck disable=SC2086  # the extra arguments are separate words on purpose
   $mgu train --data "$data" --variant "$variant" --out "$run" "${COMMON[@]}" $extra
   echo "cell $cell: scoring on the tuning seeds ($(date -u +%H:%M))"
-  $mgu eval --checkpoint "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
+  $mgu eval --run "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
   .venv/bin/python -m benchmarks.checkpoint_diagnostics "$run" --data "$data" --out "$run/val_diagnostics.json" \
       > /dev/null
   # does it aim at the object or follow its own arm (results/recipe.md)

@@ -55,7 +55,7 @@ for cell in "${@:-${ORDER[@]}}"; do
     continue
   fi
   if [ "$cell" = export ]; then  # the recommended real-robot model: proposed on randomised data
-    $mgu export --checkpoint "$ROOT/randomised/proposed_seed0" --out runs/export/proposed_randomised
+    $mgu export --run "$ROOT/randomised/proposed_seed0" --out runs/export/proposed_randomised
     # the exported policy (ONNX) on the nominal scene: the same seeds as the suite's `none`
     $mgu eval --exported runs/export/proposed_randomised --rollouts "$ROLLOUTS" --workers 2 \
         --out "$RESULTS/exported_proposed_randomised.json"
@@ -67,7 +67,7 @@ for cell in "${@:-${ORDER[@]}}"; do
   case $kind in
     nominal) data=$NOMINAL ;;
     randomised) data=$RANDOMISED
-      [ -f "$data/manifest.json" ] || $mgu rerender "$NOMINAL" --out "$data" "${RERENDER[@]}" ;;
+      [ -f "$data/manifest.json" ] || $mgu rerender --data "$NOMINAL" --out "$data" "${RERENDER[@]}" ;;
     *) echo "unknown data in $cell: nominal or randomised" >&2; exit 2 ;;
   esac
   run=$ROOT/$kind/${variant}_seed${seed#s}

@@ -22,7 +22,7 @@ for entry in "${CONFIGS[@]}"; do
   name=${entry%%|*}
   # shellcheck disable=SC2086  # the overrides are separate words on purpose
   $mgu train --data data/kitchen --variant act --out "$ROOT/$name" --epochs "$EPOCHS" ${entry#*|}
-  $mgu eval --checkpoint "$ROOT/$name" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 \
+  $mgu eval --run "$ROOT/$name" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 \
       --out "$ROOT/$name/tuning.json"
 done
 .venv/bin/python -m benchmarks.tuning "$ROOT" --out results/act_tuning \

@@ -48,7 +48,7 @@ fi
   "einops>=0.8.0,<0.9.0" "termcolor>=2.4.0,<4.0.0" "setuptools>=71.0.0,<81.0.0" "h5py>=3.10"
 
 CHECK=("$DATA" "$OUT/images")
-.venv/bin/mgu convert "$DATA" --to lerobot "$OUT/images"
+.venv/bin/mgu convert --data "$DATA" --to lerobot --out "$OUT/images"
 if [ "$VIDEO" = "--video" ]; then
   if ! ldconfig -p | grep -q "libavcodec\.so"; then
     echo "--video: torchcodec needs FFmpeg's shared libraries, which this machine lacks; install them" \
@@ -56,7 +56,7 @@ if [ "$VIDEO" = "--video" ]; then
     exit 2
   fi
   "${PIP[@]}" "torchcodec==0.14.0"
-  .venv/bin/mgu convert "$DATA" --to lerobot "$OUT/video" --video
+  .venv/bin/mgu convert --data "$DATA" --to lerobot --out "$OUT/video" --video
   CHECK+=(--video "$OUT/video")
 fi
 HF_HUB_OFFLINE=1 "$ENV/bin/python" scripts/lerobot_check.py "${CHECK[@]}" --out "$REPORT" \

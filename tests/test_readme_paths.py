@@ -1,5 +1,5 @@
 """The README's paths exist in a checkout: every linked or quoted results/, docs/ or benchmarks/
-file, and every run folder it tells a user to pass to --checkpoint has its weights."""
+file, and every run folder it tells a user to pass to --run has its weights."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ README = (ROOT / "README.md").read_text()
 
 
 def test_every_checkpoint_the_readme_names_has_its_weights():
-    runs = set(re.findall(r"--checkpoint (results/[\w./-]+)", README))
+    runs = set(re.findall(r"--run (results/[\w./-]+)", README))
     assert runs, "the README names a committed run to export"
     for run in runs:
         assert (ROOT / run / "best" / "model.safetensors").is_file(), f"{run}: no best/model.safetensors in the checkout"

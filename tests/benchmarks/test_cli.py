@@ -70,12 +70,12 @@ def test_console_script_help():
 
 
 def test_argument_record_holds_paths_inside_lists(tmp_path):
-    """`mgu perf --export A B` passes a list of paths; the record must still be written."""
-    argv = ["perf", "--export", "runs/a", "runs/b", "--out", str(tmp_path / "my p.json")]
+    """`mgu perf --exported A B` passes a list of paths; the record must still be written."""
+    argv = ["perf", "--exported", "runs/a", "runs/b", "--out", str(tmp_path / "my p.json")]
     _write_config(tmp_path / "p_config.json", parse_args(argv))
     record = json.loads((tmp_path / "p_config.json").read_text())
-    assert record["args"]["export"] == ["runs/a", "runs/b"]
-    assert record["command"] == f"mgu perf --export runs/a runs/b --out '{tmp_path / 'my p.json'}'"
+    assert record["args"]["exported"] == ["runs/a", "runs/b"]
+    assert record["command"] == f"mgu perf --exported runs/a runs/b --out '{tmp_path / 'my p.json'}'"
     assert "command_line" not in record["args"] and "func" not in record["args"]
 
 

@@ -12,6 +12,7 @@ import pytest
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from benchmarks.cli_convert import add_convert
 from benchmarks.cli_errors import problem
+from benchmarks.cli_vocabulary import resolve_old_positionals
 from tests.kitchen_sim.lerobot_data import write_small_dataset
 
 pytest.importorskip("pyarrow")
@@ -20,7 +21,7 @@ pytest.importorskip("pyarrow")
 def _parse(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="mgu")
     add_convert(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
+    args = resolve_old_positionals(parser.parse_args(argv))
     args.command_line = "mgu " + " ".join(argv)
     return args
 
@@ -32,7 +33,7 @@ def dataset(tmp_path_factory):
 
 def test_convert_writes_the_dataset_and_its_arguments(dataset, tmp_path, capsys):
     out = tmp_path / "lerobot"
-    args = _parse(["convert", str(dataset), "--to", "lerobot", str(out)])
+    args = _parse(["convert", "--data", str(dataset), "--to", "lerobot", "--out", str(out)])
     assert (args.data, args.out, args.video) == (dataset, out, False)
     assert args.func(args) == 0
     assert json.loads(capsys.readouterr().out)["frames"] == 25
@@ -43,7 +44,7 @@ def test_convert_writes_the_dataset_and_its_arguments(dataset, tmp_path, capsys)
 
 def test_convert_knows_only_lerobot(dataset, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
-        _parse(["convert", str(dataset), "--to", "rlds", str(tmp_path / "x")])
+        _parse(["convert", "--data", str(dataset), "--to", "rlds", "--out", str(tmp_path / "x")])
     assert exc.value.code == 2 and "invalid choice: 'rlds'" in capsys.readouterr().err
 
 
@@ -51,7 +52,7 @@ def test_a_bad_dataset_fails_with_the_validation_problems(dataset, tmp_path):
     bad = tmp_path / "bad"
     shutil.copytree(dataset, bad)
     (bad / "lid_opening/episode_000001.hdf5").unlink()
-    args = _parse(["convert", str(bad), "--to", "lerobot", str(tmp_path / "out")])
+    args = _parse(["convert", "--data", str(bad), "--to", "lerobot", "--out", str(tmp_path / "out")])
     with pytest.raises(ValueError) as err:
         args.func(args)
     line = problem(err.value)

@@ -94,7 +94,7 @@ def float_latent_dim(tmp: Path) -> list[str]:
     config["latent_dim"] = 16.0
     (run / "config.json").write_text(json.dumps(config))
     (run / "model.safetensors").write_bytes(b"never read: the config is refused first")
-    return evaluate(tmp, "--checkpoint", str(run))
+    return evaluate(tmp, "--run", str(run))
 
 
 def foreign_camera(tmp: Path) -> list[str]:
@@ -102,7 +102,7 @@ def foreign_camera(tmp: Path) -> list[str]:
     shapes = {"top": (48, 48), "side": (48, 64), "wrist": (48, 64)}
     config = MGUConfig(camera_names=tuple(shapes), image_shapes=shapes, **SMALL_ARCH)
     checkpoint.save(build_policy(config), tmp / "ckpt")
-    return evaluate(tmp, "--checkpoint", str(tmp / "ckpt"))
+    return evaluate(tmp, "--run", str(tmp / "ckpt"))
 
 
 def eval_out_is_a_folder(tmp: Path) -> list[str]:
@@ -153,10 +153,10 @@ CASES: list[tuple[str, Callable[[Path], list[str]], str]] = [
      "argument --tasks: invalid choice: 'nope'"),
     ("unknown-condition", lambda t: ["eval", "--random", "--condition", "fog", "--out", str(t / "e.json")],
      "argument --condition: invalid choice: 'fog'"),
-    ("no-agent", lambda t: ["eval", "--out", str(t / "e.json")], "one of the arguments --checkpoint"),
+    ("no-agent", lambda t: ["eval", "--out", str(t / "e.json")], "one of the arguments --run"),
     ("eval-out-folder", eval_out_is_a_folder, "is a folder; give a file path"),
-    ("video-without-task", lambda t: ["video", "--checkpoint", str(t), "--out", str(t / "v.mp4")],
-     "give --episode FILE, or --checkpoint RUN with --task T"),
+    ("video-without-task", lambda t: ["video", "--run", str(t), "--out", str(t / "v.mp4")],
+     "give --episode FILE, or --run RUN with --task T"),
 ]
 
 

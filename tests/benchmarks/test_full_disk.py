@@ -66,7 +66,7 @@ def test_rerender_on_a_full_disk_keeps_its_partial_to_resume(tmp_path, capsys, m
 
     source = tmp_path / "data"
     generate(source, per_task=1, val_per_task=0, tasks=["lid_opening"], workers=1, progress=False)
-    argv = ["rerender", str(source), "--out", str(tmp_path / "copies"), "--copies", "1", "--workers", "1"]
+    argv = ["rerender", "--data", str(source), "--out", str(tmp_path / "copies"), "--copies", "1", "--workers", "1"]
     with monkeypatch.context() as m:
         m.setattr(pathlib.Path, "write_bytes", _enospc)
         line = _one_line(capsys, argv)
@@ -85,7 +85,7 @@ def test_convert_on_a_full_disk_leaves_nothing(tmp_path, capsys, monkeypatch):
 
     data = write_small_dataset(tmp_path / "data")
     monkeypatch.setattr(pq.ParquetWriter, "write_table", _enospc)
-    _one_line(capsys, ["convert", str(data), "--to", "lerobot", str(tmp_path / "lr")])
+    _one_line(capsys, ["convert", "--data", str(data), "--to", "lerobot", "--out", str(tmp_path / "lr")])
     assert not (tmp_path / "lr").exists() and _hidden(tmp_path) == []
 
 
@@ -98,7 +98,7 @@ def test_export_on_a_full_disk_keeps_the_previous_export(tmp_path, capsys, monke
     ckpt, previous = make_export("proposed", tmp_path, **SMALL_MGU)
     before = {p.name: file_sha256(p) for p in previous.iterdir()}
     monkeypatch.setattr(shutil, "copyfile", _enospc)  # the weights' copy finds no room
-    _one_line(capsys, ["export", "--checkpoint", str(ckpt), "--out", str(previous)])
+    _one_line(capsys, ["export", "--run", str(ckpt), "--out", str(previous)])
     assert {p.name: file_sha256(p) for p in previous.iterdir()} == before
     assert _hidden(tmp_path) == []
 

@@ -127,6 +127,6 @@ def test_eval_and_video_accept_a_visual_condition(tmp_path):
 
     args = parse_args(["eval", "--random", "--condition", "light_30pct", "--out", str(tmp_path / "r.json")])
     assert args.condition == "light_30pct"
-    args = parse_args(["video", "--checkpoint", "RUN", "--task", "lid_opening", "--condition", "distractors_3",
+    args = parse_args(["video", "--run", "RUN", "--task", "lid_opening", "--condition", "distractors_3",
                        "--out", str(tmp_path / "v.gif")])
     assert args.condition == "distractors_3"

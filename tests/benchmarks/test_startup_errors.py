@@ -67,7 +67,7 @@ def test_train_refuses_what_validate_rejects(tmp_path, capsys):
         f["action"][1, 0] = float("nan")
     entry["sha256"] = file_sha256(data / entry["file"])
     (data / "manifest.json").write_text(json.dumps(manifest))
-    assert main(["validate", str(data)]) == 1
+    assert main(["validate", "--data", str(data)]) == 1
     capsys.readouterr()
     line = one_error_line(capsys, ["train", "--data", str(data), "--variant", "proposed", "--out",
                                    str(tmp_path / "run"), "--selection-rollouts", "0"])
@@ -86,7 +86,7 @@ def test_a_metrics_file_of_the_wrong_shape(tmp_path, capsys, body):
 
 def test_validate_on_an_unfinished_rerender_points_at_rerender(tmp_path, capsys):
     (tmp_path / "copies.partial").mkdir()
-    line = one_error_line(capsys, ["validate", str(tmp_path / "copies.partial")])
+    line = one_error_line(capsys, ["validate", "--data", str(tmp_path / "copies.partial")])
     assert "unfinished `mgu rerender` output" in line and "mgu demos" not in line
 
 
@@ -108,6 +108,6 @@ def test_an_interrupted_convert_does_not_promise_a_resume(small_dataset, tmp_pat
         raise KeyboardInterrupt
 
     monkeypatch.setattr(conversion, "_convert", interrupted)
-    assert main(["convert", str(small_dataset), "--to", "lerobot", str(tmp_path / "lr")]) == 130
+    assert main(["convert", "--data", str(small_dataset), "--to", "lerobot", "--out", str(tmp_path / "lr")]) == 130
     err = capsys.readouterr().err
     assert "convert from the start" in err and "resume" not in err

@@ -128,9 +128,9 @@ def test_interrupted_generation_resumes_to_a_valid_dataset(dataset, copy):
 def test_mgu_validate_exit_codes(dataset, copy, capsys):
     from benchmarks.cli import main
 
-    assert main(["validate", str(dataset)]) == 0
+    assert main(["validate", "--data", str(dataset)]) == 0
     _flip_byte(copy / _files(copy)[4])
-    assert main(["validate", str(copy)]) != 0
+    assert main(["validate", "--data", str(copy)]) != 0
     out = capsys.readouterr().out
     assert "BAD " + _files(copy)[4] in out
-    assert main(["validate", str(copy / "nowhere")]) != 0
+    assert main(["validate", "--data", str(copy / "nowhere")]) != 0

@@ -55,7 +55,7 @@ def test_a_manifest_of_the_wrong_shape_is_one_line_everywhere(copy, body, messag
         read_manifest(copy)
     with pytest.raises(ValueError):
         policy_manifest(copy)
-    code = main(["validate", str(copy)])
+    code = main(["validate", "--data", str(copy)])
     err = capsys.readouterr().err
     assert code != 0 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
 
@@ -63,7 +63,7 @@ def test_a_manifest_of_the_wrong_shape_is_one_line_everywhere(copy, body, messag
 @pytest.mark.parametrize("argv", [
     lambda d: ["train", "--data", str(d), "--variant", "proposed", "--out", str(d)],
     lambda d: ["train", "--data", str(d), "--variant", "proposed", "--out", str(d / "runs" / "r")],
-    lambda d: ["convert", str(d), "--to", "lerobot", str(d / "lr")],
+    lambda d: ["convert", "--data", str(d), "--to", "lerobot", "--out", str(d / "lr")],
 ], ids=["train-into-data", "train-below-data", "convert-below-data"])
 def test_outputs_never_land_inside_inputs(copy, argv, capsys):
     from benchmarks.cli import main
