@@ -18,6 +18,7 @@ from kitchen_sim import render  # noqa: F401  (chooses MUJOCO_GL before anything
 from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
     MAX_SEED,
     MAX_WORKERS,
+    PROTOCOL_HELP,
     check_overrides,
     dask_arg,
     device_arg,
@@ -33,6 +34,7 @@ from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
     noise_std,
     nonneg_int,
     positive_int,
+    protocol_arg,
     seed_int,
     workers_int,
 )
@@ -95,7 +97,8 @@ def cmd_demos(args) -> int:
     summary = generate(args.out, per_task=args.per_task, val_per_task=args.val_per_task,
                        tasks=_tasks(args.tasks), workers=args.workers, noise_std=args.noise,
                        noise_corr_steps=args.noise_corr, layout_spread=args.layout_spread,
-                       wait_s=args.wait, image_scale=args.image_scale, grasp_miss_rate=args.grasp_miss)
+                       wait_s=args.wait, image_scale=args.image_scale, grasp_miss_rate=args.grasp_miss,
+                       protocol=args.protocol)
     summary["seconds"] = round(time.perf_counter() - t, 1)
     _write_config(Path(args.out) / "demos_config.json", args)
     print(json.dumps(summary))
@@ -272,6 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="record K times larger images, same field of view (e.g. 1.5: 72x72 and 72x96; default 1, "
                         "the paper's 48x48 and 48x64). An option apart from Table I: a policy trained on such "
                         "data is evaluated at its own image size")
+    s.add_argument("--protocol", type=protocol_arg, default=1, help=PROTOCOL_HELP)
     s.set_defaults(func=cmd_demos)
 
     s = sub.add_parser("validate", help="check every episode file against the manifest")
@@ -318,6 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--cache", type=folder_arg, default=Path("runs/rollout_cache"))
     s.add_argument("--seed-range", choices=seeds.ROLLOUT_RANGES, default="evaluation",
                    help="evaluation seeds (reported results, default) or tuning seeds (choosing hyperparameters)")
+    s.add_argument("--protocol", type=protocol_arg, default=1, help=PROTOCOL_HELP)
     s.add_argument("--out", type=file_arg, required=True, help="results JSON")
     s.set_defaults(func=cmd_eval)
 

@@ -76,6 +76,21 @@ def grasp_miss_rate(text: str) -> float:
     return float_in(0.0, MAX_MISS_RATE, " (a fraction of the episodes)")(text)
 
 
+def protocol_arg(text: str) -> int:
+    """An argparse ``type=``: a benchmark protocol (`kitchen_sim.protocols`), 1 or 2."""
+    from kitchen_sim.protocols import PROTOCOLS, check_protocol
+
+    try:
+        return check_protocol(int(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"unknown protocol {text!r}; valid: {', '.join(map(str, PROTOCOLS))} "
+                                         "(1: the paper's layouts, 2: layouts a blind policy cannot guess)") from None
+
+
+PROTOCOL_HELP = ("which starting layouts: 1, the paper's (default; reproduces every committed result), or 2, "
+                 "layouts a blind policy cannot guess (docs/benchmark_protocol.md)")
+
+
 def image_scale(text: str) -> float:
     """An argparse ``type=``: a demonstrations' image scale (`kitchen_sim.image_scale.camera_shapes`)."""
     from kitchen_sim.image_scale import camera_shapes

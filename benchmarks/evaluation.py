@@ -30,9 +30,9 @@ def run_eval(args: argparse.Namespace, spec: str, tasks: list[str]) -> int:
     out = Path(args.out)
     with exclusive(out.with_name(out.name + ".lock"), f"mgu eval --out {out}"):
         results = evaluate(spec, tasks, args.rollouts, [args.condition], workers=args.workers, cache=args.cache,
-                           seed_range=args.seed_range)
+                           seed_range=args.seed_range, protocol=args.protocol)
     summary = summarise(results)
-    labels = result_labels(spec)
+    labels = result_labels(spec, args.protocol)
     slim = [{k: v for k, v in r.items() if k not in BULKY} for r in results]
     atomic_write_text(out, json.dumps({"command": args.command_line, "agent": spec, **labels, "summary": summary,
                                "rollouts": slim}))

@@ -95,11 +95,13 @@ class RolloutWorker:
             self._agents[spec] = make_agent(spec)
         return self._agents[spec]
 
-    def run(self, job: tuple[str, str, int, str, str]) -> dict:
-        """Roll out (spec, task, seed, condition) and write the result to the job's path."""
-        spec, task, seed, condition, path = job
+    def run(self, job: tuple) -> dict:
+        """Roll out (spec, task, seed, condition[, protocol]) and write the result to the job's path."""
+        spec, task, seed, condition, path, protocol = _unpack(job)
         agent = self.agent(spec)
-        result = run_rollout(agent, self.envs.get(task, agent.image_scale), seed, condition)
+        result = run_rollout(agent, self.envs.get(task, agent.image_scale, protocol), seed, condition)
+        if protocol != 1:  # absent under protocol 1, whose results stay as they were
+            result["protocol"] = protocol
         atomic_write_text(Path(path), json.dumps(result))
         return result
 
@@ -166,9 +168,14 @@ def _cached(job: tuple[str, str, int, str, str]) -> dict | None:
         return None
 
 
-def _died(job: tuple[str, str, int, str, str], step: int) -> dict:
+def _unpack(job: tuple) -> tuple:
+    """A job's (spec, task, seed, condition, path, protocol); a five-field job is protocol 1's."""
+    return (*job, 1) if len(job) == 5 else tuple(job)
+
+
+def _died(job: tuple, step: int) -> dict:
     """The error rollout of a job whose worker process died (cached like any rollout)."""
-    spec, task, seed, condition, path = job
+    spec, task, seed, condition, path, _ = _unpack(job)
     if spec.partition(":")[0] != PLUGIN_KIND:
         raise RuntimeError(f"the rollout worker died rolling out {spec_label(spec)} on {task} seed {seed} "
                            "(killed, e.g. out of memory?); run the command again: finished rollouts are cached")
@@ -186,8 +193,8 @@ def _pool_job(job: tuple[str, str, int, str, str]) -> dict:
 
 
 def plan_rollouts(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterable[str] = ("none",),
-                  cache: Path = DEFAULT_CACHE, seed_range: str = "evaluation"
-                  ) -> tuple[list[tuple[str, str, int, str, str]], dict[tuple[str, str, int], dict]]:
+                  cache: Path = DEFAULT_CACHE, seed_range: str = "evaluation", protocol: int = 1
+                  ) -> tuple[list[tuple], dict[tuple[str, str, int], dict]]:
     """The rollouts of agent `spec` on every (task, seed, condition): those to run, those cached.
 
     An unreadable cache file is deleted and its rollout planned again. `evaluate` runs the plan
@@ -200,13 +207,17 @@ def plan_rollouts(spec: str, tasks: Iterable[str], rollouts: int, conditions: It
         conditions: observation conditions (`benchmarks.conditions`).
         cache: the cache folder; results lie in `cache/<agent fingerprint>/<condition>/<task>/<seed>.json`.
         seed_range: "evaluation" (reported results) or "tuning" (choosing hyperparameters).
+        protocol: the layouts (`kitchen_sim.protocols`); protocol 2's rollouts are cached under
+            `cache/<agent fingerprint>/protocol2/`, protocol 1's where they always were.
 
     Returns:
-        (jobs, cached): the jobs still to run, `(spec, task, seed, condition, path)`, and the
-        cached results keyed `(condition, task, seed)`.
+        (jobs, cached): the jobs still to run, `(spec, task, seed, condition, path)` (and the
+        protocol as a sixth field when it is not 1), and the cached results keyed
+        `(condition, task, seed)`.
 
     Raises:
-        ValueError: an unknown seed range, task or condition.
+        ValueError: an unknown seed range, task, condition or protocol, or a policy trained under
+            another protocol than `protocol`.
     """
     from benchmarks.agents import agent_fingerprint
     from benchmarks.conditions import check_condition
@@ -220,7 +231,12 @@ def plan_rollouts(spec: str, tasks: Iterable[str], rollouts: int, conditions: It
             raise ValueError(f"unknown task {t!r}; valid tasks: {', '.join(C.TASK_NAMES)}")
     for c in conditions:
         check_condition(c)
+    from benchmarks.protocol import check_agent_protocol
+
+    check_agent_protocol(spec, protocol)
     root = Path(cache) / agent_fingerprint(spec)
+    if protocol != 1:
+        root = root / f"protocol{protocol}"
     jobs, results = [], {}
     for cond in conditions:
         for task in tasks:
@@ -233,19 +249,21 @@ def plan_rollouts(spec: str, tasks: Iterable[str], rollouts: int, conditions: It
                         continue
                     except json.JSONDecodeError:
                         path.unlink()
-                jobs.append((spec, task, seed, cond, str(path)))
+                jobs.append((spec, task, seed, cond, str(path)) + ((protocol,) if protocol != 1 else ()))
     return jobs, results
 
 
 def evaluate(spec: str, tasks: Iterable[str], rollouts: int, conditions: Iterable[str] = ("none",),
              workers: int = 1, cache: Path = DEFAULT_CACHE, progress: bool = True,
-             on_result: Callable[[dict], None] | None = None, seed_range: str = "evaluation") -> list[dict]:
+             on_result: Callable[[dict], None] | None = None, seed_range: str = "evaluation",
+             protocol: int = 1) -> list[dict]:
     """Rollouts of agent `spec` on every (task, seed, condition); cached results are reused.
 
-    `seed_range` is "evaluation" (reported results) or "tuning" (choosing hyperparameters).
+    `seed_range` is "evaluation" (reported results) or "tuning" (choosing hyperparameters);
+    `protocol` picks the layouts (`kitchen_sim.protocols`).
     """
     tasks, conditions = list(tasks), list(conditions)
-    jobs, results = plan_rollouts(spec, tasks, rollouts, conditions, cache, seed_range)
+    jobs, results = plan_rollouts(spec, tasks, rollouts, conditions, cache, seed_range, protocol)
     seed_list = seeds.seed_range(seed_range).seeds
     bar = progress_bar(len(jobs) + len(results), f"eval {spec_label(spec)}", unit="rollout", initial=len(results),
                        disable=not progress)

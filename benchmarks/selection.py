@@ -36,13 +36,14 @@ class _InMemoryAgent:
         return {}
 
 
-def make_eval_fn(rollouts_per_task: int, tasks=C.TASK_NAMES) -> Callable[[object], float]:
+def make_eval_fn(rollouts_per_task: int, tasks=C.TASK_NAMES, protocol: int = 1) -> Callable[[object], float]:
     """An `eval_fn(policy) -> success rate` for `mgu_policy.train.train`.
 
     It keeps one env per task (`EnvPool`) for all of its calls.
 
     Args:
         rollouts_per_task: rollouts per task and call, on the task's first selection seeds.
+        protocol: the layouts the episodes are drawn from (the training data's).
     """
     from benchmarks.rollout import run_rollout
 
@@ -50,7 +51,7 @@ def make_eval_fn(rollouts_per_task: int, tasks=C.TASK_NAMES) -> Callable[[object
 
     def eval_fn(policy) -> float:
         agent = _InMemoryAgent(policy)
-        outcomes = [run_rollout(agent, envs.get(task, agent.image_scale), seed)["success"]
+        outcomes = [run_rollout(agent, envs.get(task, agent.image_scale, protocol), seed)["success"]
                     for task in tasks for seed in SELECTION.seeds(task, rollouts_per_task)]
         return sum(outcomes) / len(outcomes)
 

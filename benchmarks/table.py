@@ -34,7 +34,10 @@ def train_row(data: Path, variant: str, run: Path, epochs: int | None, seed: int
         _check_same_run(run, done, data, variant, epochs, overrides or {}, keep)
         if epochs is None or done.get("epochs") == epochs:
             return run
-    eval_fn = make_eval_fn(selection_rollouts) if selection_rollouts > 0 else None
+    from kitchen_sim.dataset import manifest_recording, read_manifest
+
+    protocol = manifest_recording(read_manifest(Path(data))).protocol  # select on the data's own layouts
+    eval_fn = make_eval_fn(selection_rollouts, protocol=protocol) if selection_rollouts > 0 else None
     with folder_lock(run, f"training {variant} into {run}", attempt_of):
         train(data, variant, run, epochs=epochs, seed=seed, device=device, eval_fn=eval_fn,
               eval_every=eval_every, overrides=overrides, progress=progress_bar if progress else False,

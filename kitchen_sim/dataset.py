@@ -45,6 +45,7 @@ class Episode:
     image_scale: float = 1.0  # the images' size in units of the benchmark's (`kitchen_sim.image_scale`)
     grasp_miss_rate: float = 0.0  # the dataset's chance of a pushed-off first grasp (`kitchen_sim.grasp_miss`)
     grasp_miss_offset: list[float] | None = None  # this episode's tool-point offset (m), None if it had none
+    protocol: int = 1  # which starting layouts (`kitchen_sim.protocols`)
     error: str | None = None  # why an episode stopped early (never saved)
 
 
@@ -150,6 +151,8 @@ def write_episode(root: Path, ep: Episode) -> Path:
         if ep.grasp_miss_rate > 0:  # absent on demos without missed grasps
             a["grasp_miss_rate"] = float(ep.grasp_miss_rate)
             a["grasp_miss_offset"] = json.dumps(ep.grasp_miss_offset)
+        if ep.protocol != 1:  # absent on protocol 1's episodes, whose files stay as they were
+            a["protocol"] = int(ep.protocol)
 
     image = hdf5_image(fill)
     atomic_write_bytes(path, lambda tmp: tmp.write_bytes(image))
@@ -220,7 +223,8 @@ def write_manifest(root: Path, entries: list[dict], recording: RecordingSettings
             **({"action_noise_corr_steps": r.noise_corr_steps} if r.noise_corr_steps > 0 else {}),
             **({"layout_spread": r.layout_spread} if r.layout_spread != 1.0 else {}),
             **({"image_scale": r.image_scale} if r.image_scale != 1.0 else {}),
-            **({"grasp_miss_rate": r.grasp_miss_rate} if r.grasp_miss_rate > 0 else {}), **(extra or {}),
+            **({"grasp_miss_rate": r.grasp_miss_rate} if r.grasp_miss_rate > 0 else {}),
+            **({"protocol": r.protocol} if r.protocol != 1 else {}), **(extra or {}),
             "episodes": entries}
     path = Path(root) / MANIFEST
     atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(body, indent=1)))

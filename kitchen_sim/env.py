@@ -14,8 +14,9 @@ from gymnasium import spaces
 
 from kitchen_sim import constants as C
 from kitchen_sim.image_scale import camera_shapes
-from kitchen_sim.layout import Layout, sample_layout
+from kitchen_sim.layout import Layout
 from kitchen_sim.physics import KitchenPhysics
+from kitchen_sim.protocols import DEFAULT_PROTOCOL, check_protocol, draw_layout
 from kitchen_sim.scene import load_model
 from kitchen_sim.tasks import StageTracker, make_task
 from kitchen_sim.visual import ViewRenderer, VisualPerturbation
@@ -85,14 +86,17 @@ class KitchenEnv(gym.Env):
         supersample: render each view this many times larger and area-average it down.
         image_scale: the images' size in units of the benchmark's (`kitchen_sim.image_scale`;
             1, the paper's 48x48 and 48x64; 2, 96x96 and 96x128), the field of view unchanged.
+        protocol: which starting layouts the episodes are drawn from (`kitchen_sim.protocols`):
+            1, the paper's (default), or 2, layouts a blind policy cannot guess.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": int(round(1 / C.CONTROL_PERIOD))}
 
     def __init__(self, task: str = "lid_opening", render_mode: str | None = None, supersample: int = 1,
-                 image_scale: float = 1.0):
+                 image_scale: float = 1.0, protocol: int = DEFAULT_PROTOCOL):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.protocol = check_protocol(protocol)
         self.task = make_task(task)
         self.task_index = C.TASK_NAMES.index(task)
         self.render_mode = render_mode
@@ -119,7 +123,7 @@ class KitchenEnv(gym.Env):
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        self.layout = sample_layout(self.np_random, float((options or {}).get("layout_spread", 1.0)))
+        self.layout = draw_layout(self.protocol, self.np_random, float((options or {}).get("layout_spread", 1.0)))
         self.physics.reset(self.layout)
         if options and options.get("occluder"):
             self.physics.place_occluder(options["occluder"])
@@ -209,14 +213,14 @@ class EnvPool:
     """
 
     def __init__(self):
-        self._envs: dict[tuple[str, float], KitchenEnv] = {}
+        self._envs: dict[tuple[str, float, int], KitchenEnv] = {}
 
-    def get(self, task: str, image_scale: float = 1.0) -> KitchenEnv:
-        """The pool's env for `task` rendering at `image_scale` (an unknown task or a bad scale
-        raises an error that names the valid ones)."""
-        key = (task, float(image_scale))
+    def get(self, task: str, image_scale: float = 1.0, protocol: int = DEFAULT_PROTOCOL) -> KitchenEnv:
+        """The pool's env for `task` rendering at `image_scale` under `protocol` (an unknown task,
+        a bad scale or an unknown protocol raises an error that names the valid ones)."""
+        key = (task, float(image_scale), check_protocol(protocol))
         if key not in self._envs:
-            self._envs[key] = KitchenEnv(task, image_scale=image_scale)
+            self._envs[key] = KitchenEnv(task, image_scale=image_scale, protocol=protocol)
         return self._envs[key]
 
     def close(self) -> None:

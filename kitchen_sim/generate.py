@@ -79,7 +79,8 @@ def _run(job: DemoJob, envs: EnvPool) -> tuple[str, int, bool, dict, str | None]
 
     r, task, seed = job.recording, job.task, job.seed
     ep = record_episode(task, seed, envs=envs, noise_std=r.noise_std, noise_corr_steps=r.noise_corr_steps,
-                        layout_spread=r.layout_spread, image_scale=r.image_scale, grasp_miss_rate=r.grasp_miss_rate)
+                        layout_spread=r.layout_spread, image_scale=r.image_scale, grasp_miss_rate=r.grasp_miss_rate,
+                        protocol=r.protocol)
     if not ep.success:
         return task, seed, False, dict(ep.stages, **({"error": ep.error} if ep.error else {})), None
     path = write_episode(Path(job.root), ep)
@@ -89,7 +90,7 @@ def _run(job: DemoJob, envs: EnvPool) -> tuple[str, int, bool, dict, str | None]
 def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterable[str] = C.TASK_NAMES,
              workers: int = 2, progress: bool = True, noise_std: float = 0.0, noise_corr_steps: float = 0.0,
              layout_spread: float = 1.0, wait_s: float = 0.0, image_scale: float = 1.0,
-             grasp_miss_rate: float = 0.0) -> dict:
+             grasp_miss_rate: float = 0.0, protocol: int = 1) -> dict:
     """Write (or complete) a dataset under `out`, holding its folder lock meanwhile.
 
     Args:
@@ -108,12 +109,14 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
             the paper's 48x48 and 48x64). An option apart from the benchmark; one per dataset.
         grasp_miss_rate: the chance, per episode, that its first grasp is pushed off the object so
             that it shows the expert's re-grasp (`kitchen_sim.grasp_miss`); 0 to 1, one per dataset.
+        protocol: which starting layouts the episodes are drawn from (`kitchen_sim.protocols`); one
+            per dataset.
         wait_s: how long to wait for another process writing `out` to let go of its lock
             (`kitchen_sim.lock.exclusive`); 0 refuses at once.
 
     Returns:
         The summary: `episodes`, `failures` (failed seeds per task, over all runs), `noise_std`,
-        `noise_corr_steps`, `layout_spread`, `image_scale`, `grasp_miss_rate` and `out`.
+        `noise_corr_steps`, `layout_spread`, `image_scale`, `grasp_miss_rate`, `protocol` and `out`.
 
     Raises:
         ValueError: an unknown task, `val_per_task` outside [0, `per_task`), `noise_std` outside
@@ -131,7 +134,7 @@ def generate(out: Path, per_task: int = 36, val_per_task: int = 4, tasks: Iterab
     if not 0 <= val_per_task < per_task:
         raise ValueError(f"val_per_task must be in [0, per_task), got {val_per_task} with per_task={per_task}")
     recording = RecordingSettings(noise_std, noise_corr_steps, layout_spread, image_scale,
-                                  grasp_miss_rate)  # every value checked before anything is written
+                                  grasp_miss_rate, protocol)  # every value checked before anything is written
     with folder_lock(out, f"mgu demos --out {out}", wait_s=wait_s):
         return _generate(out, per_task, val_per_task, tasks, workers, progress, recording)
 
@@ -149,8 +152,8 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
         before = manifest_recording(json.loads(manifest.read_text()))
         if before != recording:
             raise ValueError(f"{out} holds demonstrations recorded with {before.label()}, not "
-                             f"{recording.label()}; give each noise level, layout spread, image scale and miss rate "
-                             "its own --out")
+                             f"{recording.label()}; give each noise level, layout spread, image scale, miss rate and "
+                             "protocol its own --out")
     kept = _check_rerun(out, per_task, val_per_task, tasks) if manifest.is_file() else []
     _remove_temporaries(out, tasks)
     failures = _load_failures(out)
@@ -165,8 +168,8 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             if recorded is not None and recorded != recording:
                 raise ValueError(f"{path} was recorded with {recorded.label()}, not "
                                  f"{recording.label()}; "
-                                 "give demonstrations of another noise level, layout spread, image scale or miss rate "
-                                 "their own --out")
+                                 "give demonstrations of another noise level, layout spread, image scale, miss rate or "
+                                 "protocol their own --out")
             if check_episode(path):
                 path.unlink()
                 continue

@@ -39,11 +39,13 @@ class Layout:
     lid_a_offset: tuple[float, float]
     lid_b_offset: tuple[float, float]
     yaws: dict[str, float]  # cosmetic yaws of the round objects
+    lid_goal_offset: tuple[float, float] = LID_OPENING_GOAL_OFFSET  # lid_opening's goal, from the pot
 
     @property
     def lid_opening_goal(self) -> tuple[float, float]:
-        """The (x, y) goal spot of lid_opening: LID_OPENING_GOAL_OFFSET from the pot."""
-        return (self.pot[0] + LID_OPENING_GOAL_OFFSET[0], self.pot[1] + LID_OPENING_GOAL_OFFSET[1])
+        """The (x, y) goal spot of lid_opening: `lid_goal_offset` from the pot (protocol 1: always
+        LID_OPENING_GOAL_OFFSET; protocol 2 picks one that fits the layout)."""
+        return (self.pot[0] + self.lid_goal_offset[0], self.pot[1] + self.lid_goal_offset[1])
 
 
 def sample_layout(rng: np.random.Generator, spread: float = 1.0) -> Layout:

@@ -72,7 +72,7 @@ def missed_action(label: np.ndarray, tool: np.ndarray, offset: np.ndarray) -> np
 
 def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | None = None,
                    noise_std: float = 0.0, noise_corr_steps: float = 0.0, layout_spread: float = 1.0,
-                   image_scale: float = 1.0, grasp_miss_rate: float = 0.0) -> Episode:
+                   image_scale: float = 1.0, grasp_miss_rate: float = 0.0, protocol: int = 1) -> Episode:
     """The expert's episode for (task, seed): a pure function of its arguments.
 
     Args:
@@ -89,6 +89,7 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
             the physics, and so the actions, do not depend on it.
         grasp_miss_rate: the chance that this seed's first grasp is pushed off the object
             (`kitchen_sim.grasp_miss.miss_offset`); 0 records every episode exactly as before.
+        protocol: which starting layouts (`kitchen_sim.protocols`); 1 records protocol 1's exactly.
 
     Returns:
         The episode; an expert that cannot plan a perturbed arm (inverse kinematics out of
@@ -99,12 +100,12 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
         ValueError: `noise_std` or `noise_corr_steps` is negative or not finite, or
             `grasp_miss_rate` is outside [0, 1].
     """
-    RecordingSettings(noise_std, noise_corr_steps, layout_spread, image_scale, grasp_miss_rate)  # checks each
+    RecordingSettings(noise_std, noise_corr_steps, layout_spread, image_scale, grasp_miss_rate, protocol)  # checks each
     if envs is None:
         with EnvPool() as own:
             return record_episode(task, seed, render, own, noise_std, noise_corr_steps, layout_spread, image_scale,
-                                  grasp_miss_rate)
-    env = envs.get(task, image_scale)
+                                  grasp_miss_rate, protocol)
+    env = envs.get(task, image_scale, protocol)
     obs, info = env.reset(seed=seed, options={"layout_spread": layout_spread} if layout_spread != 1.0 else None)
     expert = ScriptedExpert(env.task, env.physics, env.layout)
     d = env.physics.data
@@ -154,4 +155,5 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
                    noise_corr_steps=float(noise_corr_steps) if noise_std > 0 else 0.0,
                    layout_spread=float(layout_spread), image_scale=env.image_scale,
                    grasp_miss_rate=float(grasp_miss_rate),
-                   grasp_miss_offset=None if offset is None else [float(v) for v in offset], error=error)
+                   grasp_miss_offset=None if offset is None else [float(v) for v in offset], error=error,
+                   protocol=env.protocol)

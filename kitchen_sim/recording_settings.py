@@ -9,18 +9,20 @@ from dataclasses import dataclass, fields
 from kitchen_sim.grasp_miss import MAX_MISS_RATE
 from kitchen_sim.image_scale import camera_shapes
 from kitchen_sim.layout import MAX_LAYOUT_SPREAD
+from kitchen_sim.protocols import DEFAULT_PROTOCOL, check_protocol
 
 MAX_NOISE_STD = 0.2  # rad: beyond it a demonstration shows noise more than it shows the task
 MAX_NOISE_CORR_STEPS = 60.0  # control steps: an episode's length; beyond it the noise is one offset
 
 # field -> the episode-file attribute and manifest key that store it (absent: the default)
 STORED_AS = {"noise_std": "action_noise_std", "noise_corr_steps": "action_noise_corr_steps",
-             "layout_spread": "layout_spread", "image_scale": "image_scale", "grasp_miss_rate": "grasp_miss_rate"}
+             "layout_spread": "layout_spread", "image_scale": "image_scale", "grasp_miss_rate": "grasp_miss_rate",
+             "protocol": "protocol"}
 
 
 @dataclass(frozen=True)
 class RecordingSettings:
-    """The five settings of `mgu demos` that make a dataset what it is; one of each per dataset.
+    """The six settings of `mgu demos` that make a dataset what it is; one of each per dataset.
 
     Every value is checked here, once, when the record is made (a ValueError names the rule):
 
@@ -29,7 +31,8 @@ class RecordingSettings:
       with noise;
     - ``layout_spread``: the objects' position range in units of the benchmark's, 0 to 2;
     - ``image_scale``: the images' size in units of the benchmark's (`kitchen_sim.image_scale`);
-    - ``grasp_miss_rate``: the share of episodes whose first grasp is pushed off, 0 to 1.
+    - ``grasp_miss_rate``: the share of episodes whose first grasp is pushed off, 0 to 1;
+    - ``protocol``: which starting layouts (`kitchen_sim.protocols`), 1 or 2.
     """
 
     noise_std: float = 0.0
@@ -37,9 +40,15 @@ class RecordingSettings:
     layout_spread: float = 1.0
     image_scale: float = 1.0
     grasp_miss_rate: float = 0.0
+    protocol: int = DEFAULT_PROTOCOL
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "protocol", check_protocol(self.protocol))
+        if self.protocol != 1 and self.layout_spread != 1.0:
+            raise ValueError("--layout-spread applies to protocol 1's layouts only; protocol 2's are already wide")
         for f in fields(self):  # numbers as floats, -0.0 as 0.0
+            if f.name == "protocol":
+                continue
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"{f.name} must be a finite number, got {value!r}")
@@ -63,7 +72,8 @@ class RecordingSettings:
         Stored values are not range-checked again beyond being numbers: they are what was recorded."""
         out = cls.__new__(cls)
         for f in fields(cls):
-            object.__setattr__(out, f.name, float(values.get(STORED_AS[f.name], f.default)) + 0.0)
+            value = values.get(STORED_AS[f.name], f.default)
+            object.__setattr__(out, f.name, int(value) if f.name == "protocol" else float(value) + 0.0)
         return out
 
     def label(self) -> str:
@@ -73,4 +83,5 @@ class RecordingSettings:
                                                  if self.noise_corr_steps > 0 else "")
                 + (f", layout spread {self.layout_spread:g}" if self.layout_spread != 1.0 else "")
                 + (f", image scale {self.image_scale:g}" if self.image_scale != 1.0 else "")
-                + (f", grasp miss rate {self.grasp_miss_rate:g}" if self.grasp_miss_rate > 0 else ""))
+                + (f", grasp miss rate {self.grasp_miss_rate:g}" if self.grasp_miss_rate > 0 else "")
+                + (f", protocol {self.protocol}" if self.protocol != 1 else ""))

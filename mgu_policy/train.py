@@ -31,6 +31,7 @@ from mgu_policy.data import (
     keyframe_weights,
     layout_stats,
     load_split,
+    read_manifest,
     read_meta,
     step_weights,
 )
@@ -263,6 +264,9 @@ def train(
 
     selected_by = "final" if keep == "final" else ("success_rate" if eval_fn is not None else "val_loss")
     summary = _summary(run, config, variant, seed, dev, selected_by, len(train_data))
+    protocol = read_manifest(data_dir).get("protocol", 1)  # the benchmark protocol its episodes were drawn under
+    if protocol != 1:  # absent for protocol 1, whose summaries stay as they were
+        summary["protocol"] = protocol
     _write_json(out / "summary.json", summary)
     return summary
 
