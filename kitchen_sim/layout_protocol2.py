@@ -3,8 +3,9 @@
 Protocol 1 (`kitchen_sim.layout`) shifts each object by at most 2.5 cm from one hand-placed spot,
 and the mean demonstration replayed blind passes 40 % of its episodes. Here the pot, the pan and
 the plate trade places among the three spots (any of the six orders), each shifted by up to 4 cm;
-the ball lies anywhere free within the arm's comfortable reach; and lid_opening's goal spot is the
-first of `LID_GOAL_OFFSETS` from the pot that is within reach and clear of the other props. Every
+the ball lies anywhere free within the arm's comfortable reach (clear of the props and the pan's
+handle); and lid_opening's goal spot is the first of `LID_GOAL_OFFSETS` from the pot that is within
+reach and clear of the other props. Every
 layout is drawn by rejection sampling against the props' footprints, so nothing overlaps. The
 numbers were chosen by measurement on the tuning seeds (results/protocol2.md): the scripted expert
 solves the layouts, the blind replay does not.
@@ -31,6 +32,8 @@ SINK_MARGIN = 0.03  # m kept between the ball and the sink's rim
 LID_GOAL_OFFSETS = ((0.12, -0.07), (0.12, 0.07), (0.10, 0.10), (0.10, -0.10))  # tried in order
 LID_GOAL_REACH = 0.425  # m: a goal spot farther from the waist axis is not used
 LID_GOAL_CLEARANCE = 0.01  # m between the set-down lid and a prop's rim
+HANDLE_SPAN = (PAN["radius"], 0.11 + PAN["handle"][0])  # m from the pan's centre, toward the robot
+HANDLE_HALF_WIDTH = PAN["handle"][1]
 MAX_DRAWS = 10_000
 
 
@@ -38,11 +41,20 @@ def _apart(p, q, distance: float) -> bool:
     return math.dist(p, q) >= distance
 
 
-def _lid_goal_offset(pos: dict[str, tuple[float, float]]) -> tuple[float, float] | None:
+def _handle_distance(p, pan: tuple[float, float], pan_yaw: float) -> float:
+    """How far `p` lies from the centre line of the pan's handle (which points toward the robot)."""
+    ux, uy = math.cos(pan_yaw), math.sin(pan_yaw)
+    along = -((p[0] - pan[0]) * ux + (p[1] - pan[1]) * uy)  # distance along the handle's direction
+    along = min(max(along, HANDLE_SPAN[0]), HANDLE_SPAN[1])
+    return math.dist(p, (pan[0] - along * ux, pan[1] - along * uy))
+
+
+def _lid_goal_offset(pos: dict[str, tuple[float, float]], pan_yaw: float) -> tuple[float, float] | None:
     for dx, dy in LID_GOAL_OFFSETS:
         goal = (pos["pot"][0] + dx, pos["pot"][1] + dy)
-        if math.hypot(*goal) <= LID_GOAL_REACH and all(
-                _apart(goal, pos[n], RADIUS[n] + LID["radius"] + LID_GOAL_CLEARANCE) for n in ("pan", "plate")):
+        if (math.hypot(*goal) <= LID_GOAL_REACH
+                and all(_apart(goal, pos[n], RADIUS[n] + LID["radius"] + LID_GOAL_CLEARANCE) for n in ("pan", "plate"))
+                and _handle_distance(goal, pos["pan"], pan_yaw) >= LID["radius"] + HANDLE_HALF_WIDTH + LID_GOAL_CLEARANCE):
             return (dx, dy)
     return None
 
@@ -66,16 +78,17 @@ def sample_layout_protocol2(rng: np.random.Generator) -> Layout:
         if not all(_apart(pos[a], pos[b], RADIUS[a] + RADIUS[b] + PROP_CLEARANCE)
                    for i, a in enumerate(PROPS) for b in PROPS[i + 1:]):
             continue
-        goal_offset = _lid_goal_offset(pos)
+        pan_yaw = math.atan2(pos["pan"][1], pos["pan"][0]) + float(rng.uniform(-PAN_YAW_RANGE, PAN_YAW_RANGE))
+        goal_offset = _lid_goal_offset(pos, pan_yaw)
         if goal_offset is None:
             continue
         goal = (pos["pot"][0] + goal_offset[0], pos["pot"][1] + goal_offset[1])
         reach, bearing = float(rng.uniform(*BALL_REACH)), float(rng.uniform(-BALL_BEARING, BALL_BEARING))
         ball = (reach * math.cos(bearing), reach * math.sin(bearing))
         if (_in_sink(ball) or not _apart(ball, goal, LID["radius"] + BALL["radius"] + BALL_CLEARANCE)
-                or not all(_apart(ball, pos[n], RADIUS[n] + BALL["radius"] + BALL_CLEARANCE) for n in PROPS)):
+                or not all(_apart(ball, pos[n], RADIUS[n] + BALL["radius"] + BALL_CLEARANCE) for n in PROPS)
+                or _handle_distance(ball, pos["pan"], pan_yaw) < BALL["radius"] + HANDLE_HALF_WIDTH + BALL_CLEARANCE):
             continue
-        pan_yaw = math.atan2(pos["pan"][1], pos["pan"][0]) + float(rng.uniform(-PAN_YAW_RANGE, PAN_YAW_RANGE))
         lid_a = tuple(float(v) for v in rng.uniform(-LID_ON_RANGE, LID_ON_RANGE, size=2))
         lid_b = tuple(float(v) for v in rng.uniform(-LID_ON_RANGE, LID_ON_RANGE, size=2))
         yaws = {n: float(rng.uniform(-math.pi, math.pi)) for n in ("pot", "plate", "lid_a", "lid_b", "ball")}

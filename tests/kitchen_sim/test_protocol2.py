@@ -46,6 +46,14 @@ def test_no_two_things_overlap_and_everything_is_within_reach():
         assert lay.lid_goal_offset in P2.LID_GOAL_OFFSETS
         assert math.hypot(*lay.lid_opening_goal) <= P2.LID_GOAL_REACH + 1e-12
         assert not P2._in_sink(lay.ball)
+        assert P2._handle_distance(lay.ball, lay.pan, lay.pan_yaw) >= 0.02 + P2.HANDLE_HALF_WIDTH + P2.BALL_CLEARANCE - 1e-12
+
+
+def test_the_handle_distance_measures_from_the_handle_toward_the_robot():
+    pan, yaw = (0.30, 0.0), 0.0  # the handle runs from x = 0.235 to 0.145 along y = 0
+    assert P2._handle_distance((0.20, 0.0), pan, yaw) == pytest.approx(0.0)
+    assert P2._handle_distance((0.20, 0.05), pan, yaw) == pytest.approx(0.05)
+    assert P2._handle_distance((0.40, 0.0), pan, yaw) > 0.1  # beyond the pan, away from the handle
 
 
 def test_the_ball_and_the_goal_spot_move_far_more_than_under_protocol_1():
