@@ -12,35 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.agent_base import Agent, PolicyError  # noqa: F401  (PolicyError: re-exported for callers)
 from kitchen_sim import constants as C
 from kitchen_sim.image_scale import image_scale_of
-
-
-class Agent:
-    """Drives one episode: `begin(env)` after reset, then `act(obs)` and `after_step()` per step.
-
-    `image_scale` is the size of the images it sees, in units of the benchmark's
-    (`kitchen_sim.image_scale`): the runner renders its episodes at that size.
-    """
-
-    image_scale: float = 1.0
-
-    def begin(self, env) -> None:
-        pass
-
-    def act(self, obs: dict) -> np.ndarray:
-        raise NotImplementedError
-
-    def after_step(self) -> None:
-        pass
-
-    def telemetry(self) -> dict:
-        return {}
-
-
-class PolicyError(RuntimeError):
-    """A plug-in policy failed during a rollout (it raised, or returned a bad action): the rollout
-    is recorded as an error (`benchmarks.rollout.run_rollout`) and the evaluation goes on."""
 
 
 class ExpertAgent(Agent):
@@ -181,7 +155,8 @@ def checkpoint_dir(run: Path) -> Path:
                             "and model.safetensors (train one with `mgu train`)")
 
 
-ROLLOUT_CODE = ("agents.py", "conditions.py", "plugin.py", "protocol.py", "rollout.py")  # the files a rollout runs
+ROLLOUT_CODE = ("agent_base.py", "agents.py", "conditions.py", "labels.py", "plugin.py", "protocol.py",
+                "rollout.py")  # the files a rollout runs
 
 
 def code_fingerprint() -> str:

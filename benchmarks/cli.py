@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shlex
 import shutil
 import sys
 import time
@@ -38,6 +37,7 @@ from benchmarks.cli_args import (  # noqa: F401  (int_in: for the tests too)
     seed_int,
     workers_int,
 )
+from benchmarks.cli_common import NOT_OPTIONS, _beside, _write_config, command_line  # noqa: F401  (tests)
 from benchmarks.cli_convert import add_convert
 from benchmarks.cli_errors import close_progress_bars, expected_errors, problem
 from benchmarks.cli_rerender import add_rerender
@@ -52,23 +52,6 @@ from kitchen_sim import seeds
 from mgu_policy.rows import KEEP_RULES, VARIANT_NAMES
 
 VARIANTS = VARIANT_NAMES  # the Table I rows and the extra variants, from the one registry
-
-
-NOT_OPTIONS = ("func", "command_line")  # on the parsed arguments: the subcommand, the invocation
-
-
-def command_line(argv: list[str]) -> str:
-    """The invocation as a shell line, `mgu ...`, for the records beside every output."""
-    return "mgu " + " ".join(shlex.quote(a) for a in argv)
-
-
-def _write_config(path: Path, args: argparse.Namespace) -> None:
-    """The subcommand's arguments as JSON beside its output."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    body = {k: v for k, v in vars(args).items() if k not in NOT_OPTIONS}
-    record = {"command": args.command_line, "args": body,
-              "time": time.strftime("%Y-%m-%dT%H:%M:%S")}
-    path.write_text(json.dumps(record, indent=1, default=str))  # default: paths, also inside lists
 
 
 def _tasks(value: list[str] | None) -> list[str]:
@@ -169,12 +152,6 @@ def _agent_spec(args) -> str:
     if args.exported:
         return f"export:{args.exported}"
     return "expert" if args.expert else "random"
-
-
-def _beside(out: Path, label: str) -> Path:
-    """`results/table1` -> `results/table1_<label>.json`: where a command's arguments go."""
-    out = Path(out)
-    return out.with_name(f"{out.stem if out.suffix else out.name}_{label}.json")
 
 
 def cmd_video(args) -> int:

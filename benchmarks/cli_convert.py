@@ -28,7 +28,7 @@ def add_convert(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
-    from benchmarks.cli import _beside, _write_config
+    from benchmarks.cli_common import _beside, _write_config
     from kitchen_sim.lerobot import convert
 
     summary = convert(args.data, args.out, video=args.video)

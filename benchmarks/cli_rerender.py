@@ -55,7 +55,7 @@ def add_rerender(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_rerender(args: argparse.Namespace) -> int:
-    from benchmarks.cli import _write_config
+    from benchmarks.cli_common import _write_config
     from kitchen_sim.rerender import rerender
     from kitchen_sim.visual import VisualRanges
 

@@ -48,7 +48,7 @@ def add_scoring_options(s: argparse.ArgumentParser, conditions: list[str], out: 
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
-    from benchmarks.cli import _beside, _write_config
+    from benchmarks.cli_common import _beside, _write_config
     from benchmarks.robustness import run_robustness
 
     code = run_robustness(args, args.command_line)

@@ -58,7 +58,7 @@ def add_table(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_table(args: argparse.Namespace) -> int:
-    from benchmarks.cli import _beside, _write_config
+    from benchmarks.cli_common import _beside, _write_config
     from benchmarks.plugin_cli import apply_step_timeout
     from benchmarks.table_run import run_table
 
@@ -69,7 +69,7 @@ def cmd_table(args: argparse.Namespace) -> int:
 
 
 def cmd_occlusion(args: argparse.Namespace) -> int:
-    from benchmarks.cli import _beside, _write_config
+    from benchmarks.cli_common import _beside, _write_config
     from benchmarks.occlusion import run_occlusion
 
     code = run_occlusion(args, args.command_line)

@@ -83,7 +83,7 @@ class Study:
 
     def overrides_for(self, variant: str) -> dict:
         """The `overrides` that are fields of `variant`'s config (an ACT field leaves the MGU rows alone)."""
-        from mgu_policy.config import config_class
+        from mgu_policy.registry import config_class
         from mgu_policy.rows import get_variant
 
         fields = {f.name for f in dataclasses.fields(config_class(get_variant(variant).model))}

@@ -7,7 +7,8 @@ import json
 import sys
 from pathlib import Path
 
-from benchmarks.protocol import TRACK_NOTES, result_labels
+from benchmarks.labels import result_labels
+from benchmarks.protocol import TRACK_NOTES
 from benchmarks.rollout import evaluate
 from benchmarks.stats import summarise
 from kitchen_sim import seeds

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.agents import Agent, PolicyError
+from benchmarks.agent_base import Agent, PolicyError
 from benchmarks.protocol import TRACKS, policy_observation
 from kitchen_sim import constants as C
 from mgu_policy.hashing import file_sha256

@@ -231,7 +231,7 @@ def plan_rollouts(spec: str, tasks: Iterable[str], rollouts: int, conditions: It
             raise ValueError(f"unknown task {t!r}; valid tasks: {', '.join(C.TASK_NAMES)}")
     for c in conditions:
         check_condition(c)
-    from benchmarks.protocol import check_agent_protocol
+    from benchmarks.labels import check_agent_protocol
 
     check_agent_protocol(spec, protocol)
     root = Path(cache) / agent_fingerprint(spec)

@@ -67,8 +67,9 @@ def _check_same_run(run: Path, done: dict, data: Path, variant: str, epochs: int
                     overrides: dict, keep: str = "best") -> None:
     """A finished run in `run` is only reused if it is the variant asked for, with the whole
     config that would be trained now (epochs may grow: training resumes) and the same dataset."""
-    from mgu_policy.config import config_from_dict, config_to_dict
+    from mgu_policy.config import config_to_dict
     from mgu_policy.data import dataset_fingerprint
+    from mgu_policy.registry import config_from_dict
 
     differ = []
     if done.get("variant") != variant:

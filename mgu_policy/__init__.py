@@ -32,7 +32,7 @@ from typing import Any
 
 _LAZY = {
     "MGUConfig": "mgu_policy.config",
-    "load_config": "mgu_policy.config",
+    "load_config": "mgu_policy.registry",
     "save_config": "mgu_policy.config",
     "Batch": "mgu_policy.policy",
     "Policy": "mgu_policy.policy",

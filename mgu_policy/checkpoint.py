@@ -10,9 +10,10 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file
 from safetensors.torch import save as safetensors_bytes
 
-from mgu_policy.config import load_config, save_config
+from mgu_policy.config import save_config
 from mgu_policy.files import atomic_write
 from mgu_policy.policy import Policy
+from mgu_policy.registry import load_config
 
 CONFIG_FILE = "config.json"
 WEIGHTS_FILE = "model.safetensors"

@@ -7,7 +7,6 @@ import json
 import math
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Literal, get_args
 
 from mgu_policy.files import atomic_write
@@ -348,30 +347,6 @@ def config_to_dict(config: Any) -> dict[str, Any]:
     return json.loads(json.dumps(dataclasses.asdict(config)))
 
 
-def config_class(model: str) -> type:
-    """The config dataclass of a model kind: ``"mgu"`` or ``"act"`` (imported lazily)."""
-    if model == "mgu":
-        return MGUConfig
-    if model == "act":
-        from mgu_policy.act.config import ACTConfig
-
-        return ACTConfig
-    raise ValueError(f"config 'model' must be one of ['mgu', 'act'], got {model!r}")
-
-
-def config_from_dict(data: dict[str, Any]) -> Any:
-    """Rebuild a config from its dict, dispatching on its ``model`` field.
-
-    Raises:
-        ValueError: an unknown model, keys the config class does not have, or a value of the
-            wrong kind (see :func:`check_field_types`).
-    """
-    cls = config_class(data.get("model"))
-    if hasattr(cls, "from_dict"):
-        return cls.from_dict(data)
-    return checked_config(cls, data)
-
-
 def checked_config(cls: type, data: dict[str, Any]) -> Any:
     """``cls(**data)`` once :func:`check_field_types` has accepted ``data``."""
     check_field_types(cls, data)
@@ -440,30 +415,3 @@ def _plain(value: Any) -> Any:
 def save_config(config: Any, path: str | os.PathLike) -> None:
     """Write ``config`` as indented JSON, atomically (temporary file then rename)."""
     atomic_write(path, lambda f: f.write(json.dumps(config_to_dict(config), indent=2) + "\n"))
-
-
-def load_config(path: str | os.PathLike) -> Any:
-    """Read a config written by :func:`save_config`.
-
-    Raises:
-        FileNotFoundError: the file is missing.
-        ValueError: the file is not valid JSON or not a valid config (unknown fields, values of
-            the wrong kind as :func:`check_field_types` checks them, or values out of range);
-            the message names the file.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no config file at {path}; save the run again or point at "
-                                "the folder that holds config.json")
-    try:
-        data = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise ValueError(f"{path} is not valid JSON ({err}); it is corrupt: retrain or restore "
-                         "it from a copy") from err
-    if not isinstance(data, dict):
-        raise ValueError(f"{path} must hold a JSON object, got {type(data).__name__}")
-    try:
-        return config_from_dict(data)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{path} is not a valid config: {err}; correct the file, or save "
-                         "the run again") from err

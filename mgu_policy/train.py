@@ -19,7 +19,7 @@ from tqdm.auto import tqdm
 
 from mgu_policy import checkpoint
 from mgu_policy.augment import AugmentParams, augment_batch
-from mgu_policy.config import config_to_dict, load_config, save_config
+from mgu_policy.config import config_to_dict, save_config
 from mgu_policy.data import (
     EpisodeData,
     LayoutFn,
@@ -39,6 +39,7 @@ from mgu_policy.diagnostics import SamplePool, joint_rmse, term_grad_norms
 from mgu_policy.files import atomic_write
 from mgu_policy.policy import Policy
 from mgu_policy.pretrain import PretrainFn, pretrain_encoders
+from mgu_policy.registry import load_config
 from mgu_policy.rows import KEEP_RULES
 from mgu_policy.schedule import make_scheduler
 from mgu_policy.variants import build_policy, make_config

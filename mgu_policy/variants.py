@@ -5,9 +5,10 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from mgu_policy.config import check_field_types, config_class
+from mgu_policy.config import check_field_types
 from mgu_policy.data import DatasetMeta
 from mgu_policy.policy import Policy
+from mgu_policy.registry import config_class
 from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES, VARIANTS, Variant, get_variant
 
 __all__ = ["TABLE_ROWS", "VARIANTS", "VARIANT_NAMES", "Variant", "build_policy", "get_variant",

@@ -11,7 +11,8 @@ import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from benchmarks.cli import build_parser
-from benchmarks.protocol import PROTOCOL_VERSION, ROLLOUTS_PER_TASK, TRACKS, agent_track, policy_observation
+from benchmarks.labels import agent_track
+from benchmarks.protocol import PROTOCOL_VERSION, ROLLOUTS_PER_TASK, TRACKS, policy_observation
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
 from kitchen_sim.physics import REST_ANGULAR_SPEED, REST_LINEAR_SPEED
@@ -21,10 +22,16 @@ DOC = (Path(__file__).resolve().parents[2] / "docs" / "benchmark_protocol.md").r
 TEXT = " ".join(DOC.split())  # line breaks read as spaces
 
 
-def test_the_document_carries_the_version_every_result_file_carries():
-    assert re.search(r"\*\*Version (\S+)\.\*\*", DOC).group(1) == PROTOCOL_VERSION
-    assert f'"protocol_version": "{PROTOCOL_VERSION}"' in DOC
-    assert f"| {PROTOCOL_VERSION} |" in DOC  # the version history has its row
+def test_the_document_carries_the_versions_every_result_file_carries():
+    from benchmarks.labels import protocol_version
+    from kitchen_sim.protocols import PROTOCOLS
+
+    versions = [protocol_version(p) for p in PROTOCOLS]
+    assert versions[0] == PROTOCOL_VERSION
+    assert re.search(r"\*\*Versions (\S+) and (\S+)\.\*\*", DOC).groups() == tuple(versions)
+    for version in versions:
+        assert f'`"{version}"`' in DOC
+        assert f"| {version} |" in DOC  # the version history has its row
 
 
 @pytest.mark.parametrize("number, unit", [

@@ -104,7 +104,7 @@ def test_the_command_line_refuses_a_bad_scale(bad, tmp_path, capsys):
 @pytest.mark.slow
 def test_a_policy_trained_on_large_images_is_selected_and_evaluated_at_its_size(tmp_path):
     from benchmarks.agents import make_agent
-    from benchmarks.protocol import result_labels
+    from benchmarks.labels import result_labels
     from benchmarks.rollout import evaluate
     from benchmarks.table import train_row
 

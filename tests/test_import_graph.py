@@ -1,0 +1,104 @@
+"""The house's import rules, read statically from the source (every import, also inside functions):
+no circles between the project's modules, no import from a lower package to a higher one, and
+nothing the torch-free robot runtime runs imports torch or MuJoCo."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("kitchen_sim", "mgu_policy", "benchmarks")
+# a package may import the ones listed (kitchen_sim and mgu_policy know nothing of each other)
+MAY_IMPORT = {"kitchen_sim": set(), "mgu_policy": set(), "benchmarks": {"kitchen_sim", "mgu_policy"}}
+TORCH_FREE_ROOTS = ("mgu_policy.runtime", "mgu_policy.robot")  # what `pip install --no-deps` on a robot runs
+
+
+def _modules() -> dict[str, Path]:
+    mods = {}
+    for pkg in PACKAGES:
+        for path in (ROOT / pkg).rglob("*.py"):
+            name = ".".join(path.relative_to(ROOT).with_suffix("").parts)
+            mods[name.removesuffix(".__init__")] = path
+    return mods
+
+
+MODULES = _modules()
+
+
+def _imports(path: Path) -> tuple[set[str], set[str]]:
+    """(the project's modules, the top-level names of everything else) that `path` imports."""
+    own, other = set(), set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            for alias in node.names:
+                full = f"{node.module}.{alias.name}"
+                target = full if full in MODULES else node.module
+                (own.add(target) if target in MODULES else other.add(node.module.split(".")[0]))
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                (own.add(alias.name) if alias.name in MODULES else other.add(alias.name.split(".")[0]))
+    return own, other
+
+
+GRAPH = {m: _imports(p) for m, p in MODULES.items()}
+
+
+def _cycles() -> list[list[str]]:
+    edges = {m: {t for t in own if t != m} for m, (own, _) in GRAPH.items()}
+    index, low, stack, on, found, counter = {}, {}, [], set(), [], [0]
+
+    def visit(v):  # Tarjan's strongly connected components (recursive: the graph is shallow)
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in edges[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                found.append(sorted(comp))
+
+    for v in sorted(edges):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_there_are_no_import_circles():
+    assert _cycles() == []
+
+
+def test_no_package_imports_one_above_it():
+    wrong = sorted((m, t) for m, (own, _) in GRAPH.items() for t in own
+                   if t.split(".")[0] != m.split(".")[0] and t.split(".")[0] not in MAY_IMPORT[m.split(".")[0]])
+    assert wrong == []
+
+
+def test_the_robot_runtime_imports_neither_torch_nor_mujoco():
+    reached, todo = set(), list(TORCH_FREE_ROOTS)
+    while todo:
+        m = todo.pop()
+        if m not in reached:
+            reached.add(m)
+            todo += [t for t in GRAPH[m][0] if t.startswith("mgu_policy")]
+    heavy = sorted((m, lib) for m in reached for lib in GRAPH[m][1] if lib in ("torch", "mujoco"))
+    assert heavy == [] and len(reached) >= 3, (heavy, sorted(reached))
+
+
+def test_the_graph_sees_the_imports_it_checks():
+    """The reader is not blind: known edges are found, a planted circle would be."""
+    assert "mgu_policy.config" in GRAPH["mgu_policy.registry"][0]
+    assert "benchmarks.agents" in GRAPH["benchmarks.labels"][0]
+    assert "torch" in GRAPH["mgu_policy.model"][1]
