@@ -54,8 +54,10 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [det_refit]="data/noisy_corr|refit:runs/encoders/det|"
   # added 17:29, before it ran: det_window at 4,800 steps (if det_window's steps are cheap enough)
   [det_window4]="data/noisy_corr|proposed|--set sample_latents=false --set train_window=20 --epochs 600"
+  # added 18:06, before it ran: det at twice the steps (whole sequences)
+  [det_long]="data/noisy_corr|proposed|--set sample_latents=false --epochs 300"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
