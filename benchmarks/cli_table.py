@@ -63,9 +63,21 @@ def cmd_table(args: argparse.Namespace) -> int:
     from benchmarks.table_run import run_table
 
     apply_step_timeout(args)
+    _protocol_1_only(args.data)
     code = run_table(args, args.command_line)
     _write_config(_beside(args.out, "config"), args)  # after: a refused command leaves the last record
     return code
+
+
+def _protocol_1_only(data) -> None:
+    """`mgu table` scores protocol 1 only for now: a protocol 2 dataset is refused before any training."""
+    from kitchen_sim.dataset import manifest_recording, read_manifest
+
+    protocol = manifest_recording(read_manifest(data)).protocol if (data / "manifest.json").is_file() else 1
+    if protocol != 1:
+        raise ValueError(f"{data} holds protocol {protocol} episodes and `mgu table` scores protocol 1 only for now; "
+                         f"train each row with `mgu train --data {data}` and score it with "
+                         f"`mgu eval --run RUN --protocol {protocol}`")
 
 
 def cmd_occlusion(args: argparse.Namespace) -> int:

@@ -4,7 +4,8 @@ Protocol 1 (`kitchen_sim.layout`) shifts each object by at most 2.5 cm from one 
 and the mean demonstration replayed blind passes 40 % of its episodes. Here the pot, the pan and
 the plate trade places among the three spots (any of the six orders), each shifted by up to 4 cm;
 the ball lies anywhere free within the arm's comfortable reach (clear of the props and the pan's
-handle); and lid_opening's goal spot is the first of `LID_GOAL_OFFSETS` from the pot that is within
+handle, and within BALL_PAN_BEARING of the pan's bearing, so that ball_transport's carry fits the
+episode); and lid_opening's goal spot is the first of `LID_GOAL_OFFSETS` from the pot that is within
 reach and clear of the other props. Every
 layout is drawn by rejection sampling against the props' footprints, so nothing overlaps. The
 numbers were chosen by measurement on the tuning seeds (results/protocol2.md): the scripted expert
@@ -25,8 +26,9 @@ PROPS = ("pot", "pan", "plate")
 RADIUS = {"pot": POT["radius"], "pan": PAN["radius"], "plate": PLATE["radius"]}
 SLOT_JITTER = 0.04  # +- m per axis about a slot
 PROP_CLEARANCE = 0.02  # m between two props' rims
-BALL_REACH = (0.25, 0.42)  # m from the waist axis: beyond ~0.43 the arm nears full stretch and slows
+BALL_REACH = (0.28, 0.42)  # m from the waist axis: beyond ~0.43 the arm nears full stretch and slows
 BALL_BEARING = 0.9  # +- rad about straight ahead
+BALL_PAN_BEARING = 1.2  # rad at most between the ball's and the pan's bearings: a longer carry overruns 60 steps
 BALL_CLEARANCE = 0.03  # m between the ball and a prop's rim (room for the fingers)
 SINK_MARGIN = 0.03  # m kept between the ball and the sink's rim
 LID_GOAL_OFFSETS = ((0.12, -0.07), (0.12, 0.07), (0.10, 0.10), (0.10, -0.10))  # tried in order
@@ -85,7 +87,8 @@ def sample_layout_protocol2(rng: np.random.Generator) -> Layout:
         goal = (pos["pot"][0] + goal_offset[0], pos["pot"][1] + goal_offset[1])
         reach, bearing = float(rng.uniform(*BALL_REACH)), float(rng.uniform(-BALL_BEARING, BALL_BEARING))
         ball = (reach * math.cos(bearing), reach * math.sin(bearing))
-        if (_in_sink(ball) or not _apart(ball, goal, LID["radius"] + BALL["radius"] + BALL_CLEARANCE)
+        if (_in_sink(ball) or abs(bearing - math.atan2(pos["pan"][1], pos["pan"][0])) > BALL_PAN_BEARING
+                or not _apart(ball, goal, LID["radius"] + BALL["radius"] + BALL_CLEARANCE)
                 or not all(_apart(ball, pos[n], RADIUS[n] + BALL["radius"] + BALL_CLEARANCE) for n in PROPS)
                 or _handle_distance(ball, pos["pan"], pan_yaw) < BALL["radius"] + HANDLE_HALF_WIDTH + BALL_CLEARANCE):
             continue

@@ -127,3 +127,16 @@ def test_expert_results_under_protocol_2_carry_it_and_are_cached_apart(tmp_path,
     assert list((tmp_path / "cache").glob("*/protocol2/none/lid_opening/*.json"))
     assert main(argv) == 0
     assert json.loads((tmp_path / "e.json").read_text())["protocol_version"] == "1.0"
+
+
+def test_mgu_table_refuses_a_protocol_2_dataset_before_training(tmp_path, capsys):
+    from benchmarks.cli import main
+
+    out = tmp_path / "p2"
+    assert main(["demos", "--out", str(out), "--per-task", "2", "--val-per-task", "1", "--tasks", "lid_opening",
+                 "--workers", "1", "--protocol", "2"]) == 0
+    capsys.readouterr()
+    assert main(["table", "--data", str(out), "--out", str(tmp_path / "t"), "--runs", str(tmp_path / "runs")]) == 2
+    err = capsys.readouterr().err
+    assert "scores protocol 1 only for now" in err and "--protocol 2" in err
+    assert not (tmp_path / "runs").exists()
