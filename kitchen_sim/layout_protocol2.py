@@ -30,6 +30,7 @@ BALL_REACH = (0.28, 0.42)  # m from the waist axis: beyond ~0.43 the arm nears f
 BALL_BEARING = 0.9  # +- rad about straight ahead
 BALL_PAN_BEARING = 1.2  # rad at most between the ball's and the pan's bearings: a longer carry overruns 60 steps
 BALL_CLEARANCE = 0.03  # m between the ball and a prop's rim (room for the fingers)
+BALL_POT_CLEARANCE = 0.07  # m from the pot, which stands 7 cm tall with its lid: a ball beside it is knocked on the way
 SINK_MARGIN = 0.03  # m kept between the ball and the sink's rim
 LID_GOAL_OFFSETS = ((0.12, -0.07), (0.12, 0.07), (0.10, 0.10), (0.10, -0.10))  # tried in order
 LID_GOAL_REACH = 0.425  # m: a goal spot farther from the waist axis is not used
@@ -90,6 +91,7 @@ def sample_layout_protocol2(rng: np.random.Generator) -> Layout:
         if (_in_sink(ball) or abs(bearing - math.atan2(pos["pan"][1], pos["pan"][0])) > BALL_PAN_BEARING
                 or not _apart(ball, goal, LID["radius"] + BALL["radius"] + BALL_CLEARANCE)
                 or not all(_apart(ball, pos[n], RADIUS[n] + BALL["radius"] + BALL_CLEARANCE) for n in PROPS)
+                or not _apart(ball, pos["pot"], RADIUS["pot"] + BALL["radius"] + BALL_POT_CLEARANCE)
                 or _handle_distance(ball, pos["pan"], pan_yaw) < BALL["radius"] + HANDLE_HALF_WIDTH + BALL_CLEARANCE):
             continue
         lid_a = tuple(float(v) for v in rng.uniform(-LID_ON_RANGE, LID_ON_RANGE, size=2))
