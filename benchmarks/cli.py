@@ -89,7 +89,8 @@ def cmd_demos(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from kitchen_sim.dataset import kitchen_size_note, read_manifest, validate
+    from kitchen_sim.dataset import read_manifest
+    from kitchen_sim.validation import kitchen_size_note, validate
 
     bad = validate(args.data)
     manifest = read_manifest(args.data)
@@ -107,7 +108,8 @@ def cmd_validate(args) -> int:
 
 def cmd_train(args) -> int:
     from benchmarks.table import finished_run, train_row
-    from kitchen_sim.dataset import check_outside, validate, validation_refusal
+    from kitchen_sim.dataset import check_outside
+    from kitchen_sim.validation import validate, validation_refusal
 
     check_outside(Path(args.out), Path(args.data))
     overrides = _overrides(args.set)

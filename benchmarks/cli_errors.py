@@ -27,7 +27,7 @@ def expected_errors() -> tuple[type[BaseException], ...]:
     generate = sys.modules.get("kitchen_sim.generate")
     if generate is not None:
         kinds.append(generate.ExpertFailedError)
-    engine = sys.modules.get("benchmarks.engine")
+    engine = sys.modules.get("benchmarks.cluster")
     if engine is not None:
         kinds.append(engine.ClusterError)
     return tuple(kinds)

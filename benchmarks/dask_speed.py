@@ -19,7 +19,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.engine import SHARD_ROLLOUTS, DaskEngine, local_cluster, single_threaded
+from benchmarks.cluster import local_cluster
+from benchmarks.engine import SHARD_ROLLOUTS, DaskEngine, single_threaded
 from benchmarks.perf_env import machine
 from benchmarks.train_speed import timed_steps
 

@@ -21,7 +21,6 @@ from kitchen_sim import constants as C
 from kitchen_sim.dataset import (
     MANIFEST,
     atomic_write_bytes,
-    check_episode,
     episode_path,
     episode_recording,
     manifest_recording,
@@ -34,6 +33,7 @@ from kitchen_sim.lock import folder_lock
 from kitchen_sim.progress import progress_bar
 from kitchen_sim.recording_settings import RecordingSettings
 from kitchen_sim.seeds import DEMO
+from kitchen_sim.validation import check_episode
 
 FAILURES = "failures.json"
 

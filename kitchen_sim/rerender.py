@@ -27,17 +27,16 @@ from kitchen_sim import render
 from kitchen_sim.dataset import (
     MANIFEST,
     atomic_write_bytes,
-    check_episode,
     check_outside,
     copy_episode,
     manifest_recording,
     read_manifest,
     sha256,
-    validate,
     write_manifest,
 )
 from kitchen_sim.lock import exclusive
 from kitchen_sim.progress import progress_bar
+from kitchen_sim.validation import check_episode, validate
 from kitchen_sim.visual import ViewRenderer, VisualRanges
 
 RERENDER_STREAM = 17

@@ -132,12 +132,12 @@ class MGUConfig:
       action terms); ``per_step`` weights each (task, step, joint) by the inverse of its
       variance across the task's training episodes (normalised units, floored at
       ``step_weight_floor``, 0.01), scaled to mean 1 over the training split
-      (:func:`mgu_policy.data.step_weights`). The action loss is otherwise dominated by the
+      (:func:`mgu_policy.step_weighting.step_weights`). The action loss is otherwise dominated by the
       steps where the motion differs most between episodes for any reason; this makes every
       step's across-episode difference (where the layout shows) count alike. ``keyframe``
       weights each step of each episode by how far its action is from the linear extrapolation
       of the two before, 2 a_{t-1} - a_{t-2} (normalised units, squared, floored at
-      ``step_weight_floor`` times its mean, mean 1; :func:`mgu_policy.data.keyframe_weights`):
+      ``step_weight_floor`` times its mean, mean 1; :func:`mgu_policy.step_weighting.keyframe_weights`):
       the steps a policy cannot get by continuing its own motion count most (after Wen et al.,
       "Keyframe-focused visual imitation learning", 2021, against the copycat shortcut).
       Training only: the command is still the absolute target.

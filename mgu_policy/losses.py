@@ -150,7 +150,7 @@ def policy_loss(
         lambda1: weight of the action term; lambda2, lambda3 of the others.
         future_offset: F.
         weights: optional ``(B, T, A)`` per-entry weights of the squared errors (the step
-            weighting of :func:`mgu_policy.data.step_weights`); the future term uses those of
+            weighting of :func:`mgu_policy.step_weighting.step_weights`); the future term uses those of
             step t + F.
 
     Returns:

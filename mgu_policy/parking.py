@@ -23,7 +23,7 @@ from pathlib import Path
 
 import torch
 
-from mgu_policy.train import STATE_FILE
+from mgu_policy.train_state import STATE_FILE
 
 RECORD = "parked.json"
 """What a parked folder says about itself: the epoch its state was saved at, of how many."""

@@ -5,15 +5,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import random
 import time
 from collections import defaultdict
 from collections.abc import Callable, Sequence
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 from tqdm.auto import tqdm
 
@@ -28,24 +25,22 @@ from mgu_policy.data import (
     check_compatible,
     crop_windows,
     dataset_fingerprint,
-    keyframe_weights,
     layout_stats,
     load_split,
     read_manifest,
     read_meta,
-    step_weights,
 )
 from mgu_policy.diagnostics import SamplePool, joint_rmse, term_grad_norms
 from mgu_policy.files import atomic_write
 from mgu_policy.policy import Policy
 from mgu_policy.pretrain import PretrainFn, pretrain_encoders
-from mgu_policy.registry import load_config
 from mgu_policy.rows import KEEP_RULES
 from mgu_policy.schedule import make_scheduler
+from mgu_policy.step_weighting import keyframe_weights, step_weights
+from mgu_policy.train_state import STATE_FILE, preserved_rng, resume, save_state, seed_everything
 from mgu_policy.variants import build_policy, make_config
 
 EvalFn = Callable[[Policy], float]
-STATE_FILE = "training_state/state.pt"
 
 
 class TrainingDivergedError(RuntimeError):
@@ -187,7 +182,7 @@ def train(
         train_data = train_data.with_layout(layout_mean, layout_std)
         val_data = val_data.with_layout(layout_mean, layout_std)
 
-    _seed_everything(seed)
+    seed_everything(seed)
     policy = build_policy(config)
     policy.set_action_stats(mean, std)
     policy.to(dev)
@@ -199,7 +194,7 @@ def train(
     data_print = dataset_fingerprint(data_dir)
     run = {"epoch": 0, "best_val": None, "best_success": None, "seconds": 0.0, "dataset": data_print}
     if (out / STATE_FILE).is_file():
-        run = _resume(out, config, policy, optimizer, scheduler, generators)
+        run = resume(out, config, policy, optimizer, scheduler, generators)
         if run.setdefault("dataset", data_print) != data_print:
             raise ValueError(f"{out} holds a run trained on another dataset (fingerprint {run['dataset']}, "
                              f"{data_dir} is {data_print}); resume on the same data, or use a new --out")
@@ -257,7 +252,7 @@ def train(
         _update_best(out, run, record, policy, selecting=None if keep == "final" else
                      ("success" if eval_fn is not None else "val_loss"))
         run["epoch"] = epoch + 1
-        _save_state(out, policy, optimizer, scheduler, generators, run)
+        save_state(out, policy, optimizer, scheduler, generators, run)
         bar.set_description(f"train {variant} epoch {epoch + 1}/{config.epochs}", refresh=False)
     bar.close()
     if keep == "final":
@@ -305,7 +300,7 @@ def _pretrain(policy: Policy, config: Any, pretrain_fn: PretrainFn | None, seed:
         raise ValueError("perception pre-training runs on the CPU only for now; train with --device cpu")
     started = time.perf_counter()
     images, targets = pretrain_fn(config.pretrain_layouts)
-    with _preserved_rng():
+    with preserved_rng():
         fit = pretrain_encoders(policy.encoders, images, targets, steps=config.pretrain_steps,
                                 batch_size=config.pretrain_batch, lr=config.lr, seed=seed + 2,
                                 augment=AugmentParams.from_config(config))
@@ -317,7 +312,7 @@ def _pretrain(policy: Policy, config: Any, pretrain_fn: PretrainFn | None, seed:
 
 def _evaluate(eval_fn: EvalFn, policy: Policy) -> float:
     policy.eval()
-    with _preserved_rng():
+    with preserved_rng():
         rate = float(eval_fn(policy))
     policy.reset()
     return rate
@@ -372,82 +367,6 @@ def _diverged(out: Path, run: dict, epoch: int, step: int, terms: dict, what: st
     _write_json(out / "summary.json", {"status": "diverged", "message": message,
                                        "epochs": run["epoch"]})
     raise TrainingDivergedError(message)
-
-
-# --- determinism and resume -------------------------------------------------------------
-
-
-def _seed_everything(seed: int) -> None:
-    random.seed(seed)
-    np.random.seed(seed)
-    torch.manual_seed(seed)
-
-
-def _rng_states() -> dict[str, Any]:
-    kind, keys, pos, has_gauss, cached = np.random.get_state()
-    states = {"python": random.getstate(), "torch": torch.get_rng_state(),
-              "numpy": (kind, torch.from_numpy(keys.astype(np.int64)), pos, has_gauss, cached)}
-    if torch.cuda.is_available():
-        states["cuda"] = torch.cuda.get_rng_state_all()
-    return states
-
-
-def _set_rng_states(states: dict[str, Any]) -> None:
-    random.setstate(states["python"])
-    torch.set_rng_state(states["torch"])
-    kind, keys, pos, has_gauss, cached = states["numpy"]
-    np.random.set_state((kind, keys.numpy().astype(np.uint32), pos, has_gauss, cached))
-    if "cuda" in states and torch.cuda.is_available():
-        torch.cuda.set_rng_state_all(states["cuda"])
-
-
-@contextmanager
-def _preserved_rng():
-    states = _rng_states()
-    try:
-        yield
-    finally:
-        _set_rng_states(states)
-
-
-def _save_state(out: Path, policy: Policy, optimizer: torch.optim.Optimizer,
-                scheduler: torch.optim.lr_scheduler.LRScheduler,
-                generators: dict[str, torch.Generator], run: dict) -> None:
-    state = {"model": policy.state_dict(), "optimizer": optimizer.state_dict(),
-             "scheduler": scheduler.state_dict(),
-             "generators": {k: g.get_state() for k, g in generators.items()},
-             "rng": _rng_states(), "run": json.dumps(run)}
-    atomic_write(out / STATE_FILE, lambda f: torch.save(state, f), binary=True)
-
-
-def _resume(out: Path, config: Any, policy: Policy, optimizer: torch.optim.Optimizer,
-            scheduler: torch.optim.lr_scheduler.LRScheduler,
-            generators: dict[str, torch.Generator]) -> dict:
-    # rebuilt, so that a field added since the run began compares as its default
-    saved = config_to_dict(load_config(out / "config.json"))
-    now = config_to_dict(config)
-    changed = sorted(k for k in set(saved) | set(now)
-                     if k != "epochs" and saved.get(k) != now.get(k))
-    if changed:
-        raise ValueError(f"{out} holds a run with a different config (fields {changed}); "
-                         "resume with the same variant and overrides, or use a new --out")
-    try:
-        state = torch.load(out / STATE_FILE, map_location="cpu", weights_only=True)
-    except Exception as err:
-        raise ValueError(f"{out / STATE_FILE} is unreadable ({err}); delete the "
-                         "training_state folder to start over") from err
-    policy.load_state_dict(state["model"])
-    optimizer.load_state_dict(state["optimizer"])
-    if "scheduler" in state:  # absent in states saved before the schedule existed (constant lr)
-        scheduler.load_state_dict(state["scheduler"])
-    for name, g in generators.items():
-        g.set_state(state["generators"][name])
-    _set_rng_states(state["rng"])
-    run = json.loads(state["run"])
-    lines = (out / "metrics.jsonl").read_text().splitlines()
-    kept = [ln for ln in lines if ln and json.loads(ln)["epoch"] <= run["epoch"]]
-    (out / "metrics.jsonl").write_text("".join(ln + "\n" for ln in kept))
-    return run
 
 
 def _append_jsonl(path: Path, record: dict) -> None:

@@ -18,11 +18,12 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from kitchen_sim.dataset import _umask, check_outside, read_manifest, validate, validation_refusal
+from kitchen_sim.dataset import _umask, check_outside, read_manifest
 from kitchen_sim.lerobot import layout as L
 from kitchen_sim.lerobot.writer import DatasetWriter, pyarrow_modules
 from kitchen_sim.lock import exclusive
 from kitchen_sim.progress import progress_bar
+from kitchen_sim.validation import validate, validation_refusal
 
 PARTIAL = ".partial"  # suffix of the folder a conversion writes into before it is renamed to OUT
 

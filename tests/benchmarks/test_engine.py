@@ -15,10 +15,10 @@ distributed = pytest.importorskip("distributed", reason='the Dask engine needs `
 
 import torch  # noqa: E402
 
-from benchmarks import engine  # noqa: E402
+from benchmarks import cluster, engine  # noqa: E402
 from benchmarks.cli import main  # noqa: E402
 from benchmarks.table_run import run_table  # noqa: E402
-from mgu_policy.train import STATE_FILE  # noqa: E402
+from mgu_policy.train_state import STATE_FILE  # noqa: E402
 
 VARIANTS = ["mgu_only", "uniform_kl"]
 TIMES = ("command", "wall_clock_s", "timings_s")  # what may differ between two runs of one table
@@ -226,7 +226,7 @@ def test_a_peer_that_does_not_speak_dask_is_one_line_within_the_promised_time(tm
             conn.close()
     elapsed = time.perf_counter() - started
     err = capsys.readouterr().err.strip()
-    assert code == 2 and elapsed < engine.CONNECT_TIMEOUT_S + 3, elapsed
+    assert code == 2 and elapsed < cluster.CONNECT_TIMEOUT_S + 3, elapsed
     assert err.startswith(f"mgu table: error: tcp://127.0.0.1:{port} ") and "\n" not in err, err
     assert "another service" in err and "Traceback" not in err
 

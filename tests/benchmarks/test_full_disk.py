@@ -61,8 +61,8 @@ def test_the_lock_on_a_full_disk_names_its_file(tmp_path, capsys, monkeypatch):
 def test_rerender_on_a_full_disk_keeps_its_partial_to_resume(tmp_path, capsys, monkeypatch):
     """The copies' episode files find no room: one line naming the file, no OUT, no temporary file; the
     same command resumes once there is room again."""
-    from kitchen_sim.dataset import validate
     from kitchen_sim.generate import generate
+    from kitchen_sim.validation import validate
 
     source = tmp_path / "data"
     generate(source, per_task=1, val_per_task=0, tasks=["lid_opening"], workers=1, progress=False)

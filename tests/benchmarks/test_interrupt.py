@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from kitchen_sim.dataset import check_episode, validate
 from kitchen_sim.lock import LockedError, folder_lock
+from kitchen_sim.validation import check_episode, validate
 
 
 def _demos(out: Path, *extra: str) -> list[str]:

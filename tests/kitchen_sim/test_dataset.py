@@ -14,9 +14,10 @@ import pytest
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import TASK_NAMES
 from kitchen_sim import constants as C
-from kitchen_sim.dataset import MANIFEST, read_manifest, validate
+from kitchen_sim.dataset import MANIFEST, read_manifest
 from kitchen_sim.generate import generate
 from kitchen_sim.seeds import DEMO
+from kitchen_sim.validation import validate
 
 
 @pytest.fixture(scope="module")

@@ -10,12 +10,13 @@ import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import constants as C
-from kitchen_sim.dataset import check_episode, read_manifest, validate
+from kitchen_sim.dataset import read_manifest
 from kitchen_sim.generate import generate
 from kitchen_sim.image_scale import camera_shapes, image_scale_of
 from kitchen_sim.recording import record_episode
 from kitchen_sim.rerender import rerender
 from kitchen_sim.seeds import DEMO
+from kitchen_sim.validation import check_episode, validate
 from kitchen_sim.visual import VisualRanges
 
 

@@ -88,7 +88,7 @@ def test_layout_spread_is_protocol_1s_option_only():
 
 def test_demos_record_their_protocol_and_a_rerun_under_the_other_is_refused(tmp_path, capsys):
     from benchmarks.cli import main
-    from kitchen_sim.dataset import validate
+    from kitchen_sim.validation import validate
 
     out = tmp_path / "p2"
     argv = ["demos", "--out", str(out), "--per-task", "2", "--val-per-task", "1", "--tasks", "lid_opening",

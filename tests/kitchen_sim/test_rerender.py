@@ -12,8 +12,9 @@ import pytest
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import constants as C
 from kitchen_sim import rerender as rr
-from kitchen_sim.dataset import read_manifest, validate
+from kitchen_sim.dataset import read_manifest
 from kitchen_sim.generate import generate
+from kitchen_sim.validation import validate
 from kitchen_sim.visual import VisualPerturbation, VisualRanges
 
 RANGES = VisualRanges(camera_deg=3, camera_cm=1, light=0.3, colours=0.2, distractors=2)

@@ -7,8 +7,9 @@ import shutil
 import pytest
 
 import kitchen_sim  # noqa: F401  (before mujoco)
-from kitchen_sim.dataset import MANIFEST, read_manifest, validate
+from kitchen_sim.dataset import MANIFEST, read_manifest
 from kitchen_sim.generate import generate
+from kitchen_sim.validation import validate
 
 
 @pytest.fixture(scope="module")

@@ -368,7 +368,8 @@ def test_weights_that_turn_non_finite_stop_the_run_naming_the_epoch(tiny_dataset
 
 
 def test_step_weights_are_the_inverse_across_episode_variance_with_mean_one():
-    from mgu_policy.data import EpisodeData, step_weights
+    from mgu_policy.data import EpisodeData
+    from mgu_policy.step_weighting import step_weights
 
     g = torch.Generator().manual_seed(0)
     action = torch.randn(40, 5, 2, generator=g)
@@ -401,7 +402,8 @@ def test_weights_enter_the_action_terms():
 
 
 def test_keyframe_weights_single_out_the_steps_a_continued_motion_misses():
-    from mgu_policy.data import EpisodeData, keyframe_weights
+    from mgu_policy.data import EpisodeData
+    from mgu_policy.step_weighting import keyframe_weights
 
     t = torch.arange(10, dtype=torch.float32)
     action = torch.stack([0.1 * t, torch.zeros(10)], dim=1).unsqueeze(0).repeat(2, 1, 1)  # straight lines
