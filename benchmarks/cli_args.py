@@ -105,7 +105,7 @@ def image_scale(text: str) -> float:
 
 def check_overrides(variant: str, fields: dict) -> None:
     """`--set` values have the kinds of their config fields, list items included."""
-    from mgu_policy.config import check_field_types
+    from mgu_policy.config_types import check_field_types
     from mgu_policy.registry import config_class
     from mgu_policy.rows import get_variant
 

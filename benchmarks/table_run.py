@@ -49,7 +49,7 @@ def table_overrides(pairs: list[str] | None, variants: list[str]) -> dict:
         ValueError: a field no requested row has, or a value of the wrong kind.
     """
     from benchmarks.cli_args import key_values
-    from mgu_policy.config import check_field_types
+    from mgu_policy.config_types import check_field_types
     from mgu_policy.registry import config_class
     from mgu_policy.rows import get_variant
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from mgu_policy.config import check_field_types
+from mgu_policy.config_types import check_field_types
 from mgu_policy.data import DatasetMeta
 from mgu_policy.policy import Policy
 from mgu_policy.registry import config_class

@@ -16,9 +16,9 @@ from mgu_policy.config import (
     check_action_normalisation,
     check_finite,
     check_lr_schedule,
-    checked_config,
     config_to_dict,
 )
+from mgu_policy.config_types import checked_config
 
 TaskConditioning = Literal["concat", "token", "both"]
 
@@ -220,7 +220,7 @@ class ACTConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ACTConfig:
         """Rebuild from :meth:`to_dict`'s output; unknown keys and values of the wrong kind
-        raise a ValueError (see :func:`mgu_policy.config.check_field_types`)."""
+        raise a ValueError (see :func:`mgu_policy.config_types.check_field_types`)."""
         return checked_config(cls, data)
 
     @classmethod
