@@ -151,8 +151,8 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
     if manifest.is_file():
         before = manifest_recording(json.loads(manifest.read_text()))
         if before != recording:
-            raise ValueError(f"{out} holds demonstrations recorded with {before.label()}, not "
-                             f"{recording.label()}; give each noise level, layout spread, image scale, miss rate and "
+            raise ValueError(f"{out} holds demonstrations recorded with {before.versus(recording)}; "
+                             f"give each noise level, layout spread, image scale, miss rate and "
                              "protocol its own --out")
     kept = _check_rerun(out, per_task, val_per_task, tasks) if manifest.is_file() else []
     _remove_temporaries(out, tasks)
@@ -166,8 +166,7 @@ def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], wor
             except (OSError, KeyError, ValueError):
                 recorded = None  # unreadable: check_episode below says so, and it is recorded again
             if recorded is not None and recorded != recording:
-                raise ValueError(f"{path} was recorded with {recorded.label()}, not "
-                                 f"{recording.label()}; "
+                raise ValueError(f"{path} was recorded with {recorded.versus(recording)}; "
                                  "give demonstrations of another noise level, layout spread, image scale, miss rate or "
                                  "protocol their own --out")
             if check_episode(path):

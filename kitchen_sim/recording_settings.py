@@ -76,6 +76,13 @@ class RecordingSettings:
             object.__setattr__(out, f.name, int(value) if f.name == "protocol" else float(value) + 0.0)
         return out
 
+    def versus(self, other: RecordingSettings) -> str:
+        """"A, not B" in words, naming both protocols where they differ (protocol 1 says nothing in a label)."""
+        text = f"{self.label()}, not {other.label()}"
+        if self.protocol != other.protocol:
+            text += f" (protocol {self.protocol} episodes, not protocol {other.protocol})"
+        return text
+
     def label(self) -> str:
         """As words: "noise 0.02 rad", "noise 0.03 rad AR(1) over 8 steps", "noise 0.0 rad, layout
         spread 1.6", "noise 0.0 rad, image scale 2", "noise 0.0 rad, grasp miss rate 0.3"."""

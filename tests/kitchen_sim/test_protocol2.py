@@ -19,6 +19,15 @@ from kitchen_sim.protocols import check_protocol, draw_layout
 DRAWS = [P2.sample_layout_protocol2(np.random.default_rng(seed)) for seed in range(400)]
 
 
+def test_protocol_1_layouts_are_the_stored_values():
+    """The layout of the first evaluation seed as protocol 1 drew it before protocol 2 existed."""
+    lay = draw_layout(1, np.random.default_rng(1_000_000))
+    assert lay.pot == (0.29553388473201525, -0.014573437024909236)
+    assert lay.pan == (0.28215084084990394, 0.21938206944420874) and lay.pan_yaw == 0.6383498381949191
+    assert lay.plate == (0.32084305835405574, -0.23237492411438238)
+    assert lay.ball == (0.44463219105961593, 0.10378237551597905)
+
+
 def test_protocol_1_draws_exactly_the_layouts_it_always_drew():
     for seed in range(20):
         assert draw_layout(1, np.random.default_rng(seed)) == sample_layout(np.random.default_rng(seed))
@@ -47,6 +56,40 @@ def test_no_two_things_overlap_and_everything_is_within_reach():
         assert math.hypot(*lay.lid_opening_goal) <= P2.LID_GOAL_REACH + 1e-12
         assert not P2._in_sink(lay.ball)
         assert P2._handle_distance(lay.ball, lay.pan, lay.pan_yaw) >= 0.02 + P2.HANDLE_HALF_WIDTH + P2.BALL_CLEARANCE - 1e-12
+
+
+def test_over_ten_thousand_seeds_nothing_overlaps_and_every_grasp_point_is_reachable():
+    from kitchen_sim.kinematics import inverse_pointing_down
+
+    grip_back, heights = 0.101, {"ball": 0.02, "handle": 0.022, "lid_a": 0.096, "lid_b": 0.036}  # from the scene
+    for seed in range(10_000):
+        lay = P2.sample_layout_protocol2(np.random.default_rng(seed))
+        pos = {"pot": lay.pot, "pan": lay.pan, "plate": lay.plate}
+        assert all(math.dist(pos[a], pos[b]) >= P2.RADIUS[a] + P2.RADIUS[b] + P2.PROP_CLEARANCE - 1e-12
+                   for i, a in enumerate(P2.PROPS) for b in P2.PROPS[i + 1:]), seed
+        handle = (lay.pan[0] - grip_back * math.cos(lay.pan_yaw), lay.pan[1] - grip_back * math.sin(lay.pan_yaw))
+        knob_a = (lay.pot[0] + lay.lid_a_offset[0], lay.pot[1] + lay.lid_a_offset[1])
+        knob_b = (lay.plate[0] + lay.lid_b_offset[0], lay.plate[1] + lay.lid_b_offset[1])
+        for xy, z in ((lay.ball, heights["ball"]), (handle, heights["handle"]), (knob_a, heights["lid_a"]),
+                      (knob_b, heights["lid_b"]), (lay.lid_opening_goal, heights["lid_b"])):
+            inverse_pointing_down(np.array([xy[0], xy[1], z]))  # raises UnreachableError if out of reach
+
+
+def test_the_mean_replay_fails_protocol_2_where_it_passes_protocol_1(tmp_path):
+    """A small-sample check of the floor: the mean of 6 demonstrations replayed on 4 tuning seeds."""
+    from benchmarks.protocol2_design import expert_episode, replay
+    from kitchen_sim import seeds
+
+    for protocol, most in ((2, 0), (1, None)):
+        env = KitchenEnv("pan_transport", protocol=protocol)
+        demos = [a for ok, a in (expert_episode(env, s) for s in seeds.DEMO.seeds("pan_transport", 6)) if ok]
+        plan = np.mean(demos, axis=0)
+        passed = sum(replay(env, s, plan) for s in seeds.TUNING.seeds("pan_transport", 4))
+        if most is not None:
+            assert passed <= most, passed
+        else:
+            assert passed >= 1, passed  # the same replay passes protocol 1's episodes
+        env.close()
 
 
 def test_the_handle_distance_measures_from_the_handle_toward_the_robot():
@@ -101,7 +144,19 @@ def test_demos_record_their_protocol_and_a_rerun_under_the_other_is_refused(tmp_
         assert int(f.attrs["protocol"]) == 2
     capsys.readouterr()
     assert main(argv) == 2
-    assert "protocol 2" in capsys.readouterr().err
+    assert "(protocol 2 episodes, not protocol 1)" in capsys.readouterr().err  # both named
+
+
+def test_a_protocol_1_policy_under_protocol_2_names_both(tmp_path, capsys):
+    from benchmarks.cli import main
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "summary.json").write_text(json.dumps({"status": "completed"}))  # no protocol: protocol 1
+    code = main(["eval", "--run", str(run), "--protocol", "2", "--rollouts", "1", "--workers", "1",
+                 "--cache", str(tmp_path / "c"), "--out", str(tmp_path / "e.json")])
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert code == 2 and "trained on protocol 1's episodes" in err and "under protocol 2" in err
 
 
 def test_a_policy_trained_under_protocol_2_is_scored_under_protocol_2_only(tmp_path, capsys):
