@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from kitchen_sim.dataset import episode_recording, read_manifest, sha256, validate, write_episode
+from kitchen_sim.dataset import episode_recording, read_manifest, sha256, write_episode
 from kitchen_sim.generate import generate
 from kitchen_sim.grasp_miss import MAX_OFFSET, MIN_OFFSET, RAMP_STEPS, MissSchedule, miss_offset
 from kitchen_sim.kinematics import forward
 from kitchen_sim.recording import record_episode
 from kitchen_sim.seeds import DEMO
+from kitchen_sim.validation import validate
 
 
 def test_no_miss_rate_records_the_nominal_episode_byte_for_byte(tmp_path, env_pool):

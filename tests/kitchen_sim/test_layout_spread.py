@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from kitchen_sim.dataset import read_manifest, sha256, validate, write_episode
+from kitchen_sim.dataset import read_manifest, sha256, write_episode
 from kitchen_sim.generate import generate
 from kitchen_sim.layout import NOMINAL, sample_layout
 from kitchen_sim.recording import record_episode
 from kitchen_sim.rerender import rerender
 from kitchen_sim.seeds import DEMO
+from kitchen_sim.validation import validate
 from kitchen_sim.visual import VisualRanges
 
 

@@ -9,10 +9,11 @@ import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from kitchen_sim import constants as C
-from kitchen_sim.dataset import read_manifest, sha256, validate, write_episode
+from kitchen_sim.dataset import read_manifest, sha256, write_episode
 from kitchen_sim.generate import generate
 from kitchen_sim.recording import ARM_JOINTS, arm_noise, executed_action, noise_rng, record_episode
 from kitchen_sim.seeds import DEMO
+from kitchen_sim.validation import validate
 
 NOISE = 0.02
 
