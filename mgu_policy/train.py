@@ -37,7 +37,14 @@ from mgu_policy.pretrain import PretrainFn, pretrain_encoders
 from mgu_policy.rows import KEEP_RULES
 from mgu_policy.schedule import make_scheduler
 from mgu_policy.step_weighting import keyframe_weights, step_weights
-from mgu_policy.train_state import STATE_FILE, preserved_rng, resume, save_state, seed_everything
+from mgu_policy.train_state import (
+    STATE_FILE,
+    preserved_rng,
+    remove_stale_temporaries,
+    resume,
+    save_state,
+    seed_everything,
+)
 from mgu_policy.variants import build_policy, make_config
 
 EvalFn = Callable[[Policy], float]
@@ -146,6 +153,7 @@ def train(
         raise ValueError(f"keep must be one of {KEEP_RULES}, got {keep!r}")
     dev = resolve_device(device)
     out = Path(out_dir)
+    remove_stale_temporaries(out)
     fields = dict(overrides or {})
     if epochs is not None:
         fields["epochs"] = epochs

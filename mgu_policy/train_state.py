@@ -23,6 +23,16 @@ from mgu_policy.policy import Policy
 from mgu_policy.registry import load_config
 
 STATE_FILE = "training_state/state.pt"
+RUN_FOLDERS = (".", "training_state", "last", "best")  # where a run writes through temporary files
+
+
+def remove_stale_temporaries(out: Path) -> None:
+    """Delete the temporary files (`.NAME.*.tmp`) a killed run left in its folders: `kill -9` in the
+    middle of a write leaves one that the dying process cannot remove. Called when a run (re)starts,
+    under its folder's lock, so that no live writer owns them."""
+    for folder in RUN_FOLDERS:
+        for stale in (out / folder).glob(".*.tmp"):
+            stale.unlink(missing_ok=True)
 
 
 def seed_everything(seed: int) -> None:

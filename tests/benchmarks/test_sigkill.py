@@ -42,8 +42,8 @@ def test_demos_killed_mid_run_then_rerun_equals_a_clean_run(tmp_path):
     out = tmp_path / "killed"
     _killed_when([*argv, "--out", str(out)], lambda: len(list(out.rglob("episode_*.hdf5"))) >= 1)
     assert not (out / "manifest.json").exists()  # an unfinished dataset is not presented as one
-    assert not [p for p in out.rglob("*.tmp")]
     _run([*argv, "--out", str(out)])
+    assert not list(out.rglob(".*.tmp"))  # the rerun removed what a killed write left
     clean = _hashes(tmp_path / "clean", "*.hdf5")
     assert len(clean) == 3 and _hashes(out, "*.hdf5") == clean
     episodes = lambda root: [{k: e[k] for k in ("file", "sha256", "split")}  # noqa: E731
@@ -66,8 +66,23 @@ def test_train_killed_mid_run_then_rerun_equals_a_clean_run(tmp_path):
     _run([*argv, "--out", str(tmp_path / "clean")])
     run = tmp_path / "killed"
     _killed_when([*argv, "--out", str(run)], lambda: _epochs_done(run) >= 2)
-    assert not (run / "summary.json").exists()  # killed before the end
-    assert not [p for p in run.rglob("*.tmp")]
+    assert not (run / "summary.json").exists()  # killed before the end (perhaps mid-write: a .tmp may stay)
     _run([*argv, "--out", str(run)])
+    assert not list(run.rglob(".*.tmp"))  # the rerun removed what the killed write left
     for name in ("best/model.safetensors", "last/model.safetensors"):
         assert file_sha256(run / name) == file_sha256(tmp_path / "clean" / name), name
+
+
+def test_a_run_started_again_removes_the_temporary_files_a_killed_write_left(tmp_path):
+    from mgu_policy.train import train
+
+    data = write_dataset(tmp_path / "data", steps=4, train_per_task=1, val_per_task=1)
+    run = tmp_path / "run"
+    small = {"encoder_channels": [4, 8, 8], "encoder_fc": [32, 16], "batch_size": 4}
+    train(data, "proposed", run, epochs=1, overrides=small, progress=False)
+    stale = [run / "training_state" / ".state.pt.x1.tmp", run / "last" / ".model.safetensors.x2.tmp",
+             run / ".metrics.jsonl.x3.tmp"]
+    for path in stale:
+        path.write_bytes(b"half")
+    train(data, "proposed", run, epochs=2, overrides=small, progress=False)
+    assert not any(p.exists() for p in stale)
