@@ -212,7 +212,7 @@ class DaskEngine:
         cache = Path(cache).absolute()
         jobs, _ = plan_rollouts(spec, tasks, rollouts, conditions, cache)
         pieces: dict[tuple[str, str], list[list]] = {}
-        for job in jobs:  # (spec, task, seed, condition, path)
+        for job in jobs:  # (spec, task, seed, condition, path[, protocol])
             piece = pieces.setdefault((job[3], job[1]), [[]])
             if len(piece[-1]) == SHARD_ROLLOUTS:
                 piece.append([])
@@ -237,7 +237,7 @@ class DaskEngine:
         return evaluate(spec, tasks, rollouts, conditions, cache=cache, progress=False)
 
 
-def rollouts_task(jobs: list[tuple[str, str, int, str, str]]) -> int:
+def rollouts_task(jobs: list[tuple]) -> int:
     """A Dask task: the rollout `jobs` of `rollout.plan_rollouts`, each written to its cache file
     (a retried task redoes only those not yet written). Returns how many it ran."""
     single_threaded()

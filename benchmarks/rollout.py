@@ -1,7 +1,8 @@
 """Evaluation rollouts over (agent, task, seed, condition), cached, in a process pool.
 
-Every rollout is a pure function of its four arguments and writes its own JSON file under
-`cache/<agent fingerprint>/<condition>/<task>/<seed>.json`, so an interrupted evaluation
+Every rollout is a pure function of its arguments (agent, task, seed, condition and protocol) and
+writes its own JSON file under `cache/<agent fingerprint>/<condition>/<task>/<seed>.json`
+(protocol 2's under `cache/<agent fingerprint>/protocol2/...`), so an interrupted evaluation
 resumes, and the outcome does not depend on the number of workers. Seeds come from
 `kitchen_sim.seeds`: evaluation seeds (the same list for every model) or tuning seeds.
 """
@@ -121,7 +122,7 @@ def _worker_init(step=None) -> None:
     _WORKER = RolloutWorker()
 
 
-def run_in_pool(jobs: list[tuple[str, str, int, str, str]], workers: int, record: Callable[[dict], None]) -> None:
+def run_in_pool(jobs: list[tuple], workers: int, record: Callable[[dict], None]) -> None:
     """Run `jobs` in `workers` spawned processes, `record`ing each result as it comes.
 
     A worker process that dies (a plug-in that segfaults or kills itself, the kernel's OOM killer)
@@ -160,7 +161,7 @@ def run_in_pool(jobs: list[tuple[str, str, int, str, str]], workers: int, record
                 del pending[job[4]]
 
 
-def _cached(job: tuple[str, str, int, str, str]) -> dict | None:
+def _cached(job: tuple) -> dict | None:
     """The result a worker wrote for `job` before its pool broke, or None."""
     try:
         return json.loads(Path(job[4]).read_text())
@@ -187,7 +188,7 @@ def _died(job: tuple, step: int) -> dict:
     return result
 
 
-def _pool_job(job: tuple[str, str, int, str, str]) -> dict:
+def _pool_job(job: tuple) -> dict:
     """`RolloutWorker.run` in a pool worker, with the worker's envs and agents."""
     return _WORKER.run(job)
 

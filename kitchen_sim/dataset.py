@@ -1,4 +1,4 @@
-"""Episode files: write one atomically (HDF5), keep the manifest, validate a dataset.
+"""Episode files: write one atomically (HDF5) and keep the manifest (`kitchen_sim.validation` checks them).
 
 The layout is documented in docs/dataset_format.md (ACT/ALOHA style, one HDF5 per episode).
 """
