@@ -23,6 +23,7 @@ ActionNormalisation = Literal["global", "within_task", "raw"]
 Encoder = Literal["paper", "coords", "keypoints"]
 LayoutStage = Literal["hidden", "fused", "views"]
 StepWeighting = Literal["none", "per_step", "keyframe"]
+ActionBaseline = Literal["none", "task_step_mean"]
 
 
 @dataclass
@@ -152,6 +153,12 @@ class MGUConfig:
       (:mod:`mgu_policy.pretrain`; batches of ``pretrain_batch`` frames, the run's crop, shift
       and brightness, no occlusion), then the policy trains from those weights. Privileged
       labels, like ``layout_weight``; the frames are rendered by the top floor (`mgu train`).
+    - ``action_baseline`` (``none``, the paper's): ``task_step_mean`` makes both heads predict
+      the residual to the task's mean action at that step of the episode (normalised units,
+      over the training split's episodes; :mod:`mgu_policy.action_baseline`), the policy
+      counting its own steps from ``reset``: the mean motion comes from the table, the network
+      learns only how an episode departs from it. ``baseline_steps`` is the table's length,
+      set by the training loop from the data (steps past it repeat its last row).
     """
 
     model: str = "mgu"
@@ -198,6 +205,8 @@ class MGUConfig:
     layout_to_head: bool = False
     step_weighting: StepWeighting = "none"
     step_weight_floor: float = 0.01
+    action_baseline: ActionBaseline = "none"
+    baseline_steps: int = 0
 
     # training
     lr: float = 2e-3
@@ -267,6 +276,9 @@ class MGUConfig:
                "layout_to_head needs the layout read-out on h_t: layout_weight > 0 and layout_stage='hidden'")
         _check(self.step_weighting in get_args(StepWeighting),
                f"step_weighting must be one of {get_args(StepWeighting)}, got {self.step_weighting!r}")
+        _check(self.action_baseline in get_args(ActionBaseline),
+               f"action_baseline must be one of {get_args(ActionBaseline)}, got {self.action_baseline!r}")
+        _check(self.baseline_steps >= 0, f"baseline_steps must be >= 0, got {self.baseline_steps}")
         _check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")
         _check(self.layout_stage in get_args(LayoutStage),
                f"layout_stage must be one of {get_args(LayoutStage)}, got {self.layout_stage!r}")

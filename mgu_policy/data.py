@@ -331,7 +331,8 @@ def crop_windows(batch: Batch, window: int, warmup: int, generator: torch.Genera
     length - ``window``; 0 when it is shorter); the cut keeps steps s - w .. s + window - 1,
     w = min(``warmup``, s), and marks the w warm-up steps as not real (``mask`` False: they run
     the recurrence, they carry no loss). Every sequence of the batch is padded to the longest
-    cut. With ``window`` at least the episode's length the batch comes back unchanged.
+    cut, and ``time`` holds each kept step's index in its episode. With ``window`` at least the
+    episode's length the batch comes back unchanged.
 
     Args:
         batch: a :data:`~mgu_policy.policy.Batch` of whole episodes (``layout`` optional).
@@ -357,8 +358,9 @@ def crop_windows(batch: Batch, window: int, warmup: int, generator: torch.Genera
     new_mask = cut(mask)
     for i, (begin, start, _) in enumerate(cuts):
         new_mask[i, :start - begin] = False
+    time = batch.get("time", torch.arange(steps, device=mask.device).expand(b, steps))
     out = {**batch, "images": {cam: cut(x) for cam, x in batch["images"].items()},
-           "action": cut(batch["action"]), "mask": new_mask}
+           "action": cut(batch["action"]), "mask": new_mask, "time": cut(time)}
     for key in ("layout", "weights"):
         if key in batch:
             out[key] = cut(batch[key])

@@ -9,6 +9,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from mgu_policy.action_baseline import lookup
 from mgu_policy.config import MGUConfig
 from mgu_policy.encoders import ViewDecoder, ViewEncoder, images_to_float, view_gaussian
 from mgu_policy.gating import fuse, make_gate, renormalise
@@ -111,7 +112,11 @@ class MGUPolicy(Policy):
         self.layout_readout = _layout_readout(c, num_views)
         self.register_buffer("action_mean", torch.zeros(c.action_dim))
         self.register_buffer("action_std", torch.ones(c.action_dim))
+        if c.action_baseline != "none":  # filled by the training loop (set_action_baseline)
+            self.register_buffer("baseline_table",
+                                 torch.zeros(c.num_tasks, max(c.baseline_steps, 1), c.action_dim))
         self._hidden: torch.Tensor | None = None
+        self._steps = 0
         self._telemetry: dict[str, np.ndarray] = {}
 
     def step(
@@ -153,9 +158,33 @@ class MGUPolicy(Policy):
             return hidden
         return torch.cat([hidden, self.layout_readout(hidden)], dim=-1)
 
-    def command(self, hidden: torch.Tensor) -> torch.Tensor:
-        """The de-normalised command ``(B, A)`` of the current step's head from h_t ``(B, H)``."""
-        return self.head_now(self.head_input(hidden)) * self.action_std + self.action_mean
+    def set_action_baseline(self, table: torch.Tensor) -> None:
+        """Store the (task, step) mean action table ``(num_tasks, baseline_steps, A)``
+        (normalised units, :func:`mgu_policy.action_baseline.task_step_means`)."""
+        buffer = getattr(self, "baseline_table", None)
+        if buffer is None:
+            raise ValueError("this policy has no action baseline (action_baseline='none')")
+        if tuple(table.shape) != tuple(buffer.shape):
+            raise ValueError(f"baseline table must have shape {tuple(buffer.shape)}, got {tuple(table.shape)}")
+        buffer.copy_(table)
+
+    def baseline(self, task: torch.Tensor, time: torch.Tensor) -> torch.Tensor | float:
+        """The heads' baseline at ``time`` (step index ``(B,)`` or ``(B, S)``), normalised units;
+        0 without ``action_baseline``."""
+        if self.config.action_baseline == "none":
+            return 0.0
+        return lookup(self.baseline_table, task, time)
+
+    def command(self, hidden: torch.Tensor, task: torch.Tensor | None = None,
+                step: torch.Tensor | None = None) -> torch.Tensor:
+        """The de-normalised command ``(B, A)`` of the current step's head from h_t ``(B, H)``;
+        with ``action_baseline`` the task ``(B,)`` and the episode's step index ``(B,)`` too."""
+        out = self.head_now(self.head_input(hidden))
+        if self.config.action_baseline != "none":
+            if task is None or step is None:
+                raise ValueError("a policy with action_baseline needs the task and step index")
+            out = out + self.baseline(task, step)
+        return out * self.action_std + self.action_mean
 
     def stacked_view_weights(self) -> ViewWeights:
         """The encoders' recurrent layers stacked over views (differentiable)."""
@@ -210,9 +239,15 @@ class MGUPolicy(Policy):
         per_dim = c.kl_reduction == "mean"
         kl = bounded_kl(entries, c.kl_clip, c.kl_reading, per_dim)  # (B, T)
         head_input = self.head_input(hiddens)
-        pred_now = self.head_now(head_input)
+        pred_now, pred_future = self.head_now(head_input), self.head_future(head_input)
+        if c.action_baseline != "none":
+            time = batch.get("time")
+            if time is None:  # whole episodes from their first step
+                time = torch.arange(mask.shape[1], device=mask.device).expand(mask.shape)
+            pred_now = pred_now + self.baseline(batch["task"], time)
+            pred_future = pred_future + self.baseline(batch["task"], time + c.future_offset)
         loss, terms = policy_loss(
-            pred_now, self.head_future(head_input), action, mask,
+            pred_now, pred_future, action, mask,
             kl if c.use_kl else None,
             lambda1=c.lambda1, lambda2=c.lambda2, lambda3=c.lambda3, future_offset=c.future_offset,
             weights=batch.get("weights"),
@@ -280,6 +315,7 @@ class MGUPolicy(Policy):
     def reset(self) -> None:
         """Forget h_t and the telemetry: the next ``act`` starts an episode."""
         self._hidden = None
+        self._steps = 0
         self._telemetry = {}
 
     @torch.inference_mode()
@@ -321,7 +357,9 @@ class MGUPolicy(Policy):
             mask = torch.tensor([present], device=device)
         s = self.step(features, self._hidden, onehot, sample=False, present=mask)
         self._hidden = s.hidden
-        action = self.command(s.hidden)[0]
+        step = torch.tensor([self._steps], device=device)
+        action = self.command(s.hidden, onehot.argmax(dim=-1), step)[0]
+        self._steps += 1
         self._telemetry = {
             "gate_weights": s.weights[0],
             "view_latents": s.view_means[0],

@@ -15,7 +15,9 @@ Batch = dict[str, Any]
 - ``images``: ``{camera: uint8 tensor (B, T, H, W, 3)}`` in the config's camera order;
 - ``task``: ``int64 (B,)`` task index (one-hot order of the dataset's ``task_names``);
 - ``action``: ``float32 (B, T, A)`` normalised actions;
-- ``mask``: ``bool (B, T)``, True where the step is real (False past an episode's end).
+- ``mask``: ``bool (B, T)``, True where the step is real (False past an episode's end);
+- optional ``time``: ``int64 (B, T)``, each step's index in its episode (when the sequences
+  are windows, :func:`mgu_policy.data.crop_windows`; else 0, 1, ...).
 """
 
 

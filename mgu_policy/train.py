@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -15,6 +16,7 @@ import torch
 from tqdm.auto import tqdm
 
 from mgu_policy import checkpoint
+from mgu_policy.action_baseline import task_step_means
 from mgu_policy.augment import AugmentParams, augment_batch
 from mgu_policy.config import config_to_dict, save_config
 from mgu_policy.data import (
@@ -190,9 +192,14 @@ def train(
         train_data = train_data.with_layout(layout_mean, layout_std)
         val_data = val_data.with_layout(layout_mean, layout_std)
 
+    if getattr(config, "action_baseline", "none") != "none":
+        config = dataclasses.replace(config, baseline_steps=train_data.action.shape[1])
+
     seed_everything(seed)
     policy = build_policy(config)
     policy.set_action_stats(mean, std)
+    if getattr(config, "action_baseline", "none") != "none":
+        policy.set_action_baseline(task_step_means(train_data, config.num_tasks))
     policy.to(dev)
     optimizer = make_optimizer(policy, config)
     steps_per_epoch = math.ceil(len(train_data) / config.batch_size)

@@ -56,8 +56,12 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [det_window4]="data/noisy_corr|proposed|--set sample_latents=false --set train_window=20 --epochs 600"
   # added 18:06, before it ran: det at twice the steps (whole sequences)
   [det_long]="data/noisy_corr|proposed|--set sample_latents=false --epochs 300"
+  # added in the third session, before they ran: the heads predict the residual to the task's
+  # mean action at each step (the policy's own step clock), alone and with windows
+  [det_mean]="data/noisy_corr|proposed|--set sample_latents=false --set action_baseline=task_step_mean"
+  [det_mean_window]="data/noisy_corr|proposed|--set sample_latents=false --set action_baseline=task_step_mean --set train_window=20 --epochs 300"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
