@@ -70,7 +70,7 @@ def policy_stages(policy, frames: list[dict[str, np.ndarray]], task_index: int, 
             features = [enc.features(images_to_float(torch.from_numpy(np.ascontiguousarray(images[cam]))).unsqueeze(0))
                         for cam, enc in policy.encoders.items()]
             s = policy.step(features, hidden, onehot, sample=False)
-            command = policy.command(s.hidden)[0]
+            command = policy.command(s.hidden, torch.tensor([task_index]), torch.tensor([t]))[0]
             if t in keep:
                 noise = torch.from_numpy(rng.standard_normal(s.view_means.shape).astype(np.float32))
                 sample = s.view_means + s.view_vars.sqrt() * noise

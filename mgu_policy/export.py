@@ -82,6 +82,8 @@ def _example_inputs(inputs: list[dict], rng: np.random.Generator) -> dict[str, n
             feeds[spec["name"]] = rng.integers(0, 256, size=shape, dtype=np.uint8)
         elif spec["dtype"] == "bool":
             feeds[spec["name"]] = np.ones(shape, dtype=bool)
+        elif spec["dtype"] == "int64":
+            feeds[spec["name"]] = np.asarray(rng.integers(0, 100), dtype=np.int64).reshape(shape)
         elif spec["name"] == "task":
             feeds[spec["name"]] = np.eye(shape[0], dtype=np.float32)[rng.integers(shape[0])]
         else:
@@ -145,12 +147,14 @@ def verify_parity(policy: nn.Module, onnx_path: Path, steps: int = 10,
     worst = 0.0
     policy.reset()
     hidden = np.zeros(getattr(config, "gru_hidden", 0), np.float32)
-    for _ in range(steps):
+    for index in range(steps):
         feeds = _example_inputs(inputs, rng)
         images = {cam: feeds[cam] for cam in config.camera_names}
         task = int(feeds["task"].argmax())
         if config.model == "mgu":
             feeds["h"] = hidden
+            if "step" in feeds:  # the policy counts its own steps from reset
+                feeds["step"] = np.asarray(index, dtype=np.int64)
             command, hidden, gates = session.run(None, feeds)
             expected = policy.act(images, task)
             expected_gates = policy.telemetry()["gate_weights"]

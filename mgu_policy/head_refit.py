@@ -21,8 +21,9 @@ ALPHAS = (1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0)
 
 @torch.no_grad()
 def head_features(policy, data: EpisodeData, batch_size: int = 20) -> tuple[torch.Tensor, torch.Tensor]:
-    """The current-step head's hidden features ``(N, K)`` and the normalised actions ``(N, A)``
-    over the real steps of every episode of ``data`` (actions already normalised)."""
+    """The current-step head's hidden features ``(N, K)`` and its targets ``(N, A)`` over the real
+    steps of every episode of ``data`` (actions already normalised): the actions, less the
+    policy's baseline when it has one (``action_baseline``)."""
     was_training = policy.training
     policy.eval()
     device = policy.action_mean.device
@@ -30,8 +31,10 @@ def head_features(policy, data: EpisodeData, batch_size: int = 20) -> tuple[torc
     for batch in batches(data, batch_size, device=device):
         _, seq = policy.sequence(batch, sample=False)
         hidden_layer = policy.head_now[1](policy.head_now[0](policy.head_input(seq.hidden)))
+        time = torch.arange(batch["mask"].shape[1], device=device).expand(batch["mask"].shape)
+        target = batch["action"] - policy.baseline(batch["task"], time)  # the head's own part
         feats.append(hidden_layer[batch["mask"]].double().cpu())
-        targets.append(batch["action"][batch["mask"]].double().cpu())
+        targets.append(target[batch["mask"]].double().cpu())
     policy.train(was_training)
     return torch.cat(feats), torch.cat(targets)
 

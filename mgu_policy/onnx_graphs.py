@@ -64,16 +64,19 @@ class MGUStepGraph(nn.Module):
         self.policy.gru = MatmulGRUCell(policy.gru)
         self.cameras = tuple(policy.config.camera_names)
         self.renormalise = policy.config.missing_view == "renormalise"
+        self.counts_steps = counts_steps(policy.config)
 
     def forward(self, *inputs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         p, v = self.policy, len(self.cameras)
         images, onehot, hidden = inputs[:v], inputs[v], inputs[v + 1]
         present = inputs[v + 2].unsqueeze(0) if self.renormalise else None
+        step = inputs[-1].reshape(1) if self.counts_steps else None
         features = [enc.features(_image_to_float(img).unsqueeze(0))
                     for enc, img in zip(p.encoders.values(), images, strict=True)]
         s = p.step(features, hidden.unsqueeze(0), onehot.unsqueeze(0), sample=False,
                    present=present)
-        command = p.command(s.hidden)[0]
+        task = onehot.unsqueeze(0).argmax(dim=-1) if self.counts_steps else None
+        command = p.command(s.hidden, task, step)[0]
         return command, s.hidden[0], s.weights[0]
 
 
@@ -93,6 +96,12 @@ class ACTChunkGraph(nn.Module):
         return chunk * p.action_std + p.action_mean
 
 
+def counts_steps(config: Any) -> bool:
+    """Whether the graph takes the episode's step index (``step``, int64 scalar): MGU-family
+    policies with an ``action_baseline``, whose command adds the task's mean at that step."""
+    return config.model == "mgu" and getattr(config, "action_baseline", "none") != "none"
+
+
 def io_spec(config: Any) -> tuple[list[dict], list[dict]]:
     """Names, dtypes and shapes of the graph's inputs and outputs."""
     inputs = [{"name": cam, "dtype": "uint8", "shape": [*config.image_shapes[cam], 3]}
@@ -103,6 +112,8 @@ def io_spec(config: Any) -> tuple[list[dict], list[dict]]:
         if config.missing_view == "renormalise":
             inputs.append({"name": "present", "dtype": "bool",
                            "shape": [len(config.camera_names)]})
+        if counts_steps(config):
+            inputs.append({"name": "step", "dtype": "int64", "shape": []})
         outputs = [
             {"name": "command", "dtype": "float32", "shape": [config.action_dim]},
             {"name": "h_next", "dtype": "float32", "shape": [config.gru_hidden]},

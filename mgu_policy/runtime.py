@@ -35,7 +35,8 @@ DEPLOY_FILE = "deploy.json"
 CHECKSUM_FILE = "checksums.sha256"
 REQUIRED_FILES = ("policy.onnx", "deploy.json", "config.json", "model.safetensors")
 _DTYPES = {"uint8": np.uint8, "float32": np.float32, "bool": np.bool_}
-_ORT_TYPES = {"uint8": "tensor(uint8)", "float32": "tensor(float)", "bool": "tensor(bool)"}
+_ORT_TYPES = {"uint8": "tensor(uint8)", "float32": "tensor(float)", "bool": "tensor(bool)",
+              "int64": "tensor(int64)"}
 
 
 class ExportError(ValueError):
@@ -306,6 +307,8 @@ class PolicyRuntime:
             feeds["h"] = self._hidden
             if self._renormalise:
                 feeds["present"] = present
+            if "step" in self._inputs:  # a policy with an action baseline counts its steps
+                feeds["step"] = np.asarray(self._step, dtype=np.int64)
             command, hidden, gates = self._run(feeds)
             self._hidden = hidden
             telemetry["gate_weights"] = gates
