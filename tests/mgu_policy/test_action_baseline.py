@@ -57,7 +57,7 @@ def test_an_untrained_residual_replays_the_table_and_the_clock_restarts_at_reset
         layer.weight.data.zero_()
         layer.bias.data.zero_()
     images = random_images(config.image_shapes, np.random.default_rng(0))
-    for episode in range(2):
+    for _episode in range(2):
         policy.reset()
         for t in range(7):
             expected = table[3, min(t, 4)].numpy() * STATS_STD + STATS_MEAN
