@@ -209,7 +209,7 @@ class EnvPool:
     what a process that runs many episodes owns, instead of building an env per episode.
 
     An env from the pool is shared by every later episode of its task and scale: change what an episode
-    sees by wrapping the env (as `benchmarks.conditions` does), not by changing it.
+    sees by wrapping the env (as `benchmarks.protocol.conditions` does), not by changing it.
     """
 
     def __init__(self):

@@ -97,7 +97,7 @@ def dataset_arm_poses(data_dir, split: str = "train") -> np.ndarray:
 
 
 def dataset_pretrain_fn(data_dir):
-    """The ``pretrain_fn`` of `mgu_policy.train.train` for a dataset: ``n`` -> ``render_layouts(n)``
+    """The ``pretrain_fn`` of `mgu_policy.training.loop.train` for a dataset: ``n`` -> ``render_layouts(n)``
     at the dataset's image scale, the arm in poses drawn from its training episodes (read when
     called: a run that does not pre-train never touches the simulator)."""
     def render(n: int):

@@ -6,22 +6,22 @@ One control step t, for N camera views (Section III of the paper)::
         |          |                        |
     conv x3    conv x3     (batched over all t in training)
         |          |                        |
-    FC x3 [feat, h_{t-1}] -> mu^n, v^n  <---+      encoders.py
+    FC x3 [feat, h_{t-1}] -> mu^n, v^n  <---+      mgu/encoders.py
         | sample z^n (means at inference)   |
         v                                   |
-    gate MLP [z^1..z^N, h_{t-1}] -> sigma^n (softmax over views)   gating.py
+    gate MLP [z^1..z^N, h_{t-1}] -> sigma^n (softmax over views)   mgu/gating.py
     mu_t = sum sigma^n * mu^n,  v_t = sum sigma^n * v^n  -> z_t
         |
-    GRU([z_t, task one-hot], h_{t-1}) -> h_t                      model.py
+    GRU([z_t, task one-hot], h_{t-1}) -> h_t                      mgu/model.py
         |--> MLP -> a_t          |--> MLP -> a_{t+F}
-    loss: l1 MSE(a_t) + l2 MSE(a_{t+F}) + l3 [sum_n KL(fused || view n) bounded at alpha]   losses.py
+    loss: l1 MSE(a_t) + l2 MSE(a_{t+F}) + l3 [sum_n KL(fused || view n) bounded at alpha]   mgu/losses.py
 
-Table I rows are named config deltas in ``rows`` (re-exported by ``variants``); ``train.train``
+Table I rows are named config deltas in ``rows`` (re-exported by ``variants``); ``training.loop.train``
 trains any of them; ``checkpoint.save`` / ``checkpoint.load`` move a policy through ``config.json`` +
 ``model.safetensors``.
 
 The package's top level imports nothing heavy: the names below are resolved on first use
-(PEP 562), so that ``mgu_policy.runtime`` and ``mgu_policy.robot`` (numpy + onnxruntime only)
+(PEP 562), so that the ``robot`` wing (numpy + onnxruntime only)
 import on a robot computer that has no torch.
 """
 
@@ -31,9 +31,9 @@ import importlib
 from typing import Any
 
 _LAZY = {
-    "MGUConfig": "mgu_policy.config",
+    "MGUConfig": "mgu_policy.mgu.config",
     "load_config": "mgu_policy.registry",
-    "save_config": "mgu_policy.config",
+    "save_config": "mgu_policy.mgu.config",
     "Batch": "mgu_policy.policy",
     "Policy": "mgu_policy.policy",
     "VARIANTS": "mgu_policy.variants",

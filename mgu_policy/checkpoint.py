@@ -10,8 +10,8 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file
 from safetensors.torch import save as safetensors_bytes
 
-from mgu_policy.config import save_config
 from mgu_policy.files import atomic_write
+from mgu_policy.mgu.config import save_config
 from mgu_policy.policy import Policy
 from mgu_policy.registry import load_config
 

@@ -17,7 +17,7 @@ Batch = dict[str, Any]
 - ``action``: ``float32 (B, T, A)`` normalised actions;
 - ``mask``: ``bool (B, T)``, True where the step is real (False past an episode's end);
 - optional ``time``: ``int64 (B, T)``, each step's index in its episode (when the sequences
-  are windows, :func:`mgu_policy.data.crop_windows`; else 0, 1, ...).
+  are windows, :func:`mgu_policy.training.data.crop_windows`; else 0, 1, ...).
 """
 
 

@@ -8,8 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from mgu_policy.act.config import ACTConfig
-from mgu_policy.config import MGUConfig
 from mgu_policy.config_types import checked_config
+from mgu_policy.mgu.config import MGUConfig
 
 CONFIG_CLASSES: dict[str, type] = {"mgu": MGUConfig, "act": ACTConfig}
 

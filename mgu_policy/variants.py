@@ -6,10 +6,10 @@ import dataclasses
 from typing import Any
 
 from mgu_policy.config_types import check_field_types
-from mgu_policy.data import DatasetMeta
 from mgu_policy.policy import Policy
 from mgu_policy.registry import config_class
 from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES, VARIANTS, Variant, get_variant
+from mgu_policy.training.data import DatasetMeta
 
 __all__ = ["TABLE_ROWS", "VARIANTS", "VARIANT_NAMES", "Variant", "build_policy", "get_variant",
            "make_config"]
@@ -46,7 +46,7 @@ def build_policy(config: Any) -> Policy:
     """A freshly initialised policy for ``config``, dispatching on ``config.model``."""
     model = getattr(config, "model", None)
     if model == "mgu":
-        from mgu_policy.model import MGUPolicy
+        from mgu_policy.mgu.model import MGUPolicy
 
         return MGUPolicy(config)
     if model == "act":

@@ -36,7 +36,7 @@ scaled=""; [ "$IMAGE_SCALE" = 1 ] || scaled=_x$IMAGE_SCALE  # the suffix of a sc
 [ "$GRASP_MISS" = 0 ] || scaled=${scaled}_miss$GRASP_MISS   # ... and of a missed-grasp cell's
 ROOT=${ROOT:-runs/scaling$scaled}
 RESULTS=${RESULTS:-results/data_scaling$scaled}
-PARKED=${PARKED:-parked/$(basename "$ROOT")}  # unfinished cells' training states, committed (mgu_policy/parking.py)
+PARKED=${PARKED:-parked/$(basename "$ROOT")}  # unfinished cells' training states, committed (mgu_policy/training/parking.py)
 # The recipe the study of results/recipe.md chose (KL reading, action normalisation).
 KL=${KL:-keep_direction}
 NORM=${NORM:-global}
@@ -85,7 +85,7 @@ table_twin() {  # CELL -> the three-seed table's run of the same training (resul
 if [ "${1:-}" = --park ]; then
   shift
   [ $# -gt 0 ] || { echo "--park needs the cells to park" >&2; exit 2; }
-  for cell in "$@"; do .venv/bin/python -m mgu_policy.parking park "$ROOT/$cell" "$PARKED/$cell"; done
+  for cell in "$@"; do .venv/bin/python -m mgu_policy.training.parking park "$ROOT/$cell" "$PARKED/$cell"; done
   echo "commit $PARKED; the same data_scaling.sh command resumes from it on a machine without $ROOT/<cell>"
   exit 0
 fi
@@ -118,7 +118,7 @@ for cell in "${@:-${ORDER[@]}}"; do
     echo "cell $cell: training copied from the three-seed table's run $twin (the same command)"
   fi
   if [ ! -e "$run" ] && [ -f "$PARKED/$cell/parked.json" ]; then  # parked by an earlier session
-    .venv/bin/python -m mgu_policy.parking restore "$PARKED/$cell" "$run"
+    .venv/bin/python -m mgu_policy.training.parking restore "$PARKED/$cell" "$run"
   fi
   echo "cell $cell: demonstrations $data ($(date -u +%H:%M))"
   # --wait: a second shell on the same dataset waits for the first to write it, then goes on
@@ -138,9 +138,9 @@ for cell in "${@:-${ORDER[@]}}"; do
   echo "cell $cell: scoring on the evaluation seeds ($(date -u +%H:%M))"
   $mgu eval --run "$run" --rollouts "$ROLLOUTS" --workers 2 --out "$run/eval.json"
   # does it aim at the object or follow its own arm (results/recipe.md), on tuning seeds
-  .venv/bin/python -m benchmarks.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
+  .venv/bin/python -m research.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
   # where it puts the object down against where the goal moved, on tuning seeds
-  .venv/bin/python -m benchmarks.placement "$run" --rollouts 20 --out "$run/placement" > /dev/null
+  .venv/bin/python -m research.placement "$run" --rollouts 20 --out "$run/placement" > /dev/null
   mkdir -p "$RESULTS/$cell.tmp"
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,eval.json,eval_config.json} \
      "$run"/{sensitivity.json,sensitivity.md,placement.json,placement.md} "$RESULTS/$cell.tmp/"

@@ -2,7 +2,7 @@
 # The aiming study (issue #34, results/encoders.md), in resumable cells: each cell trains one
 # run with `mgu train` (resumes its training_state), keeps its final checkpoint, scores it on
 # the tuning seeds (`mgu eval --seed-range tuning`, never the evaluation seeds), probes it
-# (`benchmarks.sensitivity`: object and arm gain; `benchmarks.perception`: the layout at every
+# (`research.sensitivity`: object and arm gain; `research.perception`: the layout at every
 # stage) and copies its small results to results/encoders/<cell>/, to be committed.
 # A finished cell is skipped; rerun the script to resume. The plan and the rule that picks the
 # winner are written in results/encoders.md before the cells run. Usage:
@@ -50,7 +50,7 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # added 17:00 (second session), before it ran: 4x the layouts at det's steps (35 epochs of 700
   # episodes = 1,225 steps); data/noisy_corr144 = the recipe's demos command with --per-task 144
   [det_data4]="data/noisy_corr144|proposed|--set sample_latents=false --epochs 35"
-  # added 17:00, before it ran: no training; det's head refitted by ridge (benchmarks.head_refit)
+  # added 17:00, before it ran: no training; det's head refitted by ridge (research.head_refit)
   [det_refit]="data/noisy_corr|refit:runs/encoders/det|"
   # added 17:29, before it ran: det_window at 4,800 steps (if det_window's steps are cheap enough)
   [det_window4]="data/noisy_corr|proposed|--set sample_latents=false --set train_window=20 --epochs 600"
@@ -69,16 +69,16 @@ for cell in "${@:-${ORDER[@]}}"; do
   if [ -f "$RESULTS/$cell/tuning.json" ]; then echo "cell $cell: done (in $RESULTS/$cell)"; continue; fi
   if [[ $variant == refit:* ]]; then  # a trained cell's head refitted by ridge, no training
     echo "cell $cell: refitting ${variant#refit:}'s head on $data ($(date -u +%H:%M))"
-    [ -d "$run" ] || .venv/bin/python -m benchmarks.head_refit "${variant#refit:}" --data "$data" --out "$run"
+    [ -d "$run" ] || .venv/bin/python -m research.head_refit "${variant#refit:}" --data "$data" --out "$run"
   else
     echo "cell $cell: training $variant on $data ($(date -u +%H:%M))"
     eval "$mgu train --data $data --variant $variant --out $run ${COMMON[*]} $extra"
   fi
   echo "cell $cell: scoring on the tuning seeds ($(date -u +%H:%M))"
   $mgu eval --run "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
-  .venv/bin/python -m benchmarks.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
-  if .venv/bin/python -c "import benchmarks.perception" 2>/dev/null; then
-    .venv/bin/python -m benchmarks.perception "$run" --out "$run/perception" > /dev/null
+  .venv/bin/python -m research.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
+  if .venv/bin/python -c "import research.perception" 2>/dev/null; then
+    .venv/bin/python -m research.perception "$run" --out "$run/perception" > /dev/null
   fi
   mkdir -p "$RESULTS/$cell.tmp"
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,tuning.json,tuning_config.json} \

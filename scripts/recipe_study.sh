@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The recipe study (issue #13), in resumable cells: each cell trains one run with `mgu train`
 # (resumes its training_state), keeps its final checkpoint, scores it on the tuning seeds
-# (`mgu eval --seed-range tuning`, never the evaluation seeds), probes it (`benchmarks.sensitivity`)
+# (`mgu eval --seed-range tuning`, never the evaluation seeds), probes it (`research.sensitivity`)
 # and copies its small results (summary, metrics, tuning score, commands, probes) to
 # results/recipe/<cell>/, to be committed.
 # A finished cell is skipped; rerun the script to resume. The decision rule is written in
@@ -77,10 +77,10 @@ for cell in "${@:-${ORDER[@]}}"; do
   $mgu train --data "$data" --variant "$variant" --out "$run" "${COMMON[@]}" $extra
   echo "cell $cell: scoring on the tuning seeds ($(date -u +%H:%M))"
   $mgu eval --run "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
-  .venv/bin/python -m benchmarks.checkpoint_diagnostics "$run" --data "$data" --out "$run/val_diagnostics.json" \
+  .venv/bin/python -m research.checkpoint_diagnostics "$run" --data "$data" --out "$run/val_diagnostics.json" \
       > /dev/null
   # does it aim at the object or follow its own arm (results/recipe.md)
-  .venv/bin/python -m benchmarks.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
+  .venv/bin/python -m research.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
   mkdir -p "$RESULTS/$cell.tmp"
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,tuning.json,tuning_config.json} \
      "$run"/{val_diagnostics.json,sensitivity.json,sensitivity.md} "$RESULTS/$cell.tmp/"

@@ -24,7 +24,7 @@ time_it $mgu occlusion --runs "$RUNS" --rollouts 2 --workers 2 --out results/occ
 # Figs. 4, 5 and the policy videos from the three-seed study's committed weights (one seed per Fig. 5 row)
 CELLS=${CELLS:-results/table1_cells}
 time_it $mgu plots --runs "$CELLS" --task lid_opening --rollout-seed 1000000 --out results/figures
-proposed=$(.venv/bin/python -c "from benchmarks.plots import trained_run; print(trained_run('$CELLS', 'proposed') or '')")
+proposed=$(.venv/bin/python -c "from benchmarks.figures.plots import trained_run; print(trained_run('$CELLS', 'proposed') or '')")
 [ -n "$proposed" ] || { echo "no committed proposed weights in $CELLS (run mgu table first)" >&2; exit 2; }
 for task in lid_opening pan_transport ball_transport lid_closing lid_transport; do
   seed=$(.venv/bin/python -c "from kitchen_sim.seeds import EVALUATION; print(EVALUATION.first('$task'))")
@@ -36,6 +36,6 @@ time_it $mgu export --run "$proposed" --out runs/export/proposed  # the videos' 
 time_it $mgu export --run "$RUNS/act_seed0" --out runs/export/act  # ACT's weights are not committed
 time_it $mgu eval --exported runs/export/proposed --rollouts 20 --workers 2 --out results/exported_proposed.json
 time_it $mgu perf --what env policy demos --exported runs/export/proposed runs/export/act \
-    --out benchmarks/results/perf.json
+    --out results/speed/perf.json
 exit
 }

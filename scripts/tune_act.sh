@@ -25,7 +25,7 @@ for entry in "${CONFIGS[@]}"; do
   $mgu eval --run "$ROOT/$name" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 \
       --out "$ROOT/$name/tuning.json"
 done
-.venv/bin/python -m benchmarks.tuning "$ROOT" --out results/act_tuning \
+.venv/bin/python -m research.tuning "$ROOT" --out results/act_tuning \
     --title "ACT tuning sweep ($EPOCHS epochs each, $ROLLOUTS tuning rollouts per task)"
 exit
 }

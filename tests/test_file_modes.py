@@ -23,8 +23,8 @@ def _modes(root):
 
 def test_a_dataset_and_a_training_run_and_an_export_are_shareable(tmp_path, umask_022):
     from kitchen_sim.generate import generate
-    from mgu_policy.export import export
-    from mgu_policy.train import train
+    from mgu_policy.export.writer import export
+    from mgu_policy.training.loop import train
     from tests.mgu_policy.synthetic import SMALL_ARCH, write_dataset
 
     data = tmp_path / "data"

@@ -1,6 +1,8 @@
 """The house's import rules, read statically from the source (every import, also inside functions):
-no circles between the project's modules, no import from a lower package to a higher one, and
-nothing the torch-free robot runtime runs imports torch or MuJoCo."""
+no circles between the project's modules, no import from a lower package to a higher one, the
+product imports no research module, the study engine nothing of the command line, no `mgu`
+command module another, and nothing in `mgu_policy/robot/` (what the robot computer runs) imports
+torch or MuJoCo."""
 
 from __future__ import annotations
 
@@ -8,10 +10,15 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("kitchen_sim", "mgu_policy", "benchmarks")
+PACKAGES = ("kitchen_sim", "mgu_policy", "benchmarks", "research")
 # a package may import the ones listed (kitchen_sim and mgu_policy know nothing of each other)
-MAY_IMPORT = {"kitchen_sim": set(), "mgu_policy": set(), "benchmarks": {"kitchen_sim", "mgu_policy"}}
-TORCH_FREE_ROOTS = ("mgu_policy.runtime", "mgu_policy.robot")  # what `pip install --no-deps` on a robot runs
+MAY_IMPORT = {"kitchen_sim": set(), "mgu_policy": set(), "benchmarks": {"kitchen_sim", "mgu_policy"},
+              "research": {"kitchen_sim", "mgu_policy", "benchmarks"}}
+TORCH_FREE = "mgu_policy.robot"  # the wing `pip install --no-deps` on a robot computer runs
+# the `mgu` modules every command may import; the rest are commands, and only the parser imports them
+CLI_SHARED = {"benchmarks.cli", "benchmarks.cli.common", "benchmarks.cli.args", "benchmarks.cli.errors",
+              "benchmarks.cli.vocabulary", "benchmarks.cli.plugin"}
+CLI_PARSERS = {"benchmarks.cli.main", "benchmarks.cli.entry"}
 
 
 def _modules() -> dict[str, Path]:
@@ -86,19 +93,35 @@ def test_no_package_imports_one_above_it():
     assert wrong == []
 
 
-def test_the_robot_runtime_imports_neither_torch_nor_mujoco():
-    reached, todo = set(), list(TORCH_FREE_ROOTS)
+def test_the_product_imports_no_research_module_and_the_engine_nothing_of_the_cli():
+    product = [m for m in GRAPH if not m.startswith("research")]
+    assert sorted((m, t) for m in product for t in GRAPH[m][0] if t.startswith("research")) == []
+    below_cli = [m for m in GRAPH if m.startswith("benchmarks.") and not m.startswith("benchmarks.cli")]
+    assert sorted((m, t) for m in below_cli for t in GRAPH[m][0] if t.startswith("benchmarks.cli")) == []
+
+
+def test_no_command_module_imports_another():
+    commands = [m for m in GRAPH if m.startswith("benchmarks.cli.") and m not in CLI_SHARED | CLI_PARSERS]
+    assert len(commands) >= 4
+    wrong = sorted((m, t) for m in [*commands, *CLI_SHARED] for t in GRAPH[m][0]
+                   if t.startswith("benchmarks.cli.") and t not in CLI_SHARED)
+    assert wrong == []
+
+
+def test_the_robot_wing_imports_neither_torch_nor_mujoco():
+    roots = [m for m in GRAPH if m == TORCH_FREE or m.startswith(TORCH_FREE + ".")]
+    reached, todo = set(), list(roots)
     while todo:
         m = todo.pop()
         if m not in reached:
             reached.add(m)
             todo += [t for t in GRAPH[m][0] if t.startswith("mgu_policy")]
     heavy = sorted((m, lib) for m in reached for lib in GRAPH[m][1] if lib in ("torch", "mujoco"))
-    assert heavy == [] and len(reached) >= 3, (heavy, sorted(reached))
+    assert heavy == [] and len(roots) >= 4, (heavy, sorted(reached))
 
 
 def test_the_graph_sees_the_imports_it_checks():
     """The reader is not blind: known edges are found, a planted circle would be."""
-    assert "mgu_policy.config" in GRAPH["mgu_policy.registry"][0]
-    assert "benchmarks.agents" in GRAPH["benchmarks.labels"][0]
-    assert "torch" in GRAPH["mgu_policy.model"][1]
+    assert "mgu_policy.mgu.config" in GRAPH["mgu_policy.registry"][0]
+    assert "benchmarks.protocol.agents" in GRAPH["benchmarks.protocol.labels"][0]
+    assert "torch" in GRAPH["mgu_policy.mgu.model"][1]

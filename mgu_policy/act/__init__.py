@@ -4,7 +4,7 @@ Files, in data-flow order: ``config`` (ACTConfig, every choice documented), ``ba
 (one CNN per camera), ``tokens`` (feature maps + task one-hot -> tokens), ``cvae`` (style
 encoder and KL), ``transformer`` (encoder over tokens, decoder with k queries), ``chunks``
 (time steps drawn from sequences, chunk targets, masked L1), ``model`` (ACTPolicy, the shared
-Policy API; its temporal ensembling is :mod:`mgu_policy.ensemble`, numpy, shared with the
+Policy API; its temporal ensembling is :mod:`mgu_policy.robot.ensemble`, numpy, shared with the
 runtime).
 """
 

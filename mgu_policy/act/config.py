@@ -6,7 +6,8 @@ import json
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
-from mgu_policy.config import (
+from mgu_policy.config_types import checked_config
+from mgu_policy.mgu.config import (
     DEFAULT_CAMERAS,
     DEFAULT_IMAGE_SHAPES,
     DEFAULT_TASKS,
@@ -18,7 +19,6 @@ from mgu_policy.config import (
     check_lr_schedule,
     config_to_dict,
 )
-from mgu_policy.config_types import checked_config
 
 TaskConditioning = Literal["concat", "token", "both"]
 
@@ -87,7 +87,7 @@ class ACTConfig:
     - Optimiser: AdamW, ``weight_decay`` 1e-4 as ACT; ``lr`` 1e-4 rather than ACT's 1e-5
       since nothing is pretrained here; batch 20 sequences as the paper. ``lr_schedule``,
       ``warmup_steps`` and ``lr_final_fraction`` are the MGU config's (see
-      :func:`mgu_policy.schedule.lr_at`), since the training loop is shared, and so are their
+      :func:`mgu_policy.training.schedule.lr_at`), since the training loop is shared, and so are their
       defaults and ``epochs``: the recipe of every row (``results/recipe.md``), 50 warm-up
       steps, then a half cosine to 1 % over 150 epochs = 1200 steps of 40 samples. The
       first sittings' Table I ran 200 epochs at a constant lr (``--act-epochs 200``).
@@ -97,9 +97,9 @@ class ACTConfig:
       none. The fields carry an ``aug_`` prefix on purpose: the shared loop augments every
       frame of a batch for configs with ``crop_max_px`` & co., but ACT uses 2 of each
       sequence's 60 frames, so it augments only its samples, inside ``forward`` with the
-      same :func:`mgu_policy.augment.augment_batch` (each sample is a one-frame sequence;
+      same :func:`mgu_policy.training.augment.augment_batch` (each sample is a one-frame sequence;
       30x fewer frames to crop).
-    - ``encoder`` (the aiming study's option, as :class:`mgu_policy.config.MGUConfig`'s):
+    - ``encoder`` (the aiming study's option, as :class:`mgu_policy.mgu.config.MGUConfig`'s):
       ``paper`` is this backbone as it is (the default, Table I's row); ``coords`` appends the
       pixel's x and y to every image as two input channels; ``keypoints`` also takes
       ``num_keypoints`` spatial soft-argmax keypoints of each camera's first stage map (half

@@ -25,9 +25,9 @@ from mgu_policy.act.config import ACTConfig
 from mgu_policy.act.cvae import StyleEncoder, kl_to_standard_normal
 from mgu_policy.act.tokens import ObservationTokens
 from mgu_policy.act.transformer import ChunkTransformer
-from mgu_policy.augment import AugmentParams, augment_batch
-from mgu_policy.ensemble import TemporalEnsembler
 from mgu_policy.policy import Batch, Objective, Policy
+from mgu_policy.robot.ensemble import TemporalEnsembler
+from mgu_policy.training.augment import AugmentParams, augment_batch
 
 
 class ACTPolicy(Policy):

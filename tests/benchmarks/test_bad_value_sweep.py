@@ -10,7 +10,7 @@ import argparse
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.cli import build_parser
+from benchmarks.cli.main import build_parser
 from tests.benchmarks.test_cli_errors import run_cli
 
 NUMBERS = ("abc", "nan", "inf", "-inf", "1e999", "", "0x10")  # not a number any option accepts

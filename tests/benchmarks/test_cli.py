@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.cli import MAX_WORKERS, _write_config, build_parser, main, parse_args
+from benchmarks.cli.main import MAX_WORKERS, build_parser, main, parse_args, write_config
 
 SUBCOMMANDS = ("doctor", "demos", "validate", "train", "eval", "table", "occlusion", "video",
                "plots", "report", "export", "perf", "convert", "rerender", "robustness")
@@ -72,7 +72,7 @@ def test_console_script_help():
 def test_argument_record_holds_paths_inside_lists(tmp_path):
     """`mgu perf --exported A B` passes a list of paths; the record must still be written."""
     argv = ["perf", "--exported", "runs/a", "runs/b", "--out", str(tmp_path / "my p.json")]
-    _write_config(tmp_path / "p_config.json", parse_args(argv))
+    write_config(tmp_path / "p_config.json", parse_args(argv))
     record = json.loads((tmp_path / "p_config.json").read_text())
     assert record["args"]["exported"] == ["runs/a", "runs/b"]
     assert record["command"] == f"mgu perf --exported runs/a runs/b --out '{tmp_path / 'my p.json'}'"
@@ -80,7 +80,8 @@ def test_argument_record_holds_paths_inside_lists(tmp_path):
 
 
 def test_perf_json_says_which_command_measured_each_section(tmp_path, monkeypatch, capsys):
-    from benchmarks import perf, perf_env
+    from benchmarks.perf import simulator as perf_env
+    from benchmarks.perf import speed as perf
 
     monkeypatch.setattr(perf_env, "measure_env", lambda: {"env_steps_per_s": 1.0})
     monkeypatch.setattr(perf, "policy_figures", lambda: {"act_ms": 2.0})

@@ -10,9 +10,9 @@ import shutil
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.cli_convert import add_convert
-from benchmarks.cli_errors import problem
-from benchmarks.cli_vocabulary import resolve_old_positionals
+from benchmarks.cli.convert import add_convert
+from benchmarks.cli.errors import problem
+from benchmarks.cli.vocabulary import resolve_old_positionals
 from tests.kitchen_sim.lerobot_data import write_small_dataset
 
 pytest.importorskip("pyarrow")

@@ -11,10 +11,10 @@ import pytest
 import torch
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks import cli
-from benchmarks.cli import MAX_WORKERS, int_in, main
+from benchmarks.cli import main as cli
+from benchmarks.cli.main import MAX_WORKERS, int_in, main
 from mgu_policy import checkpoint
-from mgu_policy.config import MGUConfig, save_config
+from mgu_policy.mgu.config import MGUConfig, save_config
 from mgu_policy.variants import build_policy
 from tests.mgu_policy.synthetic import SMALL_ARCH, write_dataset
 

@@ -8,8 +8,8 @@ import json
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.cli import main
-from mgu_policy.data import load_split, read_meta
+from benchmarks.cli.main import main
+from mgu_policy.training.data import load_split, read_meta
 
 
 def test_copies_are_validated_and_read_for_training(small_dataset, tmp_path, capsys):

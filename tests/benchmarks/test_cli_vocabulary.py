@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.cli import parse_args
+from benchmarks.cli.main import parse_args
 from tests.benchmarks.test_cli_errors import run_cli
 
 # (old argv, new argv, the old spelling's name in the notice)

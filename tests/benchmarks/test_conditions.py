@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.conditions import (
+from benchmarks.protocol.conditions import (
     NOISE_STD,
     SensorNoise,
     check_condition,
     condition_names,
     with_condition,
 )
-from benchmarks.rollout import run_rollout
+from benchmarks.protocol.rollout import run_rollout
 from kitchen_sim import KitchenEnv, tile_views
 from kitchen_sim import constants as C
 
@@ -169,7 +169,7 @@ def test_unknown_condition_or_camera_lists_valid_names(env):
         check_condition("fog")
     for name in condition_names():
         assert name in str(exc.value)
-    from benchmarks.conditions import BlankView
+    from benchmarks.protocol.conditions import BlankView
 
     with pytest.raises(ValueError, match="valid cameras: top, side, hand"):
         BlankView(env, "wrist")

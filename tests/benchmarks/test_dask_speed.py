@@ -2,7 +2,7 @@
 
 import pytest
 
-from benchmarks import dask_speed
+from research import dask_speed
 
 
 def test_a_run_without_a_checkpoint_is_refused_with_the_fix(tmp_path, capsys):

@@ -2,7 +2,7 @@
 
 import json
 
-from benchmarks import encoder_alone
+from research import encoder_alone
 
 
 def test_a_short_run_beats_knowing_nothing_in_the_top_view(tmp_path, monkeypatch):

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from benchmarks import encoders_report
+from research import encoders_report
 
 
 def _cell(root, name, k, minutes, encoder="paper", layout=0.0, gain=0.5):

@@ -15,10 +15,11 @@ distributed = pytest.importorskip("distributed", reason='the Dask engine needs `
 
 import torch  # noqa: E402
 
-from benchmarks import cluster, engine  # noqa: E402
-from benchmarks.cli import main  # noqa: E402
-from benchmarks.table_run import run_table  # noqa: E402
-from mgu_policy.train_state import STATE_FILE  # noqa: E402
+from benchmarks.cli.main import main  # noqa: E402
+from benchmarks.cli.table import table_request  # noqa: E402
+from benchmarks.study import cluster, engine  # noqa: E402
+from benchmarks.study.run import run_table  # noqa: E402
+from mgu_policy.training.state import STATE_FILE  # noqa: E402
 
 VARIANTS = ["mgu_only", "uniform_kl"]
 TIMES = ("command", "wall_clock_s", "timings_s")  # what may differ between two runs of one table
@@ -36,12 +37,12 @@ def _cache_keys(cache) -> list[str]:
 
 @pytest.mark.slow
 def test_dask_local_writes_the_same_table_and_cache_keys_as_the_local_path(tmp_path, small_dataset, monkeypatch):
-    from benchmarks.cli import parse_args
+    from benchmarks.cli.main import parse_args
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # as on a Dask worker: float sums in the same order, the same weights
     try:
-        assert run_table(parse_args(_table_argv(tmp_path, small_dataset, "local", "--workers", "1")), "local") == 0
+        assert run_table(table_request(parse_args(_table_argv(tmp_path, small_dataset, "local", "--workers", "1"))), "local") == 0
     finally:
         torch.set_num_threads(threads)
     monkeypatch.setattr(engine, "local_workers", lambda: 2)
@@ -133,7 +134,7 @@ def test_dask_local_binds_its_workers_to_127_0_0_1(monkeypatch):
 
 @pytest.mark.slow
 def test_rollouts_on_dask_are_the_local_paths_rollouts_under_every_condition(tmp_path, client):
-    from benchmarks.rollout import evaluate
+    from benchmarks.protocol.rollout import evaluate
 
     tasks, conditions = ["lid_opening", "ball_transport"], ["none", "blank_top"]
     local = evaluate("random", tasks, 2, conditions, workers=1, cache=tmp_path / "local", progress=False)
@@ -150,7 +151,7 @@ def test_occlusion_takes_the_dask_option(tmp_path, capsys):
 
 @pytest.mark.parametrize("occlusion", [0, 1])
 def test_a_finished_trainings_rollouts_run_before_the_trainings_still_queued(tmp_path, monkeypatch, occlusion):
-    from benchmarks import table_cells
+    from benchmarks.study import cells as table_cells
 
     log = tmp_path / "order.log"  # the tasks are serialised, even in process: they write their order here
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.protocol import policy_observation
+from benchmarks.protocol.rules import policy_observation
 from kitchen_sim.env import KitchenEnv
 from tests.benchmarks.test_cli_errors import run_cli
 

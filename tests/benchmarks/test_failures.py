@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from benchmarks.failures import STAGE_LABELS, failure_counts, failure_stage
+from benchmarks.protocol.failures import STAGE_LABELS, failure_counts, failure_stage
 
 
 def _result(success=False, **flags):

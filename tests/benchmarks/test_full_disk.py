@@ -4,7 +4,7 @@ import errno
 import os
 import pathlib
 
-from benchmarks.cli import main
+from benchmarks.cli.main import main
 from tests.mgu_policy.synthetic import write_dataset
 
 
@@ -92,7 +92,7 @@ def test_convert_on_a_full_disk_leaves_nothing(tmp_path, capsys, monkeypatch):
 def test_export_on_a_full_disk_keeps_the_previous_export(tmp_path, capsys, monkeypatch):
     import shutil
 
-    from mgu_policy.hashing import file_sha256
+    from mgu_policy.robot.hashing import file_sha256
     from tests.mgu_policy.export_helpers import SMALL_MGU, make_export
 
     ckpt, previous = make_export("proposed", tmp_path, **SMALL_MGU)

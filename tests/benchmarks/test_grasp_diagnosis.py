@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from benchmarks.grasp_diagnosis import probe_episode, summarise
+from research.grasp_diagnosis import probe_episode, summarise
 
 
 def test_the_expert_closes_at_its_grasp_point():
-    from benchmarks.agents import ExpertAgent
+    from benchmarks.protocol.agents import ExpertAgent
     from kitchen_sim.env import EnvPool
     from kitchen_sim.seeds import TUNING
 

@@ -18,7 +18,7 @@ from kitchen_sim.validation import check_episode, validate
 
 
 def _demos(out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "benchmarks.cli", "demos", "--out", str(out), "--per-task", "4",
+    return [sys.executable, "-m", "benchmarks.cli.main", "demos", "--out", str(out), "--per-task", "4",
             "--val-per-task", "1", "--workers", "2", "--tasks", "ball_transport", "lid_transport", *extra]
 
 

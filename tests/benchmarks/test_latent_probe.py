@@ -4,12 +4,12 @@ what it records from one expert episode, and its input checks."""
 import numpy as np
 import pytest
 
-from benchmarks import latent_probe
 from kitchen_sim.env import EnvPool
 from kitchen_sim.scene import SceneIndex
 from kitchen_sim.seeds import TUNING
 from kitchen_sim.visual import ViewRenderer
 from mgu_policy.variants import build_policy, make_config
+from research import latent_probe
 
 
 def brute_force_r2(x, y, groups, alpha):

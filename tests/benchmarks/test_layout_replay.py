@@ -4,8 +4,8 @@ import json
 
 import numpy as np
 
-from benchmarks import layout_replay
 from kitchen_sim.layout_targets import episode_layout_targets
+from research import layout_replay
 
 
 def test_the_fit_reproduces_a_training_episodes_commands(small_dataset):

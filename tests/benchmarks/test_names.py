@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from benchmarks import cli
+from benchmarks.cli import main as cli
 from kitchen_sim import constants, tasks
 from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES
 
@@ -27,6 +27,6 @@ def test_the_command_line_lists_the_rows_without_loading_torch():
     import subprocess
     import sys
 
-    code = "import sys, benchmarks.cli; print('torch' in sys.modules)"
+    code = "import sys, benchmarks.cli.main; print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -6,8 +6,8 @@ from __future__ import annotations
 import json
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks import occlusion
-from benchmarks.cli import main
+from benchmarks.cli.main import main
+from benchmarks.study import occlusion
 from kitchen_sim import TASK_NAMES
 
 
@@ -69,7 +69,7 @@ def test_the_gate_weights_per_view_under_each_condition_are_recorded_and_drawn(t
 
 
 def test_the_gate_table_gives_the_blanked_views_change():
-    from benchmarks.occlusion import gate_lines
+    from benchmarks.study.occlusion import gate_lines
 
     gates = {"proposed": {"none": [0.4, 0.3, 0.3], "blank_top": [0.1, 0.5, 0.4], "blank_side": [0.4, 0.3, 0.3],
                           "blank_hand": [0.5, 0.4, 0.1]}, "mgu_only": {"none": [0.3, 0.3, 0.4]}}

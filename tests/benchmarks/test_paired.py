@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from benchmarks.paired import outcomes_of, paired_bootstrap
+from benchmarks.protocol.paired import outcomes_of, paired_bootstrap
 
 EPISODES = [("lid_opening", s) for s in range(40)]
 

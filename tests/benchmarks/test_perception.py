@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import torch
 
-from benchmarks import perception
 from mgu_policy import checkpoint
 from mgu_policy.variants import build_policy, make_config
+from research import perception
 
 
 def brute_force_rmse_cm(x, y, alpha):

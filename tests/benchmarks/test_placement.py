@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import kitchen_sim  # noqa: F401  (selects MUJOCO_GL before mujoco is imported)
-from benchmarks.placement import fit, main, probe
+from research.placement import fit, main, probe
 
 
 def _rows(offsets, errors, lifted=True):

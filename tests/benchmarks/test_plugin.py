@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks import rollout
-from benchmarks.agents import agent_fingerprint
-from benchmarks.plugin import PluginAgent, plugin_spec, spec_label
-from benchmarks.protocol import PROTOCOL_VERSION
+from benchmarks.protocol import rollout
+from benchmarks.protocol.agents import agent_fingerprint
+from benchmarks.protocol.plugin import PluginAgent, plugin_spec, spec_label
+from benchmarks.protocol.rules import PROTOCOL_VERSION
 from kitchen_sim import constants as C
 from kitchen_sim.seeds import EVALUATION
 from tests.benchmarks.test_cli_errors import run_cli
@@ -129,7 +129,7 @@ def test_track_and_policy_args_need_a_policy(tmp_path, capsys):
 
 
 def test_policy_args_reach_the_constructor_as_json_values(tmp_path, capsys):
-    from benchmarks.cli import _agent_spec, parse_args
+    from benchmarks.cli.main import _agent_spec, parse_args
 
     spec = _agent_spec(parse_args(eval_argv(tmp_path, "Hold", "--policy-arg", "offset=0.25",
                                             "--policy-arg", "label=left arm")))
@@ -198,7 +198,7 @@ def test_a_plugin_that_exits_overflows_or_hangs_is_an_error_rollout(name, extra,
 
 
 def test_what_a_plugin_prints_goes_to_stderr_not_into_the_results(tmp_path, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     code = main(eval_argv(tmp_path, "Chatty"))
     captured = capsys.readouterr()
@@ -207,7 +207,7 @@ def test_what_a_plugin_prints_goes_to_stderr_not_into_the_results(tmp_path, caps
 
 
 def test_the_cache_key_covers_a_helper_module_beside_the_plugin_file(tmp_path):
-    from benchmarks.plugin import plugin_identity
+    from benchmarks.protocol.plugin import plugin_identity
 
     (tmp_path / "helper.py").write_text("GAIN = 1.0\n")
     (tmp_path / "mine.py").write_text("from helper import GAIN\n\nclass P:\n    pass\n")

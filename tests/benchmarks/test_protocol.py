@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.cli import build_parser
-from benchmarks.labels import agent_track
-from benchmarks.protocol import PROTOCOL_VERSION, ROLLOUTS_PER_TASK, TRACKS, policy_observation
+from benchmarks.cli.main import build_parser
+from benchmarks.protocol.labels import agent_track
+from benchmarks.protocol.rules import PROTOCOL_VERSION, ROLLOUTS_PER_TASK, TRACKS, policy_observation
 from kitchen_sim import constants as C
 from kitchen_sim import seeds
 from kitchen_sim.physics import REST_ANGULAR_SPEED, REST_LINEAR_SPEED
@@ -23,7 +23,7 @@ TEXT = " ".join(DOC.split())  # line breaks read as spaces
 
 
 def test_the_document_carries_the_versions_every_result_file_carries():
-    from benchmarks.labels import protocol_version
+    from benchmarks.protocol.labels import protocol_version
     from kitchen_sim.protocols import PROTOCOLS
 
     versions = [protocol_version(p) for p in PROTOCOLS]
@@ -84,7 +84,7 @@ def test_the_proprio_observation_adds_the_joint_state(observation):
 
 
 def test_results_are_labelled_with_their_track():
-    from benchmarks.plugin import plugin_spec
+    from benchmarks.protocol.plugin import plugin_spec
 
     assert agent_track("expert") == "privileged"
     assert agent_track("run:runs/x") == agent_track("random") == "vision"

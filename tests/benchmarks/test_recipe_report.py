@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from benchmarks.recipe_report import qualifies, write_report
+from research.recipe_report import qualifies, write_report
 
 
 def _cell(root, name, *, use_kl, below_alpha, kl_grad, val_action, view_gap, successes=5, norm="global"):

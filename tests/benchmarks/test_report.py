@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-from benchmarks.cli import main
-from benchmarks.report import PANELS, last_epoch_table, read_metrics
-from mgu_policy.train import train
+from benchmarks.cli.main import main
+from benchmarks.figures.training_curves import PANELS, last_epoch_table, read_metrics
+from mgu_policy.training.loop import train
 from tests.mgu_policy.synthetic import SMALL_ARCH, write_dataset
 
 
@@ -56,7 +56,7 @@ def test_a_folder_without_metrics_is_one_error_line(tmp_path, capsys):
 
 
 def test_checkpoint_diagnostics_repeat_the_last_epochs_validation(tiny_run, tmp_path):
-    from benchmarks.checkpoint_diagnostics import main as diagnostics_main
+    from research.checkpoint_diagnostics import main as diagnostics_main
 
     out = tmp_path / "diag.json"
     diagnostics_main([str(tiny_run), "--data", str(tiny_run.parent / "data"), "--which", "last",

@@ -5,22 +5,23 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks import occlusion
-from benchmarks.agents import ROLLOUT_CODE, make_agent
-from benchmarks.cli import main
-from benchmarks.conditions import (
+from benchmarks.cli.main import main
+from benchmarks.protocol.agents import make_agent
+from benchmarks.protocol.conditions import (
     VISUAL_CONDITIONS,
     check_condition,
     condition_names,
     visual_condition_names,
     visual_perturbation,
 )
-from benchmarks.rollout import plan_rollouts, run_rollout
+from benchmarks.protocol.rollout import plan_rollouts, run_rollout
+from benchmarks.study import occlusion
 from kitchen_sim import TASK_NAMES
 from kitchen_sim import constants as C
 from kitchen_sim.env import KitchenEnv
@@ -77,7 +78,9 @@ def test_each_condition_has_a_cache_folder_of_its_own(tmp_path):
     assert not cached and len(jobs) == len(conditions)
     folders = [job[4].split("/")[-3] for job in jobs]
     assert folders == conditions
-    assert "conditions.py" in ROLLOUT_CODE  # the condition table is part of the rollouts' code hash
+    import benchmarks.protocol.conditions as table  # in the protocol wing, whose every file the code hash reads
+
+    assert Path(table.__file__).parent.name == "protocol"
 
 
 def _robustness(tmp_path, *variants: str, conditions=("camera_rot_1deg", "camera_rot_4deg", "light_30pct")):
@@ -123,7 +126,7 @@ def test_no_trained_row_or_an_unknown_condition_is_an_error(tmp_path, capsys):
 
 
 def test_eval_and_video_accept_a_visual_condition(tmp_path):
-    from benchmarks.cli import parse_args
+    from benchmarks.cli.main import parse_args
 
     args = parse_args(["eval", "--random", "--condition", "light_30pct", "--out", str(tmp_path / "r.json")])
     assert args.condition == "light_30pct"

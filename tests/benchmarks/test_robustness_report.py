@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from benchmarks.robustness_report import RULE_CONDITIONS, write_report
-from benchmarks.stats import wilson
+from benchmarks.protocol.stats import wilson
+from research.robustness_report import RULE_CONDITIONS, write_report
 
 CONDITIONS = ["none", *RULE_CONDITIONS, "distractors_6"]
 
@@ -17,7 +17,7 @@ def _summary(k, n=50):
 
 
 def _record(kind, rows):
-    from benchmarks.conditions import VISUAL_CONDITIONS
+    from benchmarks.protocol.conditions import VISUAL_CONDITIONS
 
     sizes = {c: {"family": v.family, "size": v.size, "unit": v.unit}
              for c, v in VISUAL_CONDITIONS.items() if c in CONDITIONS}

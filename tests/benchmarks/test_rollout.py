@@ -8,8 +8,8 @@ import json
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks import rollout
-from benchmarks.rollout import evaluate
+from benchmarks.protocol import rollout
+from benchmarks.protocol.rollout import evaluate
 from kitchen_sim import TASK_NAMES
 from kitchen_sim.seeds import EVALUATION
 
@@ -79,18 +79,18 @@ def test_unknown_task_or_condition_is_rejected(tmp_path):
         evaluate("expert", ["ball_transport"], 1, conditions=["fog"], cache=tmp_path,
                  progress=False)
     with pytest.raises(ValueError, match="agent spec"):
-        from benchmarks.agents import make_agent
+        from benchmarks.protocol.agents import make_agent
         make_agent("oracle")
 
 
 def test_the_cache_key_changes_with_the_policy_code_and_the_runner(monkeypatch):
     from pathlib import Path
 
-    from benchmarks import agents
+    from benchmarks.protocol import agents
 
     before = agents.agent_fingerprint("expert")
     read = Path.read_bytes
-    for edited in ("mgu_policy/gating.py", "benchmarks/conditions.py", "kitchen_sim/physics.py"):
+    for edited in ("mgu_policy/mgu/gating.py", "benchmarks/protocol/conditions.py", "kitchen_sim/physics.py"):
         monkeypatch.setattr(Path, "read_bytes",
                             lambda self, e=edited: read(self) + (b"#" if self.as_posix().endswith(e) else b""))
         assert agents.agent_fingerprint("expert") != before, edited

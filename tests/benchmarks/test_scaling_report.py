@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from benchmarks.scaling_report import points, read_cell, write_report
+from research.scaling_report import points, read_cell, write_report
 
 
 def _cell(root, name, successes, n=10):
@@ -86,7 +86,7 @@ def test_an_overlay_is_drawn_but_stays_out_of_the_table(tmp_path):
 
 
 def test_the_command_line_pairs_overlays_with_labels(tmp_path):
-    from benchmarks.scaling_report import main
+    from research.scaling_report import main
 
     root, other = tmp_path / "a", tmp_path / "b"
     _cell(root, "proposed-noisy-144-s0", 5)

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from benchmarks import sensitivity
 from kitchen_sim.env import EnvPool
 from kitchen_sim.scene import SceneIndex
 from kitchen_sim.seeds import TUNING
 from kitchen_sim.visual import ViewRenderer
+from research import sensitivity
 
 
 class ConstantPolicy:

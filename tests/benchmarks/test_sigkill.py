@@ -11,18 +11,18 @@ import sys
 import time
 from pathlib import Path
 
-from mgu_policy.hashing import file_sha256
+from mgu_policy.robot.hashing import file_sha256
 from tests.mgu_policy.synthetic import write_dataset
 
 
 def _run(argv: list[str]) -> None:
-    done = subprocess.run([sys.executable, "-m", "benchmarks.cli", *argv], capture_output=True, text=True)
+    done = subprocess.run([sys.executable, "-m", "benchmarks.cli.main", *argv], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr[-2000:]
 
 
 def _killed_when(argv: list[str], ready, timeout: float = 120) -> None:
     """Start `mgu ARGV`, SIGKILL it once `ready()` holds (or it ends first)."""
-    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli", *argv],
+    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.cli.main", *argv],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     start = time.monotonic()
     while proc.poll() is None and not ready() and time.monotonic() - start < timeout:
@@ -74,7 +74,7 @@ def test_train_killed_mid_run_then_rerun_equals_a_clean_run(tmp_path):
 
 
 def test_a_run_started_again_removes_the_temporary_files_a_killed_write_left(tmp_path):
-    from mgu_policy.train import train
+    from mgu_policy.training.loop import train
 
     data = write_dataset(tmp_path / "data", steps=4, train_per_task=1, val_per_task=1)
     run = tmp_path / "run"

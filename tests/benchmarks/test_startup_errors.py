@@ -10,8 +10,8 @@ from pathlib import Path
 import h5py
 import pytest
 
-from benchmarks.cli import main
-from mgu_policy.hashing import file_sha256
+from benchmarks.cli.main import main
+from mgu_policy.robot.hashing import file_sha256
 from tests.mgu_policy.synthetic import write_dataset
 
 REPO = Path(__file__).resolve().parents[2]
@@ -34,7 +34,7 @@ def test_a_name_over_the_file_systems_limit(tmp_path, capsys):
 
 def test_an_unknown_gl_backend_is_one_line_before_anything_runs():
     env = dict(os.environ, MUJOCO_GL="bogus")
-    done = subprocess.run([sys.executable, "-m", "benchmarks.entry", "doctor"], env=env, cwd=REPO,
+    done = subprocess.run([sys.executable, "-m", "benchmarks.cli.entry", "doctor"], env=env, cwd=REPO,
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 2, done.stderr
     assert done.stderr.strip().splitlines() == [
@@ -58,7 +58,7 @@ def test_an_episode_without_its_action_dataset_and_no_folder_left(tmp_path, caps
 
 def test_train_refuses_what_validate_rejects(tmp_path, capsys):
     """Actions holding NaN pass the loader's shape checks; `mgu validate` rejects them, so train does."""
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     data = write_dataset(tmp_path / "data", steps=4, train_per_task=1, val_per_task=0)
     manifest = json.loads((data / "manifest.json").read_text())

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.stats import summarise, wilson
+from benchmarks.protocol.stats import summarise, wilson
 
 
 @pytest.mark.parametrize("k, n, lo, hi", [
@@ -35,6 +35,6 @@ def test_summarise_counts_per_task_and_overall():
 
 
 def test_the_interval_touches_the_rate_exactly_at_none_and_at_all():
-    from benchmarks.stats import wilson
+    from benchmarks.protocol.stats import wilson
 
     assert wilson(0, 50)[0] == 0.0 and wilson(50, 50)[1] == 1.0  # no rounding past the rate (plots' error bars)

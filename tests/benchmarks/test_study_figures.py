@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from benchmarks.study_figures import mean_gates, plot_failure_stages, plot_gates
+from benchmarks.figures.study import mean_gates, plot_failure_stages, plot_gates
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from benchmarks.study_report import study, verdict, write_report
 from kitchen_sim import TASK_NAMES
+from research.study_report import study, verdict, write_report
 
 STAGES_OF = {  # a failure's latched stages -> where it stopped
     "never reached": {"reached": False, "grasped": False, "lifted": False, "placed": False, "released": False},
@@ -83,7 +83,7 @@ def test_a_row_without_a_kl_term_is_not_in_the_kl_table(tmp_path):
 
 
 def test_the_papers_orderings_are_read_from_the_verdicts():
-    from benchmarks.study_report import paper_reading
+    from research.study_report import paper_reading
 
     assert paper_reading("act", {"verdict": "holds: better", "difference": 0.1}) == "reversed"
     assert paper_reading("act", {"verdict": "holds: worse", "difference": -0.1}) == "reproduced"

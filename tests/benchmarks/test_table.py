@@ -3,8 +3,9 @@
 import argparse
 import json
 
-from benchmarks import rollout
-from benchmarks.table_run import run_table
+from benchmarks.cli.table import table_request
+from benchmarks.protocol import rollout
+from benchmarks.study.run import run_table
 
 
 def _args(tmp_path, data):
@@ -16,18 +17,18 @@ def _args(tmp_path, data):
 
 def test_table_rerun_redoes_no_training_and_no_rollout(tmp_path, small_dataset, monkeypatch):
     args = _args(tmp_path, small_dataset)
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     first = json.loads(args.out.with_suffix(".json").read_text())["rows"]
     assert first["mgu_only"]["overall"]["n"] == 5
 
     def must_not_run(*a, **k):
         raise AssertionError("redone work")
 
-    import mgu_policy.train
+    import mgu_policy.training.loop
 
-    monkeypatch.setattr(mgu_policy.train, "train", must_not_run)
+    monkeypatch.setattr(mgu_policy.training.loop, "train", must_not_run)
     monkeypatch.setattr(rollout, "run_rollout", must_not_run)
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     again = json.loads(args.out.with_suffix(".json").read_text())["rows"]
     assert again == first
     md = args.out.with_suffix(".md").read_text()
@@ -39,7 +40,7 @@ def test_a_finished_run_is_refused_for_other_data_or_another_config(tmp_path, sm
 
     import pytest
 
-    from benchmarks.table import train_row
+    from benchmarks.study.table import train_row
 
     run = tmp_path / "runs" / "mgu_only_seed0"
     train_row(small_dataset, "mgu_only", run, 1, 0, "cpu", 0, 1)

@@ -8,15 +8,16 @@ import shutil
 
 import pytest
 
-import mgu_policy.train
-from benchmarks import rollout
-from benchmarks.table_run import run_table
+import mgu_policy.training.loop
+from benchmarks.cli.table import table_request
+from benchmarks.protocol import rollout
+from benchmarks.study.run import run_table
 from kitchen_sim import TASK_NAMES
 from tests.benchmarks.test_table import _args
 
 
 def _counting_train(monkeypatch, fail_on=None):
-    real, calls = mgu_policy.train.train, []
+    real, calls = mgu_policy.training.loop.train, []
 
     def train(data, variant, out, **kwargs):
         calls.append(f"{variant}_seed{kwargs['seed']}")
@@ -24,7 +25,7 @@ def _counting_train(monkeypatch, fail_on=None):
             raise KeyboardInterrupt  # the kill, mid-study
         return real(data, variant, out, **kwargs)
 
-    monkeypatch.setattr(mgu_policy.train, "train", train)
+    monkeypatch.setattr(mgu_policy.training.loop, "train", train)
     return calls
 
 
@@ -39,13 +40,13 @@ def test_cells_resume_a_killed_study_and_a_fresh_machine(tmp_path, small_dataset
 
     calls = _counting_train(monkeypatch, fail_on=2)
     with pytest.raises(KeyboardInterrupt):
-        run_table(args, "mgu table (test)")
+        run_table(table_request(args), "mgu table (test)")
     assert calls == ["mgu_only_seed0", "mgu_only_seed1"] and (cells / "mgu_only_seed0" / "cell.json").is_file()
     assert not (cells / "mgu_only_seed1").exists()
 
     monkeypatch.undo()
     calls = _counting_train(monkeypatch)
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     assert calls == ["mgu_only_seed1"]  # the finished cell was not redone
     first = _rows(args)
     assert first["mgu_only"]["overall"]["n"] == 10
@@ -62,25 +63,25 @@ def test_cells_resume_a_killed_study_and_a_fresh_machine(tmp_path, small_dataset
     def must_not_run(*a, **k):
         raise AssertionError("redone work")
 
-    monkeypatch.setattr(mgu_policy.train, "train", must_not_run)
+    monkeypatch.setattr(mgu_policy.training.loop, "train", must_not_run)
     monkeypatch.setattr(rollout, "run_rollout", must_not_run)
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     assert _rows(args)["mgu_only"]["tasks"] == first["mgu_only"]["tasks"]
 
     # one cell deleted: only that one is redone
     monkeypatch.undo()
     shutil.rmtree(cells / "mgu_only_seed0")
     calls = _counting_train(monkeypatch)
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     assert calls == ["mgu_only_seed0"]
 
 
 def test_the_committed_weights_make_figs_4_and_5_on_a_fresh_machine(tmp_path, small_dataset, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     args = _args(tmp_path, small_dataset)
     args.variants = ["proposed", "act"]
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     cells = tmp_path / "results" / "table1_cells"
     assert (cells / "proposed_seed0" / "best").is_dir() and not (cells / "act_seed0" / "best").exists()
     shutil.rmtree(args.runs)  # only the committed cells
@@ -107,16 +108,16 @@ def test_git_keeps_every_file_a_cell_commits():
 
 def test_a_cell_made_another_way_is_refused_until_deleted(tmp_path, small_dataset, monkeypatch):
     args = _args(tmp_path, small_dataset)
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     cell = tmp_path / "results" / "table1_cells" / "mgu_only_seed0" / "cell.json"
     before = cell.read_text()
     args.rollouts = 2  # another protocol: the cell's key differs
     calls = _counting_train(monkeypatch)
     with pytest.raises(ValueError, match=r"mgu_only_seed0 \(rollouts_per_task\).*own --out.*delete those folders"):
-        run_table(args, "mgu table (test)")
+        run_table(table_request(args), "mgu table (test)")
     assert calls == [] and cell.read_text() == before  # nothing trained, the committed cell kept
     shutil.rmtree(cell.parent)
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     assert json.loads(cell.read_text())["key"]["rollouts_per_task"] == 2 and _rows(args)["mgu_only"]["overall"]["n"] == 10
 
 
@@ -139,10 +140,10 @@ def _regenerated_elsewhere(src, dst):
 
 def test_a_cell_is_reused_on_other_bits_of_the_same_dataset_recipe_and_says_so(tmp_path, small_dataset,
                                                                               monkeypatch, capsys):
-    from mgu_policy.data import dataset_fingerprint
+    from mgu_policy.training.data import dataset_fingerprint
 
     args = _args(tmp_path, small_dataset)
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     cell = tmp_path / "results" / "table1_cells" / "mgu_only_seed0" / "cell.json"
     recorded = json.loads(cell.read_text())
     assert recorded["dataset_fingerprint"] == dataset_fingerprint(small_dataset) and "CPUs" in recorded["machine"]
@@ -152,16 +153,16 @@ def test_a_cell_is_reused_on_other_bits_of_the_same_dataset_recipe_and_says_so(t
     shutil.rmtree(args.runs)  # a fresh machine: only the committed cells
     calls = _counting_train(monkeypatch)
     capsys.readouterr()
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     assert calls == [] and "trained on other files of this dataset recipe" in capsys.readouterr().err
 
     manifest = json.loads((args.data / "manifest.json").read_text())
     manifest["action_noise_std"] = 0.03  # another recipe: recovery demonstrations
     (args.data / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(ValueError, match=r"mgu_only_seed0 \(dataset.action_noise_std\)"):
-        run_table(args, "mgu table (test)")
+        run_table(table_request(args), "mgu table (test)")
     shutil.rmtree(cell.parent)
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     assert calls == ["mgu_only_seed0"]  # redone once deleted
     assert json.loads(cell.read_text())["key"]["dataset"]["action_noise_std"] == 0.03
 
@@ -169,19 +170,19 @@ def test_a_cell_is_reused_on_other_bits_of_the_same_dataset_recipe_and_says_so(t
 def test_set_reaches_every_row_that_has_the_field_and_is_part_of_the_cell_key(tmp_path, small_dataset, capsys):
     args = _args(tmp_path, small_dataset)
     args.set = ["crop_max_px=0", "lr_schedule=\"cosine\""]
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     config = json.loads((args.runs / "mgu_only_seed0" / "config.json").read_text())
     assert config["crop_max_px"] == 0 and config["lr_schedule"] == "cosine"
     cell = tmp_path / "results" / "table1_cells" / "mgu_only_seed0" / "cell.json"
     assert json.loads(cell.read_text())["key"]["config"]["crop_max_px"] == 0
     args.set = ["crop_max_px=1", "lr_schedule=\"cosine\""]  # another recipe over the same run folders:
     with pytest.raises(ValueError, match="crop_max_px"):  # refused, naming the field, not silently reused
-        run_table(args, "mgu table (test)")
+        run_table(table_request(args), "mgu table (test)")
 
 
 def test_set_refuses_a_field_no_row_has_and_a_value_of_the_wrong_kind():
-    from benchmarks.engine import Study
-    from benchmarks.table_run import table_overrides
+    from benchmarks.cli.table import table_overrides
+    from benchmarks.study.engine import Study
 
     with pytest.raises(ValueError, match="no requested row .*mgu_only.* has a config field 'chunk_size'"):
         table_overrides(["chunk_size=20"], ["mgu_only"])
@@ -193,7 +194,7 @@ def test_set_refuses_a_field_no_row_has_and_a_value_of_the_wrong_kind():
 
 
 def test_a_refused_table_leaves_the_last_config_record_alone(tmp_path, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     record = tmp_path / "table1_config.json"
     record.write_text('{"command": "the last good run"}')
@@ -205,15 +206,16 @@ def test_a_refused_table_leaves_the_last_config_record_alone(tmp_path, capsys):
 
 def test_occlusion_rollouts_are_committed_per_cell_and_pooled_without_a_checkpoint(tmp_path, small_dataset,
                                                                                      monkeypatch, capsys):
-    from benchmarks import table_cells, table_run
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
+    from benchmarks.study import cells as table_cells
+    from benchmarks.study import run as table_run
 
     conditions = ["none", "blank_top"]  # two of the eleven: the machinery, not the cost
     monkeypatch.setattr(table_cells, "occlusion_conditions", lambda: conditions)
     monkeypatch.setattr(table_run, "occlusion_conditions", lambda: conditions)
     args = _args(tmp_path, small_dataset)
     args.occlusion_rollouts = 1
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     cell = tmp_path / "results" / "table1_cells" / "mgu_only_seed0"
     key = json.loads((cell / "cell.json").read_text())["key"]
     assert key["occlusion_rollouts"] == 1 and key["occlusion_conditions"] == conditions
@@ -247,8 +249,8 @@ def test_occlusion_rollouts_are_committed_per_cell_and_pooled_without_a_checkpoi
 
 
 def test_without_occlusion_rollouts_a_cell_key_is_as_before(tmp_path, small_dataset):
-    from benchmarks.engine import Study, Training
-    from benchmarks.table_cells import cell_key
+    from benchmarks.study.cells import cell_key
+    from benchmarks.study.engine import Study, Training
 
     study = Study(small_dataset, "cpu", 0, 1, 1, tmp_path / "cache")
     key = cell_key(study, Training("mgu_only", 0, tmp_path / "run", 1))
@@ -260,7 +262,7 @@ def test_seed_zero_of_every_row_trains_before_any_seed_one(tmp_path, small_datas
     args.variants, args.train_seeds = ["mgu_only", "mgu_recon"], 2
     calls = _counting_train(monkeypatch, fail_on=3)
     with pytest.raises(KeyboardInterrupt):
-        run_table(args, "mgu table (test)")
+        run_table(table_request(args), "mgu table (test)")
     assert calls == ["mgu_only_seed0", "mgu_recon_seed0", "mgu_only_seed1"]
 
 
@@ -272,5 +274,5 @@ def test_a_second_table_on_the_same_cells_is_refused(tmp_path, small_dataset, mo
     calls = _counting_train(monkeypatch)
     with folder_lock(cells, "mgu table --cells (the first table)"):
         with pytest.raises(LockedError, match=r"the first table"):
-            run_table(args, "mgu table (test)")  # its own --runs, the same cells folder
+            run_table(table_request(args), "mgu table (test)")  # its own --runs, the same cells folder
     assert calls == [] and not (cells / "mgu_only_seed0").exists()

@@ -10,9 +10,10 @@ import re
 import pytest
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
-from benchmarks.protocol import PROTOCOL_VERSION
-from benchmarks.stats import wilson
-from benchmarks.table_run import run_table
+from benchmarks.cli.table import table_request
+from benchmarks.protocol.rules import PROTOCOL_VERSION
+from benchmarks.protocol.stats import wilson
+from benchmarks.study.run import run_table
 from tests.benchmarks.test_plugin import PLUGINS
 from tests.benchmarks.test_table import _args
 
@@ -20,7 +21,7 @@ from tests.benchmarks.test_table import _args
 def test_an_external_row_has_the_columns_and_intervals_of_a_built_in_row(tmp_path, small_dataset):
     args = _args(tmp_path, small_dataset)
     args.extra, args.extra_arg = [f"hold={PLUGINS}:Hold"], ["hold.offset=0.05"]
-    assert run_table(args, "mgu table (test)") == 0
+    assert run_table(table_request(args), "mgu table (test)") == 0
     record = json.loads(args.out.with_suffix(".json").read_text())
     built_in, external = record["rows"]["mgu_only"], record["rows"]["hold"]
     assert record["protocol_version"] == PROTOCOL_VERSION and record["track"] == "vision"
@@ -54,17 +55,17 @@ def test_an_external_row_has_the_columns_and_intervals_of_a_built_in_row(tmp_pat
     ([f"my row={PLUGINS}:Hold"], None, "a row name is letters, digits"),
 ])
 def test_a_bad_extra_row_is_refused_before_anything_trains(extra, extra_arg, phrase, tmp_path, monkeypatch):
-    import mgu_policy.train
+    import mgu_policy.training.loop
 
-    monkeypatch.setattr(mgu_policy.train, "train", lambda *a, **k: pytest.fail("trained before checking --extra"))
+    monkeypatch.setattr(mgu_policy.training.loop, "train", lambda *a, **k: pytest.fail("trained before checking --extra"))
     args = _args(tmp_path, tmp_path / "no_data")
     args.extra, args.extra_arg = extra, extra_arg
     with pytest.raises(ValueError, match=re.escape(phrase)):
-        run_table(args, "mgu table (test)")
+        run_table(table_request(args), "mgu table (test)")
 
 
 def test_the_table_command_takes_extra_rows_and_their_arguments():
-    from benchmarks.cli import parse_args
+    from benchmarks.cli.main import parse_args
 
     args = parse_args(["table", "--data", "d", "--extra", f"hold={PLUGINS}:Hold", "--extra", "floor=m:P",
                        "--extra-arg", "hold.offset=0.5"])

@@ -6,10 +6,10 @@ import json
 
 import pytest
 
-from benchmarks.cli import _overrides, main
-from benchmarks.rollout import evaluate
-from benchmarks.tuning import sweep_rows, write_report
+from benchmarks.cli.main import _overrides, main
+from benchmarks.protocol.rollout import evaluate
 from kitchen_sim.seeds import TUNING
+from research.tuning import sweep_rows, write_report
 
 
 def test_set_values_are_parsed_as_json_else_text():

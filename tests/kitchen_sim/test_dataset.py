@@ -127,7 +127,7 @@ def test_interrupted_generation_resumes_to_a_valid_dataset(dataset, copy):
 
 
 def test_mgu_validate_exit_codes(dataset, copy, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     assert main(["validate", "--data", str(dataset)]) == 0
     _flip_byte(copy / _files(copy)[4])

@@ -82,7 +82,7 @@ def test_a_missed_grasp_is_recorded_with_clean_labels_and_the_expert_regrasps(en
 
 @pytest.mark.slow
 def test_a_missed_grasp_dataset_validates_trains_and_keeps_its_rate(tmp_path):
-    from benchmarks.table import train_row
+    from benchmarks.study.table import train_row
 
     data = tmp_path / "miss"
     summary = generate(data, per_task=2, val_per_task=1, workers=1, progress=False, grasp_miss_rate=0.5)
@@ -100,7 +100,7 @@ def test_a_missed_grasp_dataset_validates_trains_and_keeps_its_rate(tmp_path):
 
 @pytest.mark.parametrize("bad", ["-0.1", "nan", "1.5", "half"])
 def test_the_command_line_refuses_a_bad_miss_rate(bad, tmp_path, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     with pytest.raises(SystemExit) as exit_:
         main(["demos", "--out", str(tmp_path / "d"), "--grasp-miss", bad])

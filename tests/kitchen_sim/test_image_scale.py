@@ -94,7 +94,7 @@ def test_a_large_image_dataset_records_its_scale_validates_and_keeps_it(tmp_path
 
 @pytest.mark.parametrize("bad", ["0", "1.3", "nan", "big"])
 def test_the_command_line_refuses_a_bad_scale(bad, tmp_path, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     with pytest.raises(SystemExit) as exit_:
         main(["demos", "--out", str(tmp_path / "d"), "--image-scale", bad])
@@ -104,10 +104,10 @@ def test_the_command_line_refuses_a_bad_scale(bad, tmp_path, capsys):
 
 @pytest.mark.slow
 def test_a_policy_trained_on_large_images_is_selected_and_evaluated_at_its_size(tmp_path):
-    from benchmarks.agents import make_agent
-    from benchmarks.labels import result_labels
-    from benchmarks.rollout import evaluate
-    from benchmarks.table import train_row
+    from benchmarks.protocol.agents import make_agent
+    from benchmarks.protocol.labels import result_labels
+    from benchmarks.protocol.rollout import evaluate
+    from benchmarks.study.table import train_row
 
     data = tmp_path / "large"
     generate(data, per_task=2, val_per_task=1, tasks=["lid_opening"], workers=1, progress=False, image_scale=0.5)

@@ -62,7 +62,7 @@ def test_a_wide_dataset_records_its_spread_validates_and_keeps_it(tmp_path):
 
 @pytest.mark.parametrize("bad", ["-1", "nan", "3", "wide"])
 def test_the_command_line_refuses_a_bad_spread(bad, tmp_path, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     with pytest.raises(SystemExit) as exit_:
         main(["demos", "--out", str(tmp_path / "d"), "--layout-spread", bad])

@@ -77,8 +77,8 @@ def test_over_ten_thousand_seeds_nothing_overlaps_and_every_grasp_point_is_reach
 
 def test_the_mean_replay_fails_protocol_2_where_it_passes_protocol_1(tmp_path):
     """A small-sample check of the floor: the mean of 6 demonstrations replayed on 4 tuning seeds."""
-    from benchmarks.protocol2_design import expert_episode, replay
     from kitchen_sim import seeds
+    from research.protocol2_design import expert_episode, replay
 
     for protocol, most in ((2, 0), (1, None)):
         env = KitchenEnv("pan_transport", protocol=protocol)
@@ -130,7 +130,7 @@ def test_layout_spread_is_protocol_1s_option_only():
 
 
 def test_demos_record_their_protocol_and_a_rerun_under_the_other_is_refused(tmp_path, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
     from kitchen_sim.validation import validate
 
     out = tmp_path / "p2"
@@ -148,7 +148,7 @@ def test_demos_record_their_protocol_and_a_rerun_under_the_other_is_refused(tmp_
 
 
 def test_a_protocol_1_policy_under_protocol_2_names_both(tmp_path, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     run = tmp_path / "run"
     run.mkdir()
@@ -160,7 +160,7 @@ def test_a_protocol_1_policy_under_protocol_2_names_both(tmp_path, capsys):
 
 
 def test_a_policy_trained_under_protocol_2_is_scored_under_protocol_2_only(tmp_path, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     run = tmp_path / "run"
     run.mkdir()
@@ -172,7 +172,7 @@ def test_a_policy_trained_under_protocol_2_is_scored_under_protocol_2_only(tmp_p
 
 
 def test_expert_results_under_protocol_2_carry_it_and_are_cached_apart(tmp_path, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     argv = ["eval", "--expert", "--tasks", "lid_opening", "--rollouts", "1", "--workers", "1",
             "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / "e.json")]
@@ -185,7 +185,7 @@ def test_expert_results_under_protocol_2_carry_it_and_are_cached_apart(tmp_path,
 
 
 def test_mgu_table_refuses_a_protocol_2_dataset_before_training(tmp_path, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     out = tmp_path / "p2"
     assert main(["demos", "--out", str(out), "--per-task", "2", "--val-per-task", "1", "--tasks", "lid_opening",

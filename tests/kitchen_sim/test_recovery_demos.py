@@ -75,7 +75,7 @@ def test_an_unplannable_perturbation_is_a_failed_episode_not_an_error(env_pool, 
 
 @pytest.mark.slow
 def test_a_noisy_dataset_validates_trains_and_keeps_its_noise_level(tmp_path):
-    from benchmarks.table import train_row
+    from benchmarks.study.table import train_row
 
     data = tmp_path / "noisy"
     summary = generate(data, per_task=2, val_per_task=1, workers=1, progress=False, noise_std=NOISE)
@@ -91,7 +91,7 @@ def test_a_noisy_dataset_validates_trains_and_keeps_its_noise_level(tmp_path):
 
 @pytest.mark.parametrize("bad", ["-0.01", "nan", "0.5", "lots"])
 def test_the_command_line_refuses_a_bad_noise(bad, tmp_path, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     with pytest.raises(SystemExit) as exit_:
         main(["demos", "--out", str(tmp_path / "d"), "--noise", bad])
@@ -101,7 +101,7 @@ def test_the_command_line_refuses_a_bad_noise(bad, tmp_path, capsys):
 def test_an_expert_that_fails_every_seed_is_a_clear_error_not_a_traceback(tmp_path, monkeypatch, capsys):
     import dataclasses
 
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
     from kitchen_sim import generate as gen
 
     monkeypatch.setattr(gen, "DEMO", dataclasses.replace(DEMO, capacity=3))
@@ -139,7 +139,7 @@ def test_a_correlated_noise_episode_replays_from_its_seed_and_records_its_correl
 
 
 def test_a_noise_correlation_needs_noise_and_one_dataset_holds_one_correlation(tmp_path, monkeypatch, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
     from kitchen_sim import generate as gen
 
     assert main(["demos", "--out", str(tmp_path / "d"), "--noise-corr", "8"]) == 2

@@ -48,8 +48,8 @@ def test_a_rerun_of_one_task_keeps_every_other_tasks_episodes_and_splits(copy, t
     ('{"episodes": [{"file": "/etc/passwd"}]}', "leaves the dataset folder"),
 ])
 def test_a_manifest_of_the_wrong_shape_is_one_line_everywhere(copy, body, message, capsys):
-    from benchmarks.cli import main
-    from mgu_policy.data import read_manifest as policy_manifest
+    from benchmarks.cli.main import main
+    from mgu_policy.training.data import read_manifest as policy_manifest
 
     (copy / MANIFEST).write_text(body)
     with pytest.raises(ValueError, match=message):
@@ -67,7 +67,7 @@ def test_a_manifest_of_the_wrong_shape_is_one_line_everywhere(copy, body, messag
     lambda d: ["convert", "--data", str(d), "--to", "lerobot", "--out", str(d / "lr")],
 ], ids=["train-into-data", "train-below-data", "convert-below-data"])
 def test_outputs_never_land_inside_inputs(copy, argv, capsys):
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
 
     before = sorted(p.relative_to(copy) for p in copy.rglob("*"))
     assert main(argv(copy)) == 2
@@ -79,7 +79,7 @@ def test_outputs_never_land_inside_inputs(copy, argv, capsys):
 def test_small_faults_of_item_11(tmp_path, capsys):
     import numpy as np
 
-    from benchmarks.cli import main
+    from benchmarks.cli.main import main
     from kitchen_sim.layout import sample_layout
 
     layout = sample_layout(np.random.default_rng(0), -0.0)  # a layout spread of -0 is 0, not a numpy error

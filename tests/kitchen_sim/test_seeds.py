@@ -50,7 +50,7 @@ def test_range_of_names_the_range_and_unknowns_are_errors():
 
 
 def test_the_cli_offers_the_rollout_ranges_with_their_help():
-    from benchmarks.cli import build_parser
+    from benchmarks.cli.main import build_parser
 
     eval_parser = build_parser()._subparsers._group_actions[0].choices["eval"]
     action = next(a for a in eval_parser._actions if a.dest == "seed_range")

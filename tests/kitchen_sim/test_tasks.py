@@ -107,7 +107,7 @@ def _goal_centre(env) -> np.ndarray:
     return env.task.goal_position(env.physics, env.layout)
 
 
-def _beside(task: str, env):
+def beside(task: str, env):
     """A goal just outside the real one, as the expert sees it (the env's task is untouched)."""
     def shifted(physics, layout, _orig=None):
         goal = _goal_centre(env) if task == "lid_opening" else _orig(physics, layout)
@@ -131,7 +131,7 @@ def test_release_just_outside_the_goal_is_not_success(task_env, task):
     env = task_env(task)
     env.reset(seed=SEEDS[task][0])
     fake = task_copy(env)
-    fake.goal_position = functools.partial(_beside(task, env), _orig=env.task.goal_position)
+    fake.goal_position = functools.partial(beside(task, env), _orig=env.task.goal_position)
     ep = run_expert(env, expert_for(env, fake))
     p, target = env.physics, env.task.target
     intended = fake.goal_position(p, env.layout)

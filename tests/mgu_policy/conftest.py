@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from mgu_policy.data import read_meta
+from mgu_policy.training.data import read_meta
 from tests.mgu_policy.synthetic import write_dataset
 
 

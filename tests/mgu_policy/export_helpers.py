@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from mgu_policy import checkpoint
-from mgu_policy.export import export
+from mgu_policy.export.writer import export
 from mgu_policy.variants import build_policy, make_config
 
 # Means inside the joint ranges and small stds: an untrained head's outputs stay in range.

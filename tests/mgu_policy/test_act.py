@@ -13,11 +13,11 @@ from mgu_policy import checkpoint
 from mgu_policy.act.chunks import gather_chunks, masked_l1, random_steps, strided_steps
 from mgu_policy.act.config import ACTConfig
 from mgu_policy.act.model import ACTPolicy
-from mgu_policy.config import config_to_dict
-from mgu_policy.data import DatasetMeta
-from mgu_policy.ensemble import TemporalEnsembler
+from mgu_policy.mgu.config import config_to_dict
 from mgu_policy.registry import config_from_dict
-from mgu_policy.train import train
+from mgu_policy.robot.ensemble import TemporalEnsembler
+from mgu_policy.training.data import DatasetMeta
+from mgu_policy.training.loop import train
 from mgu_policy.variants import build_policy, make_config
 
 torch.set_num_threads(1)

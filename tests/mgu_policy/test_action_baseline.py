@@ -10,10 +10,10 @@ import pytest
 import torch
 
 from mgu_policy import checkpoint
-from mgu_policy.action_baseline import lookup, task_step_means
-from mgu_policy.data import EpisodeData, crop_windows
-from mgu_policy.export import PARITY_TOL, export, verify_parity
-from mgu_policy.train import train
+from mgu_policy.export.writer import PARITY_TOL, export, verify_parity
+from mgu_policy.mgu.baseline import lookup, task_step_means
+from mgu_policy.training.data import EpisodeData, crop_windows
+from mgu_policy.training.loop import train
 from mgu_policy.variants import build_policy, make_config
 from tests.mgu_policy.export_helpers import SMALL_MGU, STATS_MEAN, STATS_STD, random_images
 from tests.mgu_policy.synthetic import SMALL_ARCH

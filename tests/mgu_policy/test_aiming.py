@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 import torch
 
-import mgu_policy.train as train_module
+import mgu_policy.training.loop as train_module
 from mgu_policy import checkpoint
-from mgu_policy import export as export_module
-from mgu_policy.augment import random_shift
-from mgu_policy.encoders import ViewEncoder
+from mgu_policy.export import writer as export_module
+from mgu_policy.mgu.encoders import ViewEncoder
 from mgu_policy.spatial import KeypointHead, add_coordinate_channels, pixel_grid, spatial_soft_argmax
-from mgu_policy.train import train
+from mgu_policy.training.augment import random_shift
+from mgu_policy.training.loop import train
 from mgu_policy.variants import build_policy, make_config
 from tests.mgu_policy.synthetic import SMALL_ARCH
 from tests.mgu_policy.test_runtime import TOL, rollout_parity
@@ -206,7 +206,7 @@ def test_layout_weight_without_targets_is_refused(tiny_dataset, tmp_path):
 
 
 def test_windows_as_long_as_the_episode_give_the_full_episode_loss():
-    from mgu_policy.data import crop_windows
+    from mgu_policy.training.data import crop_windows
 
     torch.manual_seed(0)
     policy = build_policy(make_config("proposed", sample_latents=False)).eval()
@@ -219,7 +219,7 @@ def test_windows_as_long_as_the_episode_give_the_full_episode_loss():
 def test_a_window_with_its_whole_history_as_warm_up_gives_the_episodes_loss_on_those_steps():
     """Truncation changes what is back-propagated, not the values: with a warm-up reaching the
     episode's start, the window's loss equals the full pass's loss on the same steps."""
-    from mgu_policy.data import crop_windows
+    from mgu_policy.training.data import crop_windows
 
     torch.manual_seed(0)
     policy = build_policy(make_config("proposed", sample_latents=False, future_offset=1)).eval()
@@ -236,7 +236,7 @@ def test_a_window_with_its_whole_history_as_warm_up_gives_the_episodes_loss_on_t
 
 
 def test_short_warm_up_marks_its_steps_without_a_loss_and_pads_to_the_longest_cut():
-    from mgu_policy.data import crop_windows
+    from mgu_policy.training.data import crop_windows
 
     batch = _batch(b=3, t=20)
     cut = crop_windows(batch, 5, 3, torch.Generator().manual_seed(4))
@@ -291,7 +291,7 @@ def _blob_frames(n, shapes, seed=0):
 
 
 def test_pretraining_teaches_the_encoders_to_read_positions():
-    from mgu_policy.pretrain import localisation_rmse, pretrain_encoders
+    from mgu_policy.training.pretrain import localisation_rmse, pretrain_encoders
 
     arch = {k: v for k, v in SMALL_ARCH.items() if k not in ("batch_size", "crop_max_px")}
     config = make_config("proposed", **arch, image_shapes={"top": (16, 16), "side": (16, 20), "hand": (16, 20)},
@@ -346,7 +346,7 @@ def test_non_finite_numbers_are_refused_with_the_field_named(field, value):
 
 
 def test_weights_that_turn_non_finite_stop_the_run_naming_the_epoch(tiny_dataset, tmp_path, monkeypatch):
-    from mgu_policy.train import TrainingDivergedError
+    from mgu_policy.training.loop import TrainingDivergedError
 
     real, calls = train_module.validate, {"n": 0}
 
@@ -368,8 +368,8 @@ def test_weights_that_turn_non_finite_stop_the_run_naming_the_epoch(tiny_dataset
 
 
 def test_step_weights_are_the_inverse_across_episode_variance_with_mean_one():
-    from mgu_policy.data import EpisodeData
-    from mgu_policy.step_weighting import step_weights
+    from mgu_policy.training.data import EpisodeData
+    from mgu_policy.training.weighting import step_weights
 
     g = torch.Generator().manual_seed(0)
     action = torch.randn(40, 5, 2, generator=g)
@@ -388,7 +388,7 @@ def test_step_weights_are_the_inverse_across_episode_variance_with_mean_one():
 
 
 def test_weights_enter_the_action_terms():
-    from mgu_policy.losses import policy_loss
+    from mgu_policy.mgu.losses import policy_loss
 
     pred, target = torch.zeros(1, 6, 2), torch.ones(1, 6, 2)
     mask = torch.ones(1, 6, dtype=torch.bool)
@@ -402,8 +402,8 @@ def test_weights_enter_the_action_terms():
 
 
 def test_keyframe_weights_single_out_the_steps_a_continued_motion_misses():
-    from mgu_policy.data import EpisodeData
-    from mgu_policy.step_weighting import keyframe_weights
+    from mgu_policy.training.data import EpisodeData
+    from mgu_policy.training.weighting import keyframe_weights
 
     t = torch.arange(10, dtype=torch.float32)
     action = torch.stack([0.1 * t, torch.zeros(10)], dim=1).unsqueeze(0).repeat(2, 1, 1)  # straight lines

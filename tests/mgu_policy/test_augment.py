@@ -4,7 +4,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from mgu_policy.augment import (
+from mgu_policy.training.augment import (
     AugmentParams,
     augment_batch,
     occluded_views,

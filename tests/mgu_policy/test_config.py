@@ -6,8 +6,8 @@ import json
 import pytest
 
 from mgu_policy.act.config import ACTConfig
-from mgu_policy.config import MGUConfig, save_config
 from mgu_policy.config_types import check_field_types
+from mgu_policy.mgu.config import MGUConfig, save_config
 from mgu_policy.registry import config_from_dict, load_config
 
 

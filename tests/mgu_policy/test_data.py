@@ -6,8 +6,8 @@ import shutil
 import pytest
 import torch
 
-from mgu_policy.config import MGUConfig
-from mgu_policy.data import (
+from mgu_policy.mgu.config import MGUConfig
+from mgu_policy.training.data import (
     action_stats,
     batches,
     check_compatible,
@@ -51,7 +51,7 @@ def test_shorter_episodes_are_padded_and_masked(tmp_path):
 
 
 def test_within_task_and_raw_normalisers():
-    from mgu_policy.data import EpisodeData
+    from mgu_policy.training.data import EpisodeData
 
     # two tasks far apart on joint 0: the global std is mostly the gap, the within-task one not
     action = torch.tensor([[[0.0, 1.0], [2.0, 3.0]], [[10.0, 1.0], [12.0, 5.0]]])  # (N=2, T=2, A=2)
@@ -102,7 +102,7 @@ def test_corrupt_file_or_manifest_is_a_clear_error(tiny_dataset, tmp_path):
 @pytest.mark.parametrize("model", ["mgu", "act"])
 def test_both_configs_take_the_normalisation_and_training_uses_it(model, tiny_dataset, tmp_path):
     from mgu_policy.act.config import ACTConfig
-    from mgu_policy.train import train
+    from mgu_policy.training.loop import train
     from tests.mgu_policy.synthetic import SMALL_ARCH
 
     cls = MGUConfig if model == "mgu" else ACTConfig
@@ -119,7 +119,7 @@ def test_both_configs_take_the_normalisation_and_training_uses_it(model, tiny_da
 
 
 def test_a_dataset_recipe_ignores_the_bits_and_where_a_rerendered_source_lay(tmp_path, tiny_dataset):
-    from mgu_policy.data import dataset_fingerprint, dataset_recipe
+    from mgu_policy.training.data import dataset_fingerprint, dataset_recipe
 
     copy = tmp_path / "copy"
     shutil.copytree(tiny_dataset, copy)

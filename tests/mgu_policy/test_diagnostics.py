@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from mgu_policy.diagnostics import SamplePool, joint_rmse, term_grad_norms
+from mgu_policy.training.diagnostics import SamplePool, joint_rmse, term_grad_norms
 
 
 def test_pool_statistics_are_those_of_all_values_of_the_epoch():

@@ -2,7 +2,7 @@
 
 import torch
 
-from mgu_policy.encoders import ViewDecoder, ViewEncoder, conv_grid
+from mgu_policy.mgu.encoders import ViewDecoder, ViewEncoder, conv_grid
 
 
 def test_conv_grid_halves_three_times():

@@ -11,10 +11,10 @@ import pytest
 import torch
 
 from mgu_policy import checkpoint
-from mgu_policy import deploy as deploy_module
-from mgu_policy import export as export_module
-from mgu_policy.export import FORBIDDEN_OPS, export
-from mgu_policy.onnx_graphs import MatmulGRUCell
+from mgu_policy.export import deploy as deploy_module
+from mgu_policy.export import writer as export_module
+from mgu_policy.export.graphs import MatmulGRUCell
+from mgu_policy.export.writer import FORBIDDEN_OPS, export
 from tests.mgu_policy.export_helpers import SMALL_MGU, make_export
 
 

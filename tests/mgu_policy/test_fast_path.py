@@ -7,9 +7,9 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from mgu_policy import encoders
-from mgu_policy.augment import symmetric_crop
-from mgu_policy.train import make_optimizer
+from mgu_policy.mgu import encoders
+from mgu_policy.training.augment import symmetric_crop
+from mgu_policy.training.loop import make_optimizer
 from mgu_policy.variants import build_policy, make_config
 from tests.mgu_policy.synthetic import REAL_SHAPES
 

@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from mgu_policy.gating import ConcatFusion, MGUGate, UniformGate, fuse, make_gate, renormalise
+from mgu_policy.mgu.gating import ConcatFusion, MGUGate, UniformGate, fuse, make_gate, renormalise
 
 V, D, H, B = 3, 16, 64, 7
 

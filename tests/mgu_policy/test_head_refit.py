@@ -7,8 +7,8 @@ import pytest
 import torch
 
 from mgu_policy import checkpoint
-from mgu_policy.data import EpisodeData, action_stats, load_split
-from mgu_policy.head_refit import head_features, refit_head, ridge
+from mgu_policy.training.data import EpisodeData, action_stats, load_split
+from mgu_policy.training.head_refit import head_features, refit_head, ridge
 from mgu_policy.variants import build_policy, make_config
 
 

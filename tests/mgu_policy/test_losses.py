@@ -5,7 +5,7 @@ import pytest
 import torch
 from torch.distributions import Normal, kl_divergence
 
-from mgu_policy.losses import (
+from mgu_policy.mgu.losses import (
     alignment_kl,
     bounded_kl,
     gaussian_kl,

@@ -7,8 +7,8 @@ import pytest
 import torch
 
 from mgu_policy import checkpoint
-from mgu_policy.data import action_stats, batches, load_split
-from mgu_policy.model import MGUPolicy
+from mgu_policy.mgu.model import MGUPolicy
+from mgu_policy.training.data import action_stats, batches, load_split
 from mgu_policy.variants import VARIANT_NAMES, VARIANTS, build_policy
 from tests.mgu_policy.synthetic import small_config
 

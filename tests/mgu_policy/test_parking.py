@@ -6,8 +6,8 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-import mgu_policy.train as train_module
-from mgu_policy.parking import main, park, restore
+import mgu_policy.training.loop as train_module
+from mgu_policy.training.parking import main, park, restore
 from tests.mgu_policy.test_train import _train
 
 

@@ -8,8 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from mgu_policy.robot import InterbotixAdapter, RobotCommandError
-from mgu_policy.runtime import NonFiniteOutputError, PolicyRuntime
+from mgu_policy.robot.interbotix import InterbotixAdapter, RobotCommandError
+from mgu_policy.robot.runtime import NonFiniteOutputError, PolicyRuntime
 from tests.mgu_policy.export_helpers import SMALL_MGU, random_images
 
 

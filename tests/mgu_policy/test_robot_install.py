@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mgu_policy.runtime import PolicyRuntime
+from mgu_policy.robot.runtime import PolicyRuntime
 from tests.mgu_policy.export_helpers import SMALL_ACT, SMALL_MGU
 
 pytestmark = pytest.mark.slow
@@ -34,8 +34,8 @@ ROBOT_SCRIPT = textwrap.dedent("""
     import importlib, json, sys
     import numpy as np
     import mgu_policy
-    from mgu_policy.robot import InterbotixAdapter  # noqa: F401
-    from mgu_policy.runtime import PolicyRuntime
+    from mgu_policy.robot.interbotix import InterbotixAdapter  # noqa: F401
+    from mgu_policy.robot.runtime import PolicyRuntime
 
     importable = []
     for name in ("torch", "mujoco"):

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from mgu_policy import checkpoint
-from mgu_policy.ensemble import TemporalEnsembler
-from mgu_policy.runtime import (
+from mgu_policy.robot.ensemble import TemporalEnsembler
+from mgu_policy.robot.runtime import (
     ExportError,
     NonFiniteOutputError,
     PolicyRuntime,
@@ -92,7 +92,7 @@ def test_renormalised_missing_view_parity(exported):
 
 
 def test_runtime_and_torch_policy_share_one_ensembler(exported):
-    """One implementation: the runtime and ACTPolicy both hold mgu_policy.ensemble's class."""
+    """One implementation: the runtime and ACTPolicy both hold mgu_policy.robot.ensemble's class."""
     ckpt, out = exported("act")
     assert isinstance(PolicyRuntime(out).ensembler, TemporalEnsembler)
     assert type(checkpoint.load(ckpt).ensembler) is TemporalEnsembler
@@ -117,8 +117,8 @@ def test_runtime_imports_and_runs_without_torch(exported):
             pass
         else:
             raise SystemExit("the blocker failed")
-        from mgu_policy.robot import InterbotixAdapter  # noqa: F401
-        from mgu_policy.runtime import PolicyRuntime
+        from mgu_policy.robot.interbotix import InterbotixAdapter  # noqa: F401
+        from mgu_policy.robot.runtime import PolicyRuntime
 
         rt = PolicyRuntime({str(out)!r})
         rng = np.random.default_rng(5)

@@ -8,8 +8,8 @@ import pytest
 import torch
 
 from mgu_policy.act.config import ACTConfig
-from mgu_policy.config import MGUConfig
-from mgu_policy.schedule import lr_at, make_scheduler
+from mgu_policy.mgu.config import MGUConfig
+from mgu_policy.training.schedule import lr_at, make_scheduler
 
 TOTAL = 101  # an odd count of steps has a middle one: step 50
 

@@ -11,10 +11,10 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-import mgu_policy.train as train_module
+import mgu_policy.training.loop as train_module
 from mgu_policy import checkpoint
-from mgu_policy.model import MGUPolicy
-from mgu_policy.train import TrainingDivergedError, resolve_device, train
+from mgu_policy.mgu.model import MGUPolicy
+from mgu_policy.training.loop import TrainingDivergedError, resolve_device, train
 from mgu_policy.variants import VARIANT_NAMES, VARIANTS
 from tests.mgu_policy.synthetic import ACTION_NAMES, SMALL_ARCH
 from tests.mgu_policy.test_model import ACT_PRESENT
@@ -167,7 +167,7 @@ def test_every_variant_trains_through_the_same_loop(variant, tiny_dataset, tmp_p
 
 
 def test_training_never_imports_the_simulator():
-    code = ("import sys, mgu_policy.train, mgu_policy.checkpoint, mgu_policy.model; "
+    code = ("import sys, mgu_policy.training.loop, mgu_policy.checkpoint, mgu_policy.mgu.model; "
             "bad = {'mujoco', 'kitchen_sim'} & set(sys.modules); "
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).parents[2])

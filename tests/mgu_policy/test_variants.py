@@ -2,7 +2,7 @@
 
 import pytest
 
-from mgu_policy.config import MGUConfig
+from mgu_policy.mgu.config import MGUConfig
 from mgu_policy.variants import (
     TABLE_ROWS,
     VARIANT_NAMES,
@@ -86,7 +86,7 @@ def test_build_policy_rejects_unknown_model():
 
 
 def test_an_export_names_the_most_specific_variant_of_its_config():
-    from mgu_policy.deploy import _variant_name
+    from mgu_policy.export.deploy import _variant_name
 
     assert _variant_name(make_config("proposed_literal")) == "proposed_literal"
     assert _variant_name(make_config("proposed")) == "proposed"

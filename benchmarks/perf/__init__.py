@@ -1,0 +1,1 @@
+"""`mgu perf`: speed figures of the simulator and the policies."""

@@ -1,0 +1,364 @@
+"""Configuration of the multi-view gating unit (MGU) policy family, saved as JSON."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any, Literal, get_args
+
+from mgu_policy.files import atomic_write
+
+DEFAULT_CAMERAS = ("top", "side", "hand")
+DEFAULT_IMAGE_SHAPES = {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
+DEFAULT_TASKS = ("lid_opening", "pan_transport", "ball_transport", "lid_closing", "lid_transport")
+Fusion = Literal["mgu", "uniform", "concat"]
+MissingView = Literal["blank", "renormalise"]
+KLReduction = Literal["sum", "mean"]
+KLReading = Literal["literal", "keep_direction", "per_entry", "free_bits"]
+LRSchedule = Literal["constant", "cosine"]
+ActionNormalisation = Literal["global", "within_task", "raw"]
+Encoder = Literal["paper", "coords", "keypoints"]
+LayoutStage = Literal["hidden", "fused", "views"]
+StepWeighting = Literal["none", "per_step", "keyframe"]
+ActionBaseline = Literal["none", "task_step_mean"]
+
+
+@dataclass
+class MGUConfig:
+    """Every setting of one MGU-family model (the six non-ACT rows of Table I, and the other
+    MGU variants of :mod:`mgu_policy.rows`).
+
+    Values given by the paper (Sections III, IV-C, IV-D): latent_dim 16, gru_hidden 64,
+    lambda1 = lambda2 = 3e3, lambda3 = 10, kl_clip (alpha) 1.0, future_offset (F) 4, AdamW with
+    lr 0.002, batch 20, three conv + three fully connected layers per view encoder, a one-hidden-
+    layer MLP gate. Choices where the paper is silent, made here and measured on 2 CPU cores:
+
+    - Encoder: conv 4x4 stride 2 padding 1 with ``encoder_channels`` (8, 16, 32), ReLU; FC
+      sizes ``encoder_fc`` (128, 64) then 2 x latent_dim. h_{t-1} joins at the first FC layer.
+      Variance = softplus(raw) + ``min_variance`` (softplus is smooth and cannot overflow).
+      (16, 32, 32) channels cost 1.8x more time per step on CPU (the first layer's width
+      dominates); the narrower stack keeps a full training run within 30 min on 2 cores.
+    - Gate: ``gate_hidden`` 64 ReLU units. ``uniform`` fusion uses the same MLP inputs but emits
+      one logit per view, shared by all latent dimensions. ``concat`` feeds [z^1..z^N] to the GRU;
+      its KL term compares each view with the equal-weight average distribution.
+    - Action heads: one hidden layer of ``head_hidden`` (64) ReLU units each.
+    - Test-time sampling: none; every latent is its distribution's mean at inference (eval
+      mode), the samples are drawn only while training.
+    - Missing camera at inference (``missing_view``): ``blank`` feeds an all-zero frame, the
+      same thing the occlusion augmentation shows in training (default); ``renormalise`` also
+      zeroes that view's gate weight and renormalises the others (MGU and uniform fusion only).
+    - Loss: Eq. (12) is averaged (not summed) over valid steps and the batch; with AdamW this
+      is the same objective up to a constant. The KL of Eq. (11) is the true KL of the 16-D
+      diagonal Gaussians, one entry per (view, dimension), summed over both and bounded per
+      step as ``kl_reading`` says (K = the summed KL, alpha = ``kl_clip``):
+
+      - ``literal``: min(K, alpha), Eq. (11) as written. Once K passes alpha on a step the
+        term is constant there and its gradient is zero.
+      - ``keep_direction``: K * min(1, alpha / K) with the factor held constant (detached):
+        the same value as ``literal``, but above alpha the gradient is (alpha / K) * dK, the
+        KL's direction scaled down, not removed.
+      - ``per_entry``: sum over (view, dimension) of min(KL_entry, alpha / (V * D)): the bound
+        spread evenly over the V * D entries, so the all-clipped total is alpha. An entry's
+        gradient is zero once it passes its share; the others still pull.
+      - ``free_bits``: max(K, alpha): no gradient while K is below alpha (the "free" budget),
+        dK above it; the reverse of the literal clip.
+
+      ``literal`` and ``keep_direction`` have the same value everywhere; ``per_entry`` is at
+      most that (equal while every entry is within its share); ``free_bits`` is at least
+      alpha. The default is ``keep_direction``, chosen by the pre-registered rule of the
+      recipe study (results/recipe.md): the only reading whose term stays active without
+      costing the action loss; the literal clip passes no gradient after the first epochs.
+      The ``proposed_literal`` variant pins ``literal``, Eq. (11) as written.
+      ``kl_reduction="mean"`` divides every KL by D = 16 before the bound (each entry, for
+      ``per_entry``); an option, not the paper's KL.
+    - Bounded latents (issue #13's reading (e): the literal clip on latents that cannot drift
+      far), by config alone: ``min_variance`` floors every view variance (1e-4 by default;
+      a larger floor, e.g. 0.01, caps the (mean difference)^2 / variance part of the KL),
+      and ``latent_mean_bound`` B > 0 maps every view mean through B * tanh(mean / B), so
+      |mean| < B (0, the default, leaves the means free). Both are part of the model, applied
+      at inference and in the exported graph as well.
+    - Reconstruction (``recon``): one decoder per view mirroring its encoder (FC to the last
+      conv grid, three 4x4 stride-2 transposed convs, sigmoid) from the sampled z^n; loss
+      ``recon_weight`` (1e3) x sum over views of the per-pixel MSE on [0, 1] images, chosen
+      so it starts at a size comparable to the action terms, as the paper chose its lambdas.
+      Only every ``recon_every``-th (4th) step is decoded: full-resolution decoding of all 60
+      frames tripled the step time on CPU; one frame in four keeps the recon rows at about
+      1.1-1.2x the time of ``proposed``.
+    - Training: ``epochs`` 150, i.e. 1200 AdamW steps on 160 sequences, the recipe study's
+      (``results/recipe.md``, issue #13): 300 epochs scored +7 on the tuning seeds, under
+      its 10-point bar, and began to overfit 32 demonstrations per task. ``weight_decay`` 0.01
+      (AdamW default), no gradient clipping; the loss is checked for NaN/inf at every step.
+    - Learning rate (:func:`mgu_policy.training.schedule.lr_at`, per optimiser step): a linear warm-up
+      over ``warmup_steps`` (50, at most a quarter of the run; 0: none) up to ``lr``, then
+      ``lr_schedule`` ``cosine`` (the default, the recipe study's), a half cosine from ``lr``
+      at the end of the warm-up to ``lr * lr_final_fraction`` (0.01) at the run's last step
+      (epochs x batches per epoch), or ``constant`` (the paper's single lr; Table I of the
+      first sittings). Raising ``epochs`` on resume re-times the cosine from that point on.
+    - Action targets (``action_normalisation``, :func:`mgu_policy.training.data.action_stats`):
+      ``global`` z-scores each joint over every training step of every task (the default);
+      ``within_task`` divides by the pooled within-task std instead (the waist's global std is
+      mostly the difference between tasks); ``raw`` keeps radians (metres for the gripper).
+    - Augmentation (training batches only): symmetric crop of 0..``crop_max_px`` (3) px from
+      each side (drawn per sequence and view, same for every frame) then bilinearly resized
+      back; brightness factor uniform in ``brightness_range`` (0.8, 1.2) per sequence and view
+      (applied in 1/64 fixed-point steps); with probability ``occlusion_prob`` (0.2) one random
+      view of a sequence is all zeros for the whole sequence; Gaussian noise of std
+      ``action_noise_std`` (0.01, normalised units) on the target actions. Optional
+      random shift (``shift_max_px`` > 0, off by default): each view of a sequence is padded by
+      that many pixels (edge pixels repeated) and cropped back at a random offset, the same for
+      every frame: a translation without the crop's change of scale (DrQ's augmentation).
+
+    Options of the aiming study (``results/encoders.md``, issue #34); each default is the
+    paper's model, so Table I's rows are unchanged:
+
+    - ``encoder`` (:data:`mgu_policy.mgu.encoders.ENCODERS`): ``paper`` (default), ``coords``
+      (coordinate channels on the input) or ``keypoints`` (coordinate channels plus
+      ``num_keypoints`` spatial soft-argmax keypoints of the first convolution map); see
+      :class:`mgu_policy.mgu.encoders.ViewEncoder`.
+    - ``sample_latents`` (True, the paper's): draw z^n_t and z_t while training; False trains
+      on the means too (deterministic latents; the KL term still compares the Gaussians).
+    - ``layout_weight`` (0: off) x the MSE of a linear read-out of the scene's layout from
+      ``layout_stage`` (``hidden``: h_t; ``fused``: the fused latent mean; ``views``: every
+      view's latent mean, one read-out each), at every real step. The ``layout_dim`` targets are
+      object positions computed from the stored simulator state at training time only
+      (privileged labels, standardised over the training split); the read-out is not used at
+      inference and is not exported, unless ``layout_to_head``: then both action heads read
+      [h_t, the read-out's layout estimate] (``layout_stage`` must be ``hidden``), so the layout
+      the GRU state holds reaches the command as a ready feature; the read-out then is part of
+      the policy at inference and in the export. A run trained with it says so in its name.
+    - ``step_weighting`` (``none``, the paper's: every step and joint counts the same in the
+      action terms); ``per_step`` weights each (task, step, joint) by the inverse of its
+      variance across the task's training episodes (normalised units, floored at
+      ``step_weight_floor``, 0.01), scaled to mean 1 over the training split
+      (:func:`mgu_policy.training.weighting.step_weights`). The action loss is otherwise dominated by the
+      steps where the motion differs most between episodes for any reason; this makes every
+      step's across-episode difference (where the layout shows) count alike. ``keyframe``
+      weights each step of each episode by how far its action is from the linear extrapolation
+      of the two before, 2 a_{t-1} - a_{t-2} (normalised units, squared, floored at
+      ``step_weight_floor`` times its mean, mean 1; :func:`mgu_policy.training.weighting.keyframe_weights`):
+      the steps a policy cannot get by continuing its own motion count most (after Wen et al.,
+      "Keyframe-focused visual imitation learning", 2021, against the copycat shortcut).
+      Training only: the command is still the absolute target.
+    - ``train_window`` (0: the whole episode, the paper's): each training sequence is a random
+      window of that many steps (:func:`mgu_policy.training.data.crop_windows`), preceded by up to
+      ``window_warmup`` (8) steps that run the recurrence from h = 0 without a loss (the
+      recurrent state's warm-up; a window at the episode's start has none, as at test time).
+      A step then costs about (window + warm-up) / 60 of a whole episode's frames.
+    - ``pretrain_steps`` (0: none): before the first epoch of a new run, the view encoders
+      (convolutions and the image part of the first FC layer) learn to read the 14-number
+      layout from ``pretrain_layouts`` (2,000) freshly rendered layouts, one frame each
+      (:mod:`mgu_policy.training.pretrain`; batches of ``pretrain_batch`` frames, the run's crop, shift
+      and brightness, no occlusion), then the policy trains from those weights. Privileged
+      labels, like ``layout_weight``; the frames are rendered by the top floor (`mgu train`).
+    - ``action_baseline`` (``none``, the paper's): ``task_step_mean`` makes both heads predict
+      the residual to the task's mean action at that step of the episode (normalised units,
+      over the training split's episodes; :mod:`mgu_policy.mgu.baseline`), the policy
+      counting its own steps from ``reset``: the mean motion comes from the table, the network
+      learns only how an episode departs from it. ``baseline_steps`` is the table's length,
+      set by the training loop from the data (steps past it repeat its last row).
+    """
+
+    model: str = "mgu"
+
+    # inputs
+    camera_names: tuple[str, ...] = DEFAULT_CAMERAS
+    image_shapes: dict[str, tuple[int, int]] = field(
+        default_factory=lambda: dict(DEFAULT_IMAGE_SHAPES)
+    )
+    action_dim: int = 5
+    num_tasks: int = 5
+    task_names: tuple[str, ...] = DEFAULT_TASKS
+
+    # architecture
+    latent_dim: int = 16
+    gru_hidden: int = 64
+    fusion: Fusion = "mgu"
+    gate_hidden: int = 64
+    encoder_channels: tuple[int, int, int] = (8, 16, 32)
+    encoder_fc: tuple[int, int] = (128, 64)
+    head_hidden: int = 64
+    min_variance: float = 1e-4
+    latent_mean_bound: float = 0.0
+    recon: bool = False
+    missing_view: MissingView = "blank"
+    encoder: Encoder = "paper"
+    num_keypoints: int = 16
+    sample_latents: bool = True
+
+    # loss
+    lambda1: float = 3e3
+    lambda2: float = 3e3
+    lambda3: float = 10.0
+    kl_clip: float = 1.0
+    use_kl: bool = True
+    kl_reduction: KLReduction = "sum"
+    kl_reading: KLReading = "keep_direction"
+    recon_weight: float = 1e3
+    recon_every: int = 4
+    future_offset: int = 4
+    layout_weight: float = 0.0
+    layout_stage: LayoutStage = "hidden"
+    layout_dim: int = 14
+    layout_to_head: bool = False
+    step_weighting: StepWeighting = "none"
+    step_weight_floor: float = 0.01
+    action_baseline: ActionBaseline = "none"
+    baseline_steps: int = 0
+
+    # training
+    lr: float = 2e-3
+    lr_schedule: LRSchedule = "cosine"
+    warmup_steps: int = 50
+    lr_final_fraction: float = 0.01
+    action_normalisation: ActionNormalisation = "global"
+    batch_size: int = 20
+    epochs: int = 150
+    weight_decay: float = 0.01
+    crop_max_px: int = 3
+    brightness_range: tuple[float, float] = (0.8, 1.2)
+    occlusion_prob: float = 0.2
+    action_noise_std: float = 0.01
+    shift_max_px: int = 0
+    train_window: int = 0
+    window_warmup: int = 8
+    pretrain_steps: int = 0
+    pretrain_layouts: int = 2000
+    pretrain_batch: int = 64
+
+    def __post_init__(self) -> None:
+        self.camera_names = tuple(self.camera_names)
+        self.task_names = tuple(self.task_names)
+        self.encoder_channels = tuple(self.encoder_channels)
+        self.encoder_fc = tuple(self.encoder_fc)
+        self.brightness_range = tuple(float(b) for b in self.brightness_range)
+        self.image_shapes = {k: tuple(int(x) for x in v) for k, v in self.image_shapes.items()}
+        _check(self.model == "mgu", f"model must be 'mgu' for MGUConfig, got {self.model!r}")
+        check_finite(self)
+        _check(len(self.camera_names) >= 1,
+               f"camera_names must be non-empty, got {self.camera_names}")
+        _check(
+            len(set(self.camera_names)) == len(self.camera_names),
+            f"camera_names must be unique, got {self.camera_names}",
+        )
+        _check(
+            set(self.image_shapes) == set(self.camera_names),
+            f"image_shapes must have one (H, W) per camera {list(self.camera_names)}, "
+            f"got keys {list(self.image_shapes)}",
+        )
+        for cam, shape in self.image_shapes.items():
+            _check(
+                len(shape) == 2 and min(shape) >= 8,
+                f"image_shapes[{cam!r}] must be (H, W) with both >= 8, got {shape}",
+            )
+        _check(self.task_names and len(self.task_names) == self.num_tasks,
+               f"task_names must list num_tasks={self.num_tasks} names, got {self.task_names}")
+        for name in ("action_dim", "latent_dim", "gru_hidden", "gate_hidden", "head_hidden",
+                     "batch_size", "future_offset", "recon_every", "num_keypoints", "layout_dim",
+                     "pretrain_layouts", "pretrain_batch"):
+            _check(getattr(self, name) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
+        _check(self.epochs >= 0, f"epochs must be >= 0, got {self.epochs}")
+        _check(self.fusion in get_args(Fusion),
+               f"fusion must be one of {get_args(Fusion)}, got {self.fusion!r}")
+        _check(self.missing_view in get_args(MissingView),
+               f"missing_view must be one of {get_args(MissingView)}, got {self.missing_view!r}")
+        _check(self.kl_reduction in get_args(KLReduction),
+               f"kl_reduction must be one of {get_args(KLReduction)}, got {self.kl_reduction!r}")
+        _check(self.kl_reading in get_args(KLReading),
+               f"kl_reading must be one of {get_args(KLReading)}, got {self.kl_reading!r}")
+        check_lr_schedule(self)
+        check_action_normalisation(self)
+        _check(self.encoder in get_args(Encoder),
+               f"encoder must be one of {get_args(Encoder)}, got {self.encoder!r}")
+        _check(not self.layout_to_head or (self.layout_weight > 0 and self.layout_stage == "hidden"),
+               "layout_to_head needs the layout read-out on h_t: layout_weight > 0 and layout_stage='hidden'")
+        _check(self.step_weighting in get_args(StepWeighting),
+               f"step_weighting must be one of {get_args(StepWeighting)}, got {self.step_weighting!r}")
+        _check(self.action_baseline in get_args(ActionBaseline),
+               f"action_baseline must be one of {get_args(ActionBaseline)}, got {self.action_baseline!r}")
+        _check(self.baseline_steps >= 0, f"baseline_steps must be >= 0, got {self.baseline_steps}")
+        _check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")
+        _check(self.layout_stage in get_args(LayoutStage),
+               f"layout_stage must be one of {get_args(LayoutStage)}, got {self.layout_stage!r}")
+        _check(not (self.missing_view == "renormalise" and self.fusion == "concat"),
+               "missing_view='renormalise' needs a gate (fusion 'mgu' or 'uniform'), got 'concat'")
+        _check(len(self.encoder_channels) == 3 and min(self.encoder_channels) >= 1,
+               f"encoder_channels must be 3 positive ints, got {self.encoder_channels}")
+        _check(len(self.encoder_fc) == 2 and min(self.encoder_fc) >= 1,
+               f"encoder_fc must be 2 positive ints, got {self.encoder_fc}")
+        for name in ("lambda1", "lambda2", "lambda3", "recon_weight", "weight_decay",
+                     "crop_max_px", "action_noise_std", "latent_mean_bound", "layout_weight",
+                     "shift_max_px", "train_window", "window_warmup", "pretrain_steps"):
+            _check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
+        _check(self.kl_clip > 0, f"kl_clip (alpha) must be > 0, got {self.kl_clip}")
+        _check(self.min_variance > 0, f"min_variance must be > 0, got {self.min_variance}")
+        _check(self.lr > 0, f"lr must be > 0, got {self.lr}")
+        _check(0.0 <= self.occlusion_prob <= 1.0,
+               f"occlusion_prob must be in [0, 1], got {self.occlusion_prob}")
+        lo, hi = self.brightness_range
+        _check(0 < lo <= hi <= 2,
+               f"brightness_range must be (lo, hi) with 0 < lo <= hi <= 2, got {(lo, hi)}")
+        smallest = min(min(s) for s in self.image_shapes.values())
+        _check(2 * self.shift_max_px < smallest // 2,
+               f"shift_max_px must move less than a quarter of the smallest side ({smallest}), "
+               f"got {self.shift_max_px}")
+        _check(2 * self.crop_max_px < smallest // 2,
+               f"crop_max_px must trim less than a quarter of the smallest side ({smallest}), "
+               f"got {self.crop_max_px}")
+
+
+def _check(ok: Any, message: str) -> None:
+    if not ok:
+        raise ValueError(message)
+
+
+def check_finite(config: Any) -> None:
+    """Every number of a config (its float fields, and the numbers inside its list fields) is finite.
+
+    Raises:
+        ValueError: naming the field and the value (NaN or infinity, e.g. ``lr=1e309``).
+    """
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        items = value if isinstance(value, (tuple, list)) else [value]
+        for item in items:
+            if isinstance(item, float) and not math.isfinite(item):
+                raise ValueError(f"{f.name} must be a finite number, got {value!r}; give a finite value "
+                                 f"(--set {f.name}=...)")
+
+
+def check_lr_schedule(config: Any) -> None:
+    """The learning-rate fields shared by every config: ``lr_schedule``, ``warmup_steps``,
+    ``lr_final_fraction``.
+
+    Raises:
+        ValueError: stating the rule and the value received.
+    """
+    _check(config.lr_schedule in get_args(LRSchedule),
+           f"lr_schedule must be one of {get_args(LRSchedule)}, got {config.lr_schedule!r}")
+    _check(config.warmup_steps >= 0, f"warmup_steps must be >= 0, got {config.warmup_steps}")
+    _check(0.0 <= config.lr_final_fraction <= 1.0,
+           f"lr_final_fraction must be in [0, 1], got {config.lr_final_fraction}")
+
+
+def check_action_normalisation(config: Any) -> None:
+    """``action_normalisation``, shared by every config (see :func:`mgu_policy.training.data.action_stats`).
+
+    Raises:
+        ValueError: stating the values allowed and the value received.
+    """
+    _check(config.action_normalisation in get_args(ActionNormalisation),
+           f"action_normalisation must be one of {get_args(ActionNormalisation)}, "
+           f"got {config.action_normalisation!r}")
+
+
+def config_to_dict(config: Any) -> dict[str, Any]:
+    """A JSON-ready dict of any dataclass config (tuples become lists)."""
+    return json.loads(json.dumps(dataclasses.asdict(config)))
+
+
+def save_config(config: Any, path: str | os.PathLike) -> None:
+    """Write ``config`` as indented JSON, atomically (temporary file then rename)."""
+    atomic_write(path, lambda f: f.write(json.dumps(config_to_dict(config), indent=2) + "\n"))

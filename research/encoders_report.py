@@ -1,0 +1,134 @@
+"""The aiming study's report: every cell's tuning score, gains, read-outs and minutes, and `results/encoders.json`.
+
+    python -m research.encoders_report results/encoders --out results/encoders
+
+Reads the cells `scripts/encoders_study.sh` committed under ``ROOT/<cell>/`` (``tuning.json``,
+``summary.json``, ``sensitivity.json``, ``config.json`` and, where present, ``perception.json``)
+and applies the rule written in ``results/encoders.md`` before the runs: the winner is the
+highest tuning score among cells trained in at most ``--max-minutes`` (45); cells within
+``--bar`` (10) points of it are tied, a tie goes to a cell without privileged labels
+(``layout_weight`` 0), then to the shorter training. Writes ``OUT_cells.md`` (the table) and
+``OUT.json``: ``{"chosen": the winner's encoder, "winner": its cell, "paper_budget": {...},
+"object_gain": G, "cells": {...}}``. ``paper_budget`` (the chosen recipe's ``proposed`` at 36
+demonstrations per task on the evaluation seeds, pooled over its training seeds) and
+``object_gain`` are read from ``ROOT/eval/<cell>-s<seed>/`` when those cells exist, else null:
+the evaluation seeds are scored only once the rule has picked a winner on the tuning seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from pathlib import Path
+
+from benchmarks.protocol.stats import wilson
+
+
+def _read(path: Path) -> dict | None:
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def cell_row(folder: Path) -> dict | None:
+    """One finished cell's numbers (None when its tuning score is not there yet)."""
+    tuning = _read(folder / "tuning.json")
+    if tuning is None:
+        return None
+    summary, config = _read(folder / "summary.json") or {}, _read(folder / "config.json") or {}
+    overall = tuning["summary"]["overall"]
+    sensitivity = (_read(folder / "sensitivity.json") or {}).get("summary", {}).get("all", {})
+    perception = (_read(folder / "perception.json") or {}).get("cm", {})
+    readout = {f"{moment}_{stage}_cm": table[stage]["median"]
+               for moment, table in perception.items() for stage in ("hidden", "command") if stage in table}
+    return {
+        "k": overall["k"], "n": overall["n"], "rate": overall["rate"],
+        "per_task": {t: v["rate"] for t, v in tuning["summary"]["tasks"].items()},
+        "minutes": round(summary.get("train_seconds", 0.0) / 60, 1),
+        "encoder": config.get("encoder", "paper"),
+        "privileged": config.get("layout_weight", 0.0) > 0,
+        "object_gain": sensitivity.get("object_gain"), "arm_gain": sensitivity.get("arm_gain"),
+        **readout,
+    }
+
+
+def choose(cells: dict[str, dict], max_minutes: float = 45.0, bar: float = 0.10) -> str | None:
+    """The winner by the study's rule (module docstring), or None when no cell qualifies."""
+    eligible = {name: c for name, c in cells.items() if c["minutes"] <= max_minutes}
+    if not eligible:
+        return None
+    best = max(c["rate"] for c in eligible.values())
+    tied = {name: c for name, c in eligible.items() if best - c["rate"] < bar - 1e-9}
+    return min(tied, key=lambda name: (tied[name]["privileged"], tied[name]["minutes"], -tied[name]["rate"], name))
+
+
+def evaluation(root: Path, winner: str | None) -> tuple[dict | None, float | None]:
+    """``paper_budget`` and the median object gain of the winner's evaluation-seed cells, if any."""
+    if winner is None:
+        return None, None
+    folders = sorted((root / "eval").glob(f"{winner}-s*")) if (root / "eval").is_dir() else []
+    scored = [(f, _read(f / "eval.json")) for f in folders]
+    scored = [(f, e) for f, e in scored if e is not None]
+    if not scored:
+        return None, None
+    k = sum(e["summary"]["overall"]["k"] for _, e in scored)
+    n = sum(e["summary"]["overall"]["n"] for _, e in scored)
+    minutes = [(_read(f / "summary.json") or {}).get("train_seconds", 0.0) / 60 for f, _ in scored]
+    gains = [g for f, _ in scored
+             if (g := ((_read(f / "sensitivity.json") or {}).get("summary", {}).get("all", {})).get("object_gain")) is not None]
+    budget = {"eval_pooled_rate": round(k / n, 4), "k": k, "n": n, "wilson95": [round(x, 4) for x in wilson(k, n)],
+              "train_seeds": len(scored), "train_minutes_median": round(statistics.median(minutes), 1)}
+    return budget, (round(statistics.median(gains), 3) if gains else None)
+
+
+def markdown(cells: dict[str, dict], winner: str | None) -> str:
+    lines = ["| cell | encoder | privileged | tuning | per task (LO/PT/BT/LC/LT) | object gain | arm gain | "
+             "h_t start / approach (cm) | minutes |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, c in cells.items():
+        per_task = "/".join(f"{round(100 * r)}" for r in c["per_task"].values())
+        readout = f"{c.get('start_hidden_cm', '-')} / {c.get('approach_hidden_cm', '-')}"
+        gain = "-" if c["object_gain"] is None else f"{c['object_gain']:.2f}"
+        arm = "-" if c["arm_gain"] is None else f"{c['arm_gain']:.2f}"
+        mark = " (winner)" if name == winner else ""
+        lines.append(f"| `{name}`{mark} | {c['encoder']} | {'yes' if c['privileged'] else 'no'} | "
+                     f"{c['k']}/{c['n']} | {per_task} | {gain} | {arm} | {readout} | {c['minutes']} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("root", type=Path, help="the study's results folder (results/encoders)")
+    p.add_argument("--out", type=Path, required=True, help="output prefix: writes OUT.json and OUT_cells.md")
+    p.add_argument("--max-minutes", type=float, default=45.0, help="longest training a winner may take (45)")
+    p.add_argument("--bar", type=float, default=0.10, help="score difference below which cells tie (0.10)")
+    p.add_argument("--baseline", type=str, action="append", default=[], metavar="NAME=CELL_FOLDER",
+                   help="a finished cell from elsewhere that takes part in the choice, e.g. "
+                        "recipe=results/recipe/proposed_corrnoise (repeatable)")
+    args = p.parse_args(argv)
+    if not args.root.is_dir():
+        p.error(f"no study folder at {args.root}; run scripts/encoders_study.sh first")
+    cells = {f.name: row for f in sorted(args.root.iterdir())
+             if f.is_dir() and f.name not in ("eval", "reference") and (row := cell_row(f)) is not None}
+    for item in args.baseline:
+        name, sep, folder = str(item).partition("=")
+        row = cell_row(Path(folder)) if sep else None
+        if row is None:
+            p.error(f"--baseline {item}: give NAME=FOLDER of a finished cell (its tuning.json)")
+        cells[name] = row
+    if not cells:
+        p.error(f"{args.root} holds no finished cell (no <cell>/tuning.json)")
+    winner = choose(cells, args.max_minutes, args.bar)
+    budget, gain = evaluation(args.root, winner)
+    command = " ".join(["python -m research.encoders_report", *(sys.argv[1:] if argv is None else argv)])
+    report = {"command": command, "chosen": cells[winner]["encoder"] if winner else None, "winner": winner,
+              "paper_budget": budget, "object_gain": gain, "cells": cells}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    Path(f"{args.out}.json").write_text(json.dumps(report, indent=1) + "\n")
+    text = markdown(cells, winner)
+    Path(f"{args.out}_cells.md").write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,121 @@
+"""Where the arm is when the gripper closes: a trained policy against the scripted expert on the
+same tuning seeds (tool-point offset from the grasp point, waist angle, step of the close)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+from pathlib import Path
+
+import numpy as np
+
+from kitchen_sim import constants as C
+from kitchen_sim import seeds
+
+CLOSE_BELOW = (C.GRIPPER_OPEN + C.GRIPPER_CLOSED) / 2  # m: a gripper command below this closes
+
+
+def probe_episode(agent, env, seed: int) -> dict:
+    """Roll `agent` out on `env` from `seed`; the state at its first closing command.
+
+    Returns:
+        `{"task", "seed", "success", "stages", "close"}`; `close` is None if the gripper was never
+        commanded shut, else the `step` and, measured as the command is given: `planar` (m, tool
+        point to grasp point in the horizontal plane), `height` (m, tool point above the grasp
+        point), `waist` (rad, measured).
+    """
+    obs, info = env.reset(seed=seed)
+    agent.begin(env)
+    close = None
+    for step in range(C.EPISODE_STEPS):
+        action = np.asarray(agent.act(obs), dtype=np.float64)
+        if close is None and action[4] < CLOSE_BELOW:
+            p = env.physics
+            offset = p.tool_pos() - env.task.grasp_point(p)
+            close = {"step": step, "planar": float(np.linalg.norm(offset[:2])), "height": float(offset[2]),
+                     "waist": float(p.arm_state()[0])}
+        obs, _, terminated, truncated, info = env.step(action.astype(np.float32))
+        agent.after_step()
+        if terminated or truncated:
+            break
+    return {"task": env.task.name, "seed": seed, "success": bool(info["is_success"]),
+            "stages": {k: bool(v) for k, v in info["stages"].items()}, "close": close}
+
+
+def compare(run: Path, tasks: list[str], rollouts: int) -> list[dict]:
+    """Policy and expert episodes, paired by tuning seed: one record per (task, seed)."""
+    from benchmarks.protocol.agents import ExpertAgent, make_agent
+    from kitchen_sim.env import EnvPool
+
+    policy, expert, envs = make_agent(f"run:{run}"), ExpertAgent(), EnvPool()
+    records = []
+    try:
+        for task in tasks:
+            for seed in seeds.TUNING.seeds(task, rollouts):
+                env = envs.get(task, policy.image_scale)
+                records.append({"policy": probe_episode(policy, env, seed),
+                                "expert": probe_episode(expert, env, seed)})
+    finally:
+        envs.close()
+    return records
+
+
+def _median(values: list[float]) -> float | None:
+    return statistics.median(values) if values else None
+
+
+def summarise(records: list[dict]) -> dict[str, dict]:
+    """Per task: how often each closed, and the medians of the offsets and of the policy's
+    difference from the expert (waist, step) on the seeds where both closed."""
+    out = {}
+    for task in dict.fromkeys(r["policy"]["task"] for r in records):
+        pairs = [(r["policy"]["close"], r["expert"]["close"]) for r in records if r["policy"]["task"] == task]
+        both = [(p, e) for p, e in pairs if p and e]
+        out[task] = {
+            "episodes": len(pairs), "policy_closed": sum(p is not None for p, _ in pairs),
+            "policy_success": sum(r["policy"]["success"] for r in records if r["policy"]["task"] == task),
+            "policy_planar_mm": _median([1000 * p["planar"] for p, _ in both]),
+            "expert_planar_mm": _median([1000 * e["planar"] for _, e in both]),
+            "policy_height_mm": _median([1000 * p["height"] for p, _ in both]),
+            "expert_height_mm": _median([1000 * e["height"] for _, e in both]),
+            "waist_diff_mrad": _median([1000 * abs(p["waist"] - e["waist"]) for p, e in both]),
+            "step_diff": _median([p["step"] - e["step"] for p, e in both]),
+        }
+    return out
+
+
+def markdown(summary: dict[str, dict], command: str) -> str:
+    cols = ["episodes", "policy_success", "policy_closed", "policy_planar_mm", "expert_planar_mm",
+            "policy_height_mm", "expert_height_mm", "waist_diff_mrad", "step_diff"]
+    lines = [f"Made by `{command}` (tuning seeds). Medians over the seeds where both closed the gripper; "
+             "planar/height: tool point minus grasp point at the first closing command; waist_diff: "
+             "|policy - expert| waist angle then; step_diff: policy's close step minus the expert's.", "",
+             "| task | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
+    for task, s in summary.items():
+        lines.append(f"| {task} | " + " | ".join("–" if s[c] is None else f"{s[c]:.3g}" for c in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    import shlex
+    import sys
+
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("run", type=Path, help="run folder written by `mgu train` (its best/ checkpoint)")
+    p.add_argument("--rollouts", type=int, default=10, help="tuning seeds per task (default 10)")
+    p.add_argument("--tasks", nargs="+", choices=C.TASK_NAMES, default=list(C.TASK_NAMES))
+    p.add_argument("--out", type=Path, required=True, help="output prefix: writes .json and .md")
+    args = p.parse_args(argv)
+    command = "python -m research.grasp_diagnosis " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
+    records = compare(args.run, args.tasks, args.rollouts)
+    summary = summarise(records)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.with_suffix(".json").write_text(json.dumps({"command": command, "summary": summary,
+                                                         "episodes": records}, indent=1) + "\n")
+    args.out.with_suffix(".md").write_text(markdown(summary, command))
+    print(markdown(summary, command))
+
+
+if __name__ == "__main__":
+    main()

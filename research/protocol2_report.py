@@ -1,0 +1,77 @@
+"""`results/protocol2.json` for programs to read: protocol 2's blind floor, expert and learned rows.
+
+    python -m research.protocol2_report --results results/protocol2 --out results/protocol2.json
+
+Reads `mgu eval` result files from RESULTS: `expert.json`, `blind.json` and every `row_<name>.json`
+(a learned row; its dataset's size per task is read through the run's `train_command.json`).
+Rates are fractions of the evaluation seeds' rollouts; a file of another protocol or seed range is
+refused.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _rates(result: dict) -> dict:
+    summary = result["summary"]
+    return {"overall": summary["overall"]["rate"], "rollouts": summary["overall"]["n"],
+            "per_task": {task: s["rate"] for task, s in summary["tasks"].items()}}
+
+
+def _read(path: Path) -> dict:
+    result = json.loads(path.read_text())
+    if result.get("protocol_version") != "2.0":
+        raise ValueError(f"{path} was scored under protocol {result.get('protocol_version')}, not 2.0")
+    if "tuning" in result.get("command", ""):
+        raise ValueError(f"{path} was scored on the tuning seeds; the report reads evaluation seeds only")
+    return result
+
+
+def _demos_per_task(run: Path) -> int | None:
+    """The episodes per task of the dataset `run` was trained on (its `train_command.json`), or None."""
+    try:
+        data = Path(json.loads((run / "train_command.json").read_text())["args"]["data"])
+        episodes = json.loads((data / "manifest.json").read_text())["episodes"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    counts = {}
+    for e in episodes:
+        counts[e["task"]] = counts.get(e["task"], 0) + 1
+    return max(counts.values()) if counts else None
+
+
+def report(results: Path) -> dict:
+    """The `results/protocol2.json` body from the result files in `results`."""
+    out = {"blind_floor": _rates(_read(results / "blind.json")), "expert": _rates(_read(results / "expert.json")),
+           "rows": {}, "commands": {}}
+    out["commands"] = {name: _read(results / f"{name}.json")["command"] for name in ("blind", "expert")}
+    for path in sorted(results.glob("row_*.json")):
+        result = _read(path)
+        name = path.stem.removeprefix("row_")
+        row = {"overall": result["summary"]["overall"]["rate"], "demos_per_task": None}
+        row["demos_per_task"] = _demos_per_task(Path(result["agent"].partition(":")[2]))
+        out["rows"][name] = row
+        out["commands"][name] = result["command"]
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m research.protocol2_report", description=__doc__.split("\n")[0])
+    parser.add_argument("--results", type=Path, default=Path("results/protocol2"))
+    parser.add_argument("--out", type=Path, default=Path("results/protocol2.json"))
+    args = parser.parse_args(argv)
+    try:
+        body = report(args.results)
+    except (OSError, ValueError, KeyError) as err:
+        parser.error(str(err))
+    args.out.write_text(json.dumps(body, indent=1) + "\n")
+    print(json.dumps({k: body[k]["overall"] for k in ("blind_floor", "expert")}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,146 @@
+"""Does a policy look at the object or at its own arm? Its waist command's response to each, moved in the images.
+
+    python -m research.sensitivity runs/recipe/proposed_corrnoise --out results/recipe/proposed_corrnoise/sensitivity
+
+The scripted expert's episode of each (task, tuning seed) is rendered again up to the step where
+the expert closes the gripper, and fed to the policy open loop, five times over: as it was, with
+the task's object moved sideways (tangentially about the waist axis) by +-`delta` metres in every
+frame, and with the arm turned about the waist by +-`delta / r` radians in every frame (r: the
+grasp point's distance from the waist axis), the object left where it is. Only the images change;
+the physics is not run again. Two gains of the waist command at the closing step:
+
+- object gain: its change over the change the object needs (delta / r). 1 = it follows the
+  object exactly; 0 = it ignores where the object is.
+- arm gain: its change over the arm's turn. 0 = it aims at the object wherever it sees its arm;
+  1 = it continues its own arm's motion (the "copycat" shortcut of a policy without joint angles).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from kitchen_sim import constants as C
+from kitchen_sim.env import EnvPool
+from kitchen_sim.recording import record_episode
+from kitchen_sim.scene import SceneIndex
+from kitchen_sim.seeds import TUNING
+from kitchen_sim.tasks import make_task
+from kitchen_sim.visual import ViewRenderer
+
+SEED_SKIP = 1000  # tuning seeds from the 1,001st of each task: not the ones `mgu eval` scores
+
+
+def close_step(phases: list[str]) -> int:
+    """The first step at which the expert commands the close."""
+    return phases.index("close")
+
+
+def waist_geometry(views: ViewRenderer, qpos: np.ndarray) -> tuple[float, float]:
+    """(radius, azimuth) of the tool point about the waist axis in the state `qpos` (kinematics only)."""
+    import mujoco  # here: kitchen_sim (imported above) chooses MUJOCO_GL before mujoco loads
+
+    m, d = views.model, views.data
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(m, d)
+    axis = d.xanchor[m.joint("waist").id][:2].copy()
+    tool = d.site_xpos[m.site(C.TOOL_SITE).id][:2] - axis
+    return float(np.hypot(*tool)), float(np.arctan2(tool[1], tool[0]))
+
+
+def waist_command(policy, views: ViewRenderer, qpos: np.ndarray, qvel: np.ndarray, task_index: int) -> float:
+    """The policy's waist command at the last of the states `qpos`, fed every one in order."""
+    policy.reset()
+    for q, v in zip(qpos, qvel, strict=True):
+        action = policy.act(views.render(q, v), task_index)
+    return float(action[0])
+
+
+def probe_episode(policy, views: ViewRenderer, index: SceneIndex, task: str, seed: int, envs: EnvPool,
+                  delta: float) -> dict:
+    """The two gains of one expert episode (see the module docstring)."""
+    ep = record_episode(task, seed, render=False, envs=envs)
+    k = close_step(ep.phases)
+    qpos, qvel = ep.sim_qpos[:k + 1].copy(), ep.sim_qvel[:k + 1]
+    radius, azimuth = waist_geometry(views, qpos[k])
+    sideways = np.array([-np.sin(azimuth), np.cos(azimuth)])  # +delta turns the needed waist by +delta/r
+    turn = delta / radius
+    task_index = C.TASK_NAMES.index(task)
+    target = index.free_qpos[make_task(task).target]
+    waist = index.arm_qpos[0]
+
+    def moved(what: str, sign: float) -> float:
+        q = qpos.copy()
+        if what == "object":
+            q[:, target:target + 2] += sign * delta * sideways
+        else:
+            q[:, waist] += sign * turn
+        return waist_command(policy, views, q, qvel, task_index)
+
+    nominal = waist_command(policy, views, qpos, qvel, task_index)
+    obj = (moved("object", 1) - moved("object", -1)) / (2 * turn)
+    arm = (moved("arm", 1) - moved("arm", -1)) / (2 * turn)
+    return {"task": task, "seed": seed, "close_step": k, "radius_m": round(radius, 4),
+            "expert_waist": float(ep.action[k, 0]), "policy_waist": nominal,
+            "object_gain": round(obj, 3), "arm_gain": round(arm, 3)}
+
+
+def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float) -> list[dict]:
+    from benchmarks.protocol.agents import PolicyAgent
+
+    agent = PolicyAgent(run / "best")
+    policy, views = agent.policy, ViewRenderer(image_scale=agent.image_scale)
+    index = SceneIndex.build(views.model)
+    rows = []
+    with EnvPool() as envs:
+        for task in tasks:
+            for seed in TUNING.seeds(task, seeds_per_task, skip=SEED_SKIP):
+                rows.append(probe_episode(policy, views, index, task, seed, envs, delta))
+                print(f"{task} {seed}: object gain {rows[-1]['object_gain']:+.2f}, arm gain {rows[-1]['arm_gain']:+.2f}",
+                      flush=True)
+    views.close()
+    return rows
+
+
+def summarise(rows: list[dict]) -> dict[str, dict[str, float]]:
+    """Median gains per task and over all episodes."""
+    groups = {t: [r for r in rows if r["task"] == t] for t in dict.fromkeys(r["task"] for r in rows)}
+    groups["all"] = rows
+    return {name: {"episodes": len(rs), "object_gain": round(float(np.median([r["object_gain"] for r in rs])), 3),
+                   "arm_gain": round(float(np.median([r["arm_gain"] for r in rs])), 3)}
+            for name, rs in groups.items()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("run", type=Path, help="run folder written by `mgu train` (its best/ checkpoint)")
+    p.add_argument("--tasks", nargs="+", choices=C.TASK_NAMES, default=list(C.TASK_NAMES))
+    p.add_argument("--seeds", type=int, default=4, help="tuning seeds per task")
+    p.add_argument("--delta", type=float, default=0.01, help="sideways move of the object, metres")
+    p.add_argument("--out", type=Path, required=True, help="output prefix: writes .json and .md")
+    args = p.parse_args(argv)
+    if not (args.run / "best").exists():
+        p.error(f"{args.run} holds no trained checkpoint (no best/); train one with `mgu train`")
+    if not 0 < args.delta <= 0.05:
+        p.error(f"--delta must be in (0, 0.05] metres, got {args.delta}")
+    rows = probe(args.run, args.tasks, args.seeds, args.delta)
+    summary = summarise(rows)
+    command = " ".join(["python -m research.sensitivity", *(sys.argv[1:] if argv is None else argv)])
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    Path(f"{args.out}.json").write_text(json.dumps({"run": str(args.run), "delta_m": args.delta, "command": command,
+                                                    "summary": summary, "episodes": rows}, indent=1) + "\n")
+    lines = [f"Waist command's response at the expert's closing step, `{args.run}`, {args.seeds} tuning seeds per task "
+             f"from the {SEED_SKIP + 1}st, object moved by +-{args.delta * 100:g} cm (medians; object gain 1 and arm gain 0 "
+             "= it aims at the object).", "", "| task | episodes | object gain | arm gain |", "|---|---|---|---|"]
+    lines += [f"| {name} | {s['episodes']} | {s['object_gain']:.2f} | {s['arm_gain']:.2f} |" for name, s in summary.items()]
+    Path(f"{args.out}.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
