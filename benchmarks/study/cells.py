@@ -92,7 +92,9 @@ def check_no_other_cells(cells: Path, study, trainings) -> None:
 
 def key_differences(recorded: dict, wanted: dict) -> list[str]:
     """The fields two cell keys differ in, one level into a field that is a dict in both (`config`,
-    `dataset`: e.g. `config.crop_max_px`)."""
+    `dataset`: e.g. `config.crop_max_px`). Config fields added since the recorded cell was made
+    count at their defaults, as when a run resumes: every new option defaults to what was trained."""
+    recorded = with_config_defaults(recorded)
     differ = []
     for name in sorted(set(recorded) | set(wanted)):
         a, b = recorded.get(name), wanted.get(name)
@@ -103,6 +105,21 @@ def key_differences(recorded: dict, wanted: dict) -> list[str]:
         else:
             differ.append(name)
     return differ
+
+
+def with_config_defaults(key: dict) -> dict:
+    """`key` with its `config` completed by the config class's defaults for the fields it lacks
+    (a key that holds no readable config comes back as it is)."""
+    from mgu_policy.mgu.config import config_to_dict
+    from mgu_policy.registry import config_from_dict
+
+    config = key.get("config")
+    if not isinstance(config, dict):
+        return key
+    try:
+        return {**key, "config": json.loads(json.dumps(config_to_dict(config_from_dict(config))))}
+    except (TypeError, ValueError):
+        return key
 
 
 def reuse(cells: Path, study, training) -> tuple[list[dict], str] | None:
@@ -120,7 +137,7 @@ def reuse(cells: Path, study, training) -> tuple[list[dict], str] | None:
     if not (folder / CELL_FILE).is_file() or not (folder / ROLLOUTS_FILE).is_file():
         return None
     recorded = json.loads((folder / CELL_FILE).read_text())
-    if recorded.get("key") != cell_key(study, training):
+    if key_differences(recorded.get("key") or {}, cell_key(study, training)):
         return None
     if recorded.get("code") != code_fingerprint():
         print(f"mgu table: reusing {folder}, made by other code (fingerprint {recorded.get('code')}, "

@@ -276,3 +276,24 @@ def test_a_second_table_on_the_same_cells_is_refused(tmp_path, small_dataset, mo
         with pytest.raises(LockedError, match=r"the first table"):
             run_table(table_request(args), "mgu table (test)")  # its own --runs, the same cells folder
     assert calls == [] and not (cells / "mgu_only_seed0").exists()
+
+
+def test_a_cell_made_before_a_config_field_existed_is_reused_at_that_fields_default(tmp_path, small_dataset,
+                                                                                    monkeypatch):
+    """The committed Table I was made before the aiming study's options existed: its cells are
+    still this recipe's (each new field defaults to what was trained); a recorded value that is
+    not the default is another recipe still."""
+    args = _args(tmp_path, small_dataset)
+    assert run_table(table_request(args), "mgu table (test)") == 0
+    cell = tmp_path / "results" / "table1_cells" / "mgu_only_seed0" / "cell.json"
+    record = json.loads(cell.read_text())
+    for added_later in ("action_baseline", "baseline_steps", "sample_latents", "encoder"):
+        del record["key"]["config"][added_later]
+    cell.write_text(json.dumps(record))
+    monkeypatch.setattr(mgu_policy.training.loop, "train", lambda *a, **k: pytest.fail("redid a committed cell"))
+    assert run_table(table_request(args), "mgu table (test)") == 0
+
+    record["key"]["config"]["crop_max_px"] = 0  # recorded, and not what would be trained now
+    cell.write_text(json.dumps(record))
+    with pytest.raises(ValueError, match=r"config\.crop_max_px"):
+        run_table(table_request(args), "mgu table (test)")
