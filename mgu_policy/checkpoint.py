@@ -59,6 +59,7 @@ def load(run_dir: str | os.PathLike, device: str | torch.device = "cpu") -> Poli
         raise ValueError(f"{weights} is corrupt ({err}); retrain, or copy the run's "
                          "last/ or best/ checkpoint again") from err
     policy = build_policy(config)
+    policy.fit_buffers(state)
     expected = policy.state_dict()
     missing = sorted(set(expected) - set(state))
     extra = sorted(set(state) - set(expected))

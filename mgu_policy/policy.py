@@ -92,6 +92,10 @@ class Policy(nn.Module, ABC):
         loss, metrics = self(batch)
         return Objective(loss, metrics, {}, {})
 
+    def fit_buffers(self, state: dict[str, torch.Tensor]) -> None:
+        """Before a checkpoint's ``state`` is loaded: give the buffers whose size the training data
+        decided (e.g. the MGU's baseline table) the checkpoint's shapes; by default nothing."""
+
     def encoder_parameters(self) -> list[nn.Parameter]:
         """The parameters whose gradient per loss term the training loop logs; may be empty."""
         return []

@@ -157,8 +157,8 @@ class MGUConfig:
       the residual to the task's mean action at that step of the episode (normalised units,
       over the training split's episodes; :mod:`mgu_policy.mgu.baseline`), the policy
       counting its own steps from ``reset``: the mean motion comes from the table, the network
-      learns only how an episode departs from it. ``baseline_steps`` is the table's length,
-      set by the training loop from the data (steps past it repeat its last row).
+      learns only how an episode departs from it. The table is as long as the training
+      split's longest episode (steps past it repeat its last row) and lives in the checkpoint.
     """
 
     model: str = "mgu"
@@ -206,7 +206,6 @@ class MGUConfig:
     step_weighting: StepWeighting = "none"
     step_weight_floor: float = 0.01
     action_baseline: ActionBaseline = "none"
-    baseline_steps: int = 0
 
     # training
     lr: float = 2e-3
@@ -278,7 +277,6 @@ class MGUConfig:
                f"step_weighting must be one of {get_args(StepWeighting)}, got {self.step_weighting!r}")
         _check(self.action_baseline in get_args(ActionBaseline),
                f"action_baseline must be one of {get_args(ActionBaseline)}, got {self.action_baseline!r}")
-        _check(self.baseline_steps >= 0, f"baseline_steps must be >= 0, got {self.baseline_steps}")
         _check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")
         _check(self.layout_stage in get_args(LayoutStage),
                f"layout_stage must be one of {get_args(LayoutStage)}, got {self.layout_stage!r}")

@@ -112,9 +112,8 @@ class MGUPolicy(Policy):
         self.layout_readout = _layout_readout(c, num_views)
         self.register_buffer("action_mean", torch.zeros(c.action_dim))
         self.register_buffer("action_std", torch.ones(c.action_dim))
-        if c.action_baseline != "none":  # filled by the training loop (set_action_baseline)
-            self.register_buffer("baseline_table",
-                                 torch.zeros(c.num_tasks, max(c.baseline_steps, 1), c.action_dim))
+        if c.action_baseline != "none":  # filled by the training loop or a checkpoint, any length
+            self.register_buffer("baseline_table", torch.zeros(c.num_tasks, 1, c.action_dim))
         self._hidden: torch.Tensor | None = None
         self._steps = 0
         self._telemetry: dict[str, np.ndarray] = {}
@@ -159,14 +158,22 @@ class MGUPolicy(Policy):
         return torch.cat([hidden, self.layout_readout(hidden)], dim=-1)
 
     def set_action_baseline(self, table: torch.Tensor) -> None:
-        """Store the (task, step) mean action table ``(num_tasks, baseline_steps, A)``
-        (normalised units, :func:`mgu_policy.mgu.baseline.task_step_means`)."""
+        """Store the (task, step) mean action table ``(num_tasks, T, A)``, any T >= 1 (normalised
+        units, :func:`mgu_policy.mgu.baseline.task_step_means`)."""
         buffer = getattr(self, "baseline_table", None)
         if buffer is None:
             raise ValueError("this policy has no action baseline (action_baseline='none')")
-        if tuple(table.shape) != tuple(buffer.shape):
-            raise ValueError(f"baseline table must have shape {tuple(buffer.shape)}, got {tuple(table.shape)}")
-        buffer.copy_(table)
+        c = self.config
+        if table.dim() != 3 or table.shape[0] != c.num_tasks or table.shape[2] != c.action_dim or table.shape[1] < 1:
+            raise ValueError(f"baseline table must have shape ({c.num_tasks}, T, {c.action_dim}), "
+                             f"got {tuple(table.shape)}")
+        self.baseline_table = table.detach().to(buffer).clone()
+
+    def fit_buffers(self, state: dict[str, torch.Tensor]) -> None:
+        """The baseline table takes the length of a checkpoint's (its data's longest episode)."""
+        table = state.get("baseline_table")
+        if table is not None and getattr(self, "baseline_table", None) is not None and table.dim() == 3:
+            self.baseline_table = torch.zeros_like(table, device=self.baseline_table.device)
 
     def baseline(self, task: torch.Tensor, time: torch.Tensor) -> torch.Tensor | float:
         """The heads' baseline at ``time`` (step index ``(B,)`` or ``(B, S)``), normalised units;

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import os
@@ -191,9 +190,6 @@ def train(
         layout_mean, layout_std = layout_stats(train_data)
         train_data = train_data.with_layout(layout_mean, layout_std)
         val_data = val_data.with_layout(layout_mean, layout_std)
-
-    if getattr(config, "action_baseline", "none") != "none":
-        config = dataclasses.replace(config, baseline_steps=train_data.action.shape[1])
 
     seed_everything(seed)
     policy = build_policy(config)

@@ -287,7 +287,7 @@ def test_a_cell_made_before_a_config_field_existed_is_reused_at_that_fields_defa
     assert run_table(table_request(args), "mgu table (test)") == 0
     cell = tmp_path / "results" / "table1_cells" / "mgu_only_seed0" / "cell.json"
     record = json.loads(cell.read_text())
-    for added_later in ("action_baseline", "baseline_steps", "sample_latents", "encoder"):
+    for added_later in ("action_baseline", "sample_latents", "encoder"):
         del record["key"]["config"][added_later]
     cell.write_text(json.dumps(record))
     monkeypatch.setattr(mgu_policy.training.loop, "train", lambda *a, **k: pytest.fail("redid a committed cell"))

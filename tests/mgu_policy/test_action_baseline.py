@@ -48,7 +48,7 @@ def test_the_table_is_the_mean_over_the_episodes_real_at_each_step_and_repeats_t
 
 def test_an_untrained_residual_replays_the_table_and_the_clock_restarts_at_reset():
     torch.manual_seed(0)
-    config = make_config("proposed", **SMALL_MGU, **BASELINE, baseline_steps=5)
+    config = make_config("proposed", **SMALL_MGU, **BASELINE)
     policy = build_policy(config).eval()
     table = torch.randn(config.num_tasks, 5, config.action_dim)
     policy.set_action_baseline(table)
@@ -64,6 +64,8 @@ def test_an_untrained_residual_replays_the_table_and_the_clock_restarts_at_reset
             np.testing.assert_allclose(policy.act(images, 3), expected, rtol=1e-6, atol=1e-6)
     with pytest.raises(ValueError, match="shape"):
         policy.set_action_baseline(torch.zeros(2, 2, 2))
+    with pytest.raises(ValueError, match="shape"):
+        policy.set_action_baseline(torch.zeros(config.num_tasks, 0, config.action_dim))
     with pytest.raises(ValueError, match="no action baseline"):
         build_policy(make_config("proposed")).set_action_baseline(table)
     with pytest.raises(ValueError, match="action_baseline must be one of"):
@@ -74,7 +76,7 @@ def test_the_baseline_enters_the_loss_at_each_steps_own_index_in_windows():
     """A window's steps look their baseline up at their index in the episode: with a warm-up that
     reaches the start, the window's loss equals the whole episode's on the same steps."""
     torch.manual_seed(0)
-    config = make_config("proposed", **BASELINE, baseline_steps=10, future_offset=1)
+    config = make_config("proposed", **BASELINE, future_offset=1)
     policy = build_policy(config).eval()
     policy.set_action_baseline(torch.randn(config.num_tasks, 10, config.action_dim))
     batch = _batch(t=10, layout=False)
@@ -93,7 +95,7 @@ def test_the_baseline_enters_the_loss_at_each_steps_own_index_in_windows():
 
 def test_a_policy_with_a_baseline_exports_with_parity_past_the_tables_end(tmp_path):
     torch.manual_seed(0)
-    config = make_config("proposed", **SMALL_MGU, **BASELINE, baseline_steps=12)
+    config = make_config("proposed", **SMALL_MGU, **BASELINE)
     policy = build_policy(config)
     policy.set_action_stats(STATS_MEAN, STATS_STD)
     policy.set_action_baseline(0.3 * torch.randn(config.num_tasks, 12, config.action_dim))
@@ -122,4 +124,6 @@ def test_training_with_a_baseline_stores_the_table_and_resumes_bit_identical(tin
     assert all(torch.equal(straight[k], resumed[k]) for k in straight)
     assert straight["baseline_table"].abs().sum() > 0  # filled from the training episodes
     config = json.loads((tmp_path / "straight/config.json").read_text())
-    assert config["action_baseline"] == "task_step_mean" and config["baseline_steps"] == straight["baseline_table"].shape[1]
+    assert config["action_baseline"] == "task_step_mean" and straight["baseline_table"].shape[1] > 1
+    policy = checkpoint.load(tmp_path / "straight/last")  # the table's length comes from the checkpoint
+    assert torch.equal(policy.baseline_table, straight["baseline_table"])
