@@ -60,8 +60,12 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # mean action at each step (the policy's own step clock), alone and with windows
   [det_mean]="data/noisy_corr|proposed|--set sample_latents=false --set action_baseline=task_step_mean"
   [det_mean_window]="data/noisy_corr|proposed|--set sample_latents=false --set action_baseline=task_step_mean --set train_window=20 --epochs 300"
+  # added in the third session, before they ran: det's image epochs, then ten times the steps on the
+  # frozen encoders' cached features (mgu_policy/training/cached_features.py)
+  [det_frozen]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --epochs 1800 --eval-every 300"
+  [det_frozen144]="data/noisy_corr144|proposed|--set sample_latents=false --set frozen_encoder_epoch=35 --epochs 475 --eval-every 100"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"

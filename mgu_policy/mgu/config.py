@@ -159,6 +159,11 @@ class MGUConfig:
       counting its own steps from ``reset``: the mean motion comes from the table, the network
       learns only how an episode departs from it. The table is as long as the training
       split's longest episode (steps past it repeat its last row) and lives in the checkpoint.
+    - ``frozen_encoder_epoch`` (0: never): from that epoch on the view encoders' image part
+      (convolutions, keypoints, the image part of the first FC layer) is frozen and its outputs
+      for ``feature_copies`` (8) augmented copies of every frame are computed once; every later
+      step trains the rest of the model on them (:mod:`mgu_policy.training.cached_features`), at
+      about a tenth of the cost of a step on images.
     """
 
     model: str = "mgu"
@@ -206,6 +211,8 @@ class MGUConfig:
     step_weighting: StepWeighting = "none"
     step_weight_floor: float = 0.01
     action_baseline: ActionBaseline = "none"
+    frozen_encoder_epoch: int = 0
+    feature_copies: int = 8
 
     # training
     lr: float = 2e-3
@@ -277,6 +284,10 @@ class MGUConfig:
                f"step_weighting must be one of {get_args(StepWeighting)}, got {self.step_weighting!r}")
         _check(self.action_baseline in get_args(ActionBaseline),
                f"action_baseline must be one of {get_args(ActionBaseline)}, got {self.action_baseline!r}")
+        _check(self.frozen_encoder_epoch >= 0, f"frozen_encoder_epoch must be >= 0, got {self.frozen_encoder_epoch}")
+        _check(self.feature_copies >= 1, f"feature_copies must be >= 1, got {self.feature_copies}")
+        _check(not (self.frozen_encoder_epoch and self.recon),
+               "frozen_encoder_epoch trains on cached image features: the reconstruction decoder (recon) needs the frames")
         _check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")
         _check(self.layout_stage in get_args(LayoutStage),
                f"layout_stage must be one of {get_args(LayoutStage)}, got {self.layout_stage!r}")

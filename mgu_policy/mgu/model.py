@@ -304,11 +304,15 @@ class MGUPolicy(Policy):
         step's :class:`Step`, stacked to ``(B, T, ...)``; latents sampled when ``sample``."""
         c = self.config
         b, t_len = batch["mask"].shape
-        frames = {cam: images_to_float(batch["images"][cam]) for cam in self.cameras}
-        features = [  # per view (B, T, F)
-            enc.features(frames[cam].flatten(0, 1)).view(b, t_len, -1)
-            for cam, enc in self.encoders.items()
-        ]
+        if "features" in batch:  # the image features, computed before (a frozen encoder's)
+            frames = {}
+            features = [batch["features"][cam] for cam in self.cameras]
+        else:
+            frames = {cam: images_to_float(batch["images"][cam]) for cam in self.cameras}
+            features = [  # per view (B, T, F)
+                enc.features(frames[cam].flatten(0, 1)).view(b, t_len, -1)
+                for cam, enc in self.encoders.items()
+            ]
         task_onehot = F.one_hot(batch["task"], c.num_tasks).to(batch["action"].dtype)
         hidden = batch["action"].new_zeros(b, c.gru_hidden)
         stacked = self.stacked_view_weights() if self.batched_views else None

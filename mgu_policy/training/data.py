@@ -359,8 +359,10 @@ def crop_windows(batch: Batch, window: int, warmup: int, generator: torch.Genera
     for i, (begin, start, _) in enumerate(cuts):
         new_mask[i, :start - begin] = False
     time = batch.get("time", torch.arange(steps, device=mask.device).expand(b, steps))
-    out = {**batch, "images": {cam: cut(x) for cam, x in batch["images"].items()},
-           "action": cut(batch["action"]), "mask": new_mask, "time": cut(time)}
+    out = {**batch, "action": cut(batch["action"]), "mask": new_mask, "time": cut(time)}
+    for key in ("images", "features"):  # the frames, or a frozen encoder's features of them
+        if key in batch:
+            out[key] = {cam: cut(x) for cam, x in batch[key].items()}
     for key in ("layout", "weights"):
         if key in batch:
             out[key] = cut(batch[key])

@@ -21,6 +21,7 @@ from mgu_policy.mgu.config import config_to_dict, save_config
 from mgu_policy.policy import Policy
 from mgu_policy.rows import KEEP_RULES
 from mgu_policy.training.augment import AugmentParams, augment_batch
+from mgu_policy.training.cached_features import build_cache, feature_batches, freeze_image_encoders
 from mgu_policy.training.data import (
     EpisodeData,
     LayoutFn,
@@ -222,20 +223,28 @@ def train(
         bar = progress(total, f"train {variant}", "batch")
     else:
         bar = tqdm(total=total, disable=not progress, desc=f"train {variant}", unit="batch")
+    cache = None  # the frozen image features, from frozen_encoder_epoch on (cached_features)
     for epoch in range(run["epoch"], config.epochs):
         started = time.perf_counter()
+        if cache is None and 0 < getattr(config, "frozen_encoder_epoch", 0) <= epoch:
+            freeze_image_encoders(policy)
+            cache = build_cache(policy, train_data, val_data, aug, config.feature_copies, seed, config.batch_size)
         policy.train()
         sums: dict[str, float] = defaultdict(float)
         pool, grad_norms = SamplePool(), {}
-        for step, batch in enumerate(batches(train_data, config.batch_size,
-                                             generator=generators["data"], device=dev)):
+        source = (batches(train_data, config.batch_size, generator=generators["data"], device=dev) if cache is None
+                  else feature_batches(train_data, cache.train, config.batch_size, params=aug, blank=cache.blank,
+                                       data_generator=generators["data"], augment_generator=generators["augment"]))
+        for step, batch in enumerate(source):
             if getattr(config, "train_window", 0) > 0:
                 batch = crop_windows(batch, config.train_window, config.window_warmup, generators["data"])
-            objective = policy.objective(augment_batch(batch, aug, generators["augment"]))
+            if cache is None:
+                batch = augment_batch(batch, aug, generators["augment"])
+            objective = policy.objective(batch)
             loss, terms = objective.loss, objective.metrics
             if not torch.isfinite(loss):
                 _diverged(out, run, epoch, step, terms)
-            if step == 0 and objective.parts and policy.encoder_parameters():
+            if step == 0 and objective.parts and policy.encoder_parameters() and cache is None:
                 grad_norms = term_grad_norms(objective.parts, policy.encoder_parameters())
             pool.add(objective.samples)
             optimizer.zero_grad(set_to_none=True)
@@ -251,8 +260,8 @@ def train(
 
         record = {"epoch": epoch + 1, "lr": lr, **{f"train_{k}": v for k, v in sums.items()},
                   **pool.statistics(), **grad_norms}
-        record.update({f"val_{k}": v for k, v in validate(policy, val_data, config.batch_size,
-                                                          dev, meta.action_names).items()})
+        record.update({f"val_{k}": v for k, v in validate(policy, val_data, config.batch_size, dev, meta.action_names,
+                                                          None if cache is None else cache.val).items()})
         if eval_fn is not None and ((epoch + 1) % eval_every == 0 or epoch + 1 == config.epochs):
             record["success_rate"] = _evaluate(eval_fn, policy)
         bad = [name for name, p in policy.named_parameters() if not bool(torch.isfinite(p).all())]
@@ -280,16 +289,18 @@ def train(
 
 @torch.no_grad()
 def validate(policy: Policy, data: EpisodeData, batch_size: int, device: torch.device,
-             action_names: Sequence[str] = ()) -> dict[str, float]:
+             action_names: Sequence[str] = (), features: dict[str, torch.Tensor] | None = None) -> dict[str, float]:
     """Mean loss terms over a split in eval mode (latent means, no augmentation),
     ``rmse_<action name>`` per joint in physical units where the model gives its errors, and
-    the model's sample statistics (:data:`mgu_policy.training.diagnostics.EPOCH_STATISTICS`)."""
+    the model's sample statistics (:data:`mgu_policy.training.diagnostics.EPOCH_STATISTICS`);
+    from ``features`` (a frozen encoder's, :mod:`mgu_policy.training.cached_features`) when given."""
     if len(data) == 0:
         return {}
     policy.eval()
     sums: dict[str, float] = defaultdict(float)
     pool = SamplePool()
-    for batch in batches(data, batch_size, device=device):
+    source = batches(data, batch_size, device=device) if features is None else feature_batches(data, features, batch_size)
+    for batch in source:
         objective = policy.objective(batch)
         weight = len(batch["task"]) / len(data)
         for name, value in {"loss": float(objective.loss.detach()), **objective.metrics}.items():
