@@ -56,4 +56,8 @@ def add_scoring_options(s: argparse.ArgumentParser, conditions: list[str], out: 
                         "running scheduler (workers share --runs and --cache); --workers is then unused. "
                         "A scheduler runs the pickled code it is sent, and its workers run ours: use only a "
                         "cluster you trust")
+    s.add_argument("--data", type=Path, help="the dataset the rows were trained on, whose mean demonstration the "
+                   "blind floor row replays (default: the one the first scored run records)")
+    s.add_argument("--no-floors", dest="floors", action="store_false",
+                   help="leave out the reference rows (the blind floor and the scripted expert)")
     s.add_argument("--out", type=Path, default=out, help=f"output prefix (default {out})")

@@ -7,6 +7,7 @@ import os
 import re
 
 from benchmarks.cli.args import key_texts, key_values
+from benchmarks.protocol.floors import FLOOR_LABELS
 from benchmarks.protocol.plugin import (
     DEFAULT_STEP_TIMEOUT_S,
     STEP_TIMEOUT_ENV,
@@ -109,4 +110,7 @@ def extra_specs(extra: list[str] | None, extra_arg: list[str] | None, variants: 
             raise ValueError(f"--extra {name}: a row name is letters, digits, '_' and '-'; rename it")
         if name in variants:
             raise ValueError(f"--extra {name}: that is a built-in row of --variants; call the external row otherwise")
+        if name in FLOOR_LABELS:
+            raise ValueError(f"--extra {name}: that is a reference row of every table ({FLOOR_LABELS[name]}); "
+                             "call the external row otherwise")
     return {name: checked_spec(target, kwargs[name], "vision") for name, target in targets.items()}

@@ -46,6 +46,9 @@ def add_table(sub: argparse._SubParsersAction) -> None:
                         "scheduler (workers share --data, --runs and --cache); --workers is then unused. "
                         "A scheduler runs the pickled code it is sent, and its workers run ours: use only a "
                         "cluster you trust")
+    s.add_argument("--no-floors", dest="floors", action="store_false",
+                   help="leave out the two reference rows every table has: the blind floor (each task's mean "
+                        "training demonstration replayed without looking) and the scripted expert")
     add_extra_options(s)
     s.set_defaults(func=cmd_table)
 
@@ -87,7 +90,8 @@ def table_request(args: argparse.Namespace):
         train_seeds=args.train_seeds, epochs=args.epochs, act_epochs=args.act_epochs,
         selection_rollouts=args.selection_rollouts, eval_every=args.eval_every, keep=args.keep, workers=args.workers,
         device=args.device, dask=args.dask, cells=getattr(args, "cells", None),
-        occlusion_rollouts=getattr(args, "occlusion_rollouts", 0) or 0, overrides=overrides, extras=extras)
+        occlusion_rollouts=getattr(args, "occlusion_rollouts", 0) or 0, overrides=overrides, extras=extras,
+        floors=getattr(args, "floors", True))
 
 
 def table_overrides(pairs: list[str] | None, variants: list[str]) -> dict:

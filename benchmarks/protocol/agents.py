@@ -1,8 +1,9 @@
 """What the rollout runner can drive, each named by a spec string that workers rebuild it from.
 
 A trained checkpoint (`run:PATH`), an exported policy (`export:PATH`), the scripted expert
-(`expert`, privileged), uniformly random actions (`random`) or a plug-in policy (`policy:{...}`,
-`benchmarks.protocol.plugin`).
+(`expert`, privileged), the blind floor (`blind:DATA`, DATA's mean demonstration replayed,
+`benchmarks.protocol.floors`), uniformly random actions (`random`) or a plug-in policy
+(`policy:{...}`, `benchmarks.protocol.plugin`).
 """
 
 from __future__ import annotations
@@ -124,14 +125,17 @@ def kitchen_image_scale(source: Path, shapes: dict) -> float:
 
 
 def make_agent(spec: str) -> Agent:
-    """The agent a spec string names: `run:DIR`, `export:DIR`, `expert`, `random` or `policy:{...}`.
+    """The agent a spec string names: `run:DIR`, `export:DIR`, `expert`, `blind:DATA`, `random` or `policy:{...}`.
 
     Raises:
         ValueError: an unknown spec, or a plug-in that cannot be loaded (`benchmarks.protocol.plugin.PluginError`).
     """
+    from benchmarks.protocol.floors import BLIND_KIND, MeanReplayAgent
     from benchmarks.protocol.plugin import PLUGIN_KIND, PluginAgent
 
     kind, _, path = spec.partition(":")
+    if kind == BLIND_KIND:
+        return MeanReplayAgent(Path(path))
     if kind == PLUGIN_KIND:
         return PluginAgent(spec)
     if kind == "expert":
@@ -142,7 +146,7 @@ def make_agent(spec: str) -> Agent:
         return PolicyAgent(checkpoint_dir(Path(path)))
     if kind == "export":
         return ExportedAgent(Path(path))
-    raise ValueError(f"unknown agent spec {spec!r}; use run:DIR, export:DIR, expert, random or a plug-in "
+    raise ValueError(f"unknown agent spec {spec!r}; use run:DIR, export:DIR, expert, blind:DATA, random or a plug-in "
                      "(`mgu eval --policy MODULE:CLASS`)")
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from benchmarks.figures.study import mean_gates, plot_gates
 from benchmarks.protocol.conditions import condition_names
+from benchmarks.protocol.floors import FLOOR_LABELS, floor_specs
 from benchmarks.protocol.rollout import evaluate
 from benchmarks.protocol.rules import PROTOCOL_VERSION
 from benchmarks.protocol.stats import summarise
@@ -106,7 +107,40 @@ def score_rows(args, conditions: list[str], command: str, gates: dict | None = N
             weights = [w for g in by_condition.values() for w in g]
             if max(weights) - min(weights) >= 1e-6:
                 gates[variant] = by_condition
+    for name, spec in floor_rows(args, trained, command).items():  # the reference rows, on the same seeds
+        if engine is None:
+            results = evaluate(spec, C.TASK_NAMES, args.rollouts, conditions, workers=args.workers, cache=args.cache)
+        else:
+            results = engine.evaluate(spec, list(C.TASK_NAMES), args.rollouts, conditions, args.cache)
+        table[name] = {c: dict(summarise([r for r in results if r["condition"] == c])["overall"], per_seed=[],
+                               train_seeds=[], reference=True) for c in conditions}
     return table, missing
+
+
+def floor_rows(args, trained: dict[str, list[Path]], command: str) -> dict[str, str]:
+    """The reference rows' agent specs (`benchmarks.protocol.floors`), unless `--no-floors`: the
+    blind floor replays `--data`, else the dataset the first scored run records it was trained
+    on; without either it is left out, said on stderr."""
+    if not getattr(args, "floors", True):
+        return {}
+    specs = floor_specs(Path(args.data)) if getattr(args, "data", None) else None
+    if specs is None:
+        for run in (run for runs in trained.values() for run in runs):
+            record = run / "train_command.json"
+            data = json.loads(record.read_text()).get("args", {}).get("data") if record.is_file() else None
+            if data and (Path(data) / "manifest.json").is_file():
+                specs = floor_specs(Path(data))
+                break
+    if specs is None:
+        print(f"mgu {command}: the blind floor row is left out: no run here records the dataset it was trained "
+              "on; give it with --data DATA", file=sys.stderr)
+        return {"expert": "expert"}
+    return specs
+
+
+def row_label(name: str) -> str:
+    """How a row is named in a table: a Table I row's label, a reference row's, or its own name."""
+    return FLOOR_LABELS.get(name) or ROW_LABELS.get(name, name)
 
 
 def committed_cells(cells: Path, variants: list[str], command: str,
@@ -224,7 +258,7 @@ def run_occlusion(args, command: str) -> int:
              "95 % interval, and each seed's rate where there are several.\n",
              "| Model | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
     for variant, row in table.items():
-        lines.append(f"| {ROW_LABELS.get(variant, variant)} | " + " | ".join(cell(r) for r in row.values()) + " |")
+        lines.append(f"| {row_label(variant)} | " + " | ".join(cell(r) for r in row.values()) + " |")
     lines += gate_lines(gates)
     lines += missing_line(missing, "no committed occlusion rollouts" if getattr(args, "cells", None) else "no trained model")
     atomic_write_text(out.with_suffix(".md"), "\n".join(lines) + "\n")
@@ -270,7 +304,7 @@ def plot_occlusion(table: dict, conditions: list[str], path: Path) -> None:
         # clipped at 0: at k = 0 (or k = n) the Wilson bound lies a rounding error past the rate
         lo = np.clip(rates - np.array([row[c]["wilson95"][0] for c in conditions]), 0, None)
         hi = np.clip(np.array([row[c]["wilson95"][1] for c in conditions]) - rates, 0, None)
-        ax.bar(x + i * width, rates, width, yerr=[lo, hi], capsize=2, label=variant)
+        ax.bar(x + i * width, rates, width, yerr=[lo, hi], capsize=2, label=row_label(variant))
     ax.set_xticks(x + width * (len(table) - 1) / 2, conditions, rotation=30, ha="right")
     ax.set_ylabel("success rate")
     ax.set_ylim(0, 1.05)

@@ -13,8 +13,7 @@ import json
 from pathlib import Path
 
 from benchmarks.protocol.conditions import VISUAL_CONDITIONS, visual_condition_names
-from benchmarks.study.occlusion import cell, missing_line, rollout_engine, score_rows, scoring_record
-from benchmarks.study.paper import ROW_LABELS
+from benchmarks.study.occlusion import cell, missing_line, rollout_engine, row_label, score_rows, scoring_record
 from kitchen_sim.dataset import atomic_write_text
 
 
@@ -38,7 +37,7 @@ def run_robustness(args, command: str) -> int:
              for c, v in VISUAL_CONDITIONS.items() if c in conditions}
     record = {**scoring_record(command, args, conditions, table, missing), "sizes": sizes}
     atomic_write_text(out.with_suffix(".json"), json.dumps(record, indent=1))
-    labels = [ROW_LABELS.get(v, v) for v in table]
+    labels = [row_label(v) for v in table]
     lines = ["# Robustness to visual change\n", f"Command: `{command}`\n",
              f"Overall success over the five tasks ({args.rollouts} rollouts per task per condition, the same "
              "evaluation seeds and the same perturbation of each seed for every model), k/n with the Wilson 95 % "
@@ -71,7 +70,7 @@ def plot_robustness(table: dict, sizes: dict, path: Path, styles: dict | None = 
             rates = [p["rate"] for p in points]
             err = [[r - p["wilson95"][0] for r, p in zip(rates, points, strict=True)],
                    [p["wilson95"][1] - r for r, p in zip(rates, points, strict=True)]]
-            ax.errorbar(xs, rates, yerr=err, marker="o", capsize=2, label=ROW_LABELS.get(variant, variant),
+            ax.errorbar(xs, rates, yerr=err, marker="o", capsize=2, label=row_label(variant),
                         **(styles or {}).get(variant, {}))
         ax.set_title(family.replace("_", " "))
         ax.set_xlabel(f"size ({unit})" if unit else "count")

@@ -4,8 +4,9 @@ The work runs on an engine (`benchmarks.study.engine`): this machine's process p
 with `--dask`; either way the table is assembled from the same run folders and rollout cache.
 Each finished (row, seed) is committed as a cell (`benchmarks.study.cells`); a later run reuses
 the cells made by the same recipe on data of the same recipe, on any machine, and does only the rest.
-External policies (`--extra`, plug-ins on the vision track) are rolled out first, on this
-machine, on the same seeds into the same cache, and join the table as rows of their own.
+External policies (`--extra`, plug-ins on the vision track) and the two reference rows (the
+blind floor and the expert, `benchmarks.protocol.floors`) are rolled out first, on this machine,
+on the same seeds into the same cache, and join the table as rows of their own.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pathlib import Path
 
 from benchmarks.perf.simulator import machine
 from benchmarks.protocol.agents import agent_fingerprint
+from benchmarks.protocol.floors import floor_specs
 from benchmarks.protocol.rollout import evaluate
 from benchmarks.protocol.rules import PROTOCOL_VERSION
 from benchmarks.protocol.stats import summarise
@@ -51,6 +53,7 @@ class TableRequest:
     occlusion_rollouts: int = 0
     overrides: dict = dataclasses.field(default_factory=dict)  # config fields, checked (`--set`)
     extras: dict[str, str] = dataclasses.field(default_factory=dict)  # row name -> plug-in spec, checked
+    floors: bool = True  # the reference rows: blind floor and expert (`benchmarks.protocol.floors`)
 
 
 def run_dir(runs: Path, variant: str, seed: int) -> Path:
@@ -76,6 +79,9 @@ def _run_table(request: TableRequest, command: str, engine, variants: list[str],
                  for seed in range(request.train_seeds) for variant in variants]
     check_no_other_cells(cells, study, trainings)
     external = {name: external_row(spec, study, request.workers) for name, spec in request.extras.items()}
+    if request.floors:  # read every learned row against both
+        external.update({name: dict(external_row(spec, study, request.workers), external=False, reference=True)
+                         for name, spec in floor_specs(request.data).items()})
     committed = {t: reuse(cells, study, t) for t in trainings}
     to_run = [t for t in trainings if committed[t] is None]
     finished = [(t, committed[t][0], {"reused": str(cell_dir(cells, t))}) for t in trainings if committed[t]]

@@ -7,6 +7,7 @@ import json
 import statistics
 from pathlib import Path
 
+from benchmarks.protocol.floors import FLOOR_LABELS
 from benchmarks.protocol.stats import pooled, summarise
 from benchmarks.study.paper import PAPER_TABLE1, ROW_LABELS, TASK_ORDER
 from kitchen_sim.dataset import atomic_write_text
@@ -139,10 +140,13 @@ def write_table(rows: dict[str, dict], out: Path, command: str, meta: dict) -> l
         if r.get("train_seeds", 1) > 1:
             overall += f" ({100 * r['overall_mean']:.0f} ± {100 * r['overall_sd']:.0f})"
         paper_overall = f"{100 * sum(paper) / 50:.0f} %" if paper else "–"
-        label = f"{v} (external)" if r.get("external") else ROW_LABELS.get(v, v)
+        label = (f"{v} (external)" if r.get("external") else FLOOR_LABELS[v] if r.get("reference")
+                 else ROW_LABELS.get(v, v))
         lines.append(f"| {label} | " + " | ".join(cells)
                      + f" | {overall} | [{100 * lo:.0f}, {100 * hi:.0f}] | {paper_overall} |")
-    lines.append("\nCells read `ours (paper)`.")
+    lines.append("\nCells read `ours (paper)`." + (
+        " The blind floor replays each task's mean training demonstration without looking; the expert reads "
+        "the true state: a learned row is read against both." if any(r.get("reference") for r in rows.values()) else ""))
     errors = {v: r["overall"].get("errors", 0) for v, r in rows.items()}
     if any(errors.values()):
         lines.append("Rollouts that ended in a policy error (counted as failures): "

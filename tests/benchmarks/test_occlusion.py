@@ -41,16 +41,45 @@ def test_a_missing_row_is_reported_and_listed_beside_the_trained_ones(tmp_path, 
     monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
     assert main(_occlusion(tmp_path, "proposed", "mgu_only")) == 0
     out, err = capsys.readouterr()
-    assert evaluated == [f"run:{tmp_path / 'runs' / 'mgu_only_seed0'}"]
+    assert evaluated == [f"run:{tmp_path / 'runs' / 'mgu_only_seed0'}", "expert"]
+    assert "the blind floor row is left out: no run here records the dataset" in err  # and the fix: --data
     missing_run = tmp_path / "runs" / "proposed_seed0"
     assert f"no trained proposed model in {missing_run}" in err and "mgu_only" not in err
     record = json.loads((tmp_path / "results" / "occlusion.json").read_text())
     assert record["missing"] == {"proposed": [str(missing_run)]}
-    assert list(record["rows"]) == ["mgu_only"]
+    assert list(record["rows"]) == ["mgu_only", "expert"]
+    assert record["rows"]["expert"]["none"]["reference"] is True
     assert record["rows"]["mgu_only"]["none"]["k"] == len(TASK_NAMES)
     md = (tmp_path / "results" / "occlusion.md").read_text()
     assert f"Missing (no trained model): Proposed (MGU + KL alignment) (`{missing_run}`)" in md
     assert "Missing" in out
+    assert "| expert (privileged) |" in md
+
+
+def test_the_blind_floor_replays_the_data_the_runs_record_or_give(tmp_path, capsys, monkeypatch):
+    run = tmp_path / "runs" / "mgu_only_seed0"
+    (run / "best").mkdir(parents=True)
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "manifest.json").write_text("{}")
+    (run / "train_command.json").write_text(json.dumps({"args": {"data": str(data)}}))
+    evaluated = []
+
+    def fake_evaluate(spec, tasks, rollouts, conditions, **kwargs):
+        evaluated.append(spec)
+        return [{"condition": c, "task": t, "success": True} for c in conditions for t in tasks]
+
+    monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
+    assert main(_occlusion(tmp_path, "mgu_only")) == 0
+    assert evaluated[1:] == [f"blind:{data}", "expert"]
+    md = (tmp_path / "results" / "occlusion.md").read_text()
+    assert "| blind floor (mean demonstration) |" in md
+    evaluated.clear()
+    assert main([*_occlusion(tmp_path, "mgu_only"), "--data", str(tmp_path / "given")]) == 0
+    assert evaluated[1] == f"blind:{tmp_path / 'given'}"
+    evaluated.clear()
+    assert main([*_occlusion(tmp_path, "mgu_only"), "--no-floors"]) == 0
+    assert evaluated == [f"run:{run}"]
 
 
 def test_the_gate_weights_per_view_under_each_condition_are_recorded_and_drawn(tmp_path, monkeypatch):

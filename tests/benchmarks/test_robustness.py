@@ -100,7 +100,7 @@ def test_the_suite_writes_a_table_with_intervals_a_plot_and_names_missing_rows(t
 
     monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
     assert main(_robustness(tmp_path, "proposed", "mgu_only")) == 0
-    assert asked == [["none", "camera_rot_1deg", "camera_rot_4deg", "light_30pct"]]
+    assert asked == [["none", "camera_rot_1deg", "camera_rot_4deg", "light_30pct"]] * 2  # the row, the expert
     err = capsys.readouterr().err
     assert f"no trained proposed model in {tmp_path / 'runs' / 'proposed_seed0'}" in err
     out = tmp_path / "results" / "robustness"
@@ -110,6 +110,7 @@ def test_the_suite_writes_a_table_with_intervals_a_plot_and_names_missing_rows(t
     assert record["sizes"]["camera_rot_4deg"] == {"family": "camera_rot", "size": 4, "unit": "deg"}
     md = out.with_suffix(".md").read_text()
     assert "| camera_rot_1deg | 1/5 [4–62] |" in md and "| none | 5/5 [57–100] |" in md
+    assert "| Condition | MGU only | expert (privileged) |" in md  # the reference row beside the learned one
     assert "Missing (no trained model): Proposed" in md
     assert out.with_suffix(".png").stat().st_size > 5_000
     assert (tmp_path / "results" / "robustness_config.json").is_file()

@@ -35,7 +35,7 @@ def test_an_external_row_has_the_columns_and_intervals_of_a_built_in_row(tmp_pat
 
     with open(args.out.with_suffix(".csv")) as f:
         header, *lines = list(csv.reader(f))
-    assert [line[0] for line in lines] == ["mgu_only", "hold"]
+    assert [line[0] for line in lines] == ["mgu_only", "hold", "blind", "expert"]  # the reference rows last
     assert all(len(line) == len(header) for line in lines)
 
     md = args.out.with_suffix(".md").read_text().splitlines()
@@ -45,6 +45,12 @@ def test_an_external_row_has_the_columns_and_intervals_of_a_built_in_row(tmp_pat
     lo, hi = external["overall"]["wilson95"]
     assert f"| [{100 * lo:.0f}, {100 * hi:.0f}] |" in hold_line
     assert f"- protocol_version: {PROTOCOL_VERSION}" in md
+    assert any(line.startswith("| blind floor (mean demonstration) |") for line in md)
+    assert any(line.startswith("| expert (privileged) |") for line in md)
+    floor, expert = record["rows"]["blind"], record["rows"]["expert"]
+    assert floor["reference"] and expert["reference"] and not floor["external"]
+    assert floor["agent"] == f"blind:{small_dataset}" and expert["overall"]["n"] == 5
+    assert expert["overall"]["rate"] >= 0.8  # the scripted planner on the same seeds
 
 
 @pytest.mark.parametrize("extra, extra_arg, phrase", [
