@@ -9,7 +9,7 @@ import shlex
 import time
 from pathlib import Path
 
-from benchmarks.cli.args import MAX_WORKERS, dask_arg, folder_arg, positive_int, workers_int
+from benchmarks.cli.args import MAX_WORKERS, PROTOCOL_HELP, dask_arg, folder_arg, positive_int, protocol_arg, workers_int
 from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES
 
 NOT_OPTIONS = ("func", "command_line")  # on the parsed arguments: the subcommand, the invocation
@@ -60,4 +60,6 @@ def add_scoring_options(s: argparse.ArgumentParser, conditions: list[str], out: 
                    "blind floor row replays (default: the one the first scored run records)")
     s.add_argument("--no-floors", dest="floors", action="store_false",
                    help="leave out the reference rows (the blind floor and the scripted expert)")
+    s.add_argument("--protocol", type=protocol_arg, default=1,
+                   help=PROTOCOL_HELP + "; a run trained under the other protocol is refused")
     s.add_argument("--out", type=Path, default=out, help=f"output prefix (default {out})")

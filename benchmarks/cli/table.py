@@ -5,7 +5,17 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from benchmarks.cli.args import MAX_WORKERS, dask_arg, device_arg, folder_arg, nonneg_int, positive_int, workers_int
+from benchmarks.cli.args import (
+    MAX_WORKERS,
+    PROTOCOL_HELP,
+    dask_arg,
+    device_arg,
+    folder_arg,
+    nonneg_int,
+    positive_int,
+    protocol_arg,
+    workers_int,
+)
 from benchmarks.cli.common import add_scoring_options
 from benchmarks.cli.plugin import add_extra_options
 from benchmarks.protocol.conditions import condition_names
@@ -46,6 +56,7 @@ def add_table(sub: argparse._SubParsersAction) -> None:
                         "scheduler (workers share --data, --runs and --cache); --workers is then unused. "
                         "A scheduler runs the pickled code it is sent, and its workers run ours: use only a "
                         "cluster you trust")
+    s.add_argument("--protocol", type=protocol_arg, default=1, help=PROTOCOL_HELP + "; the data's must match")
     s.add_argument("--no-floors", dest="floors", action="store_false",
                    help="leave out the two reference rows every table has: the blind floor (each task's mean "
                         "training demonstration replayed without looking) and the scripted expert")
@@ -67,7 +78,9 @@ def cmd_table(args: argparse.Namespace) -> int:
 
     apply_step_timeout(args)
     request = table_request(args)  # --extra and --set checked before anything trains
-    _protocol_1_only(args.data)
+    from benchmarks.protocol.floors import check_data_protocol
+
+    check_data_protocol(args.data, request.protocol)
     code = run_table(request, args.command_line)
     write_config(beside(args.out, "config"), args)  # after: a refused command leaves the last record
     return code
@@ -91,7 +104,7 @@ def table_request(args: argparse.Namespace):
         selection_rollouts=args.selection_rollouts, eval_every=args.eval_every, keep=args.keep, workers=args.workers,
         device=args.device, dask=args.dask, cells=getattr(args, "cells", None),
         occlusion_rollouts=getattr(args, "occlusion_rollouts", 0) or 0, overrides=overrides, extras=extras,
-        floors=getattr(args, "floors", True))
+        floors=getattr(args, "floors", True), protocol=getattr(args, "protocol", 1))
 
 
 def table_overrides(pairs: list[str] | None, variants: list[str]) -> dict:
@@ -120,17 +133,6 @@ def table_overrides(pairs: list[str] | None, variants: list[str]) -> dict:
             except ValueError as err:
                 raise ValueError(f'--set {err}; values are JSON: 20, 0.5, true, "text", [1, 2]') from err
     return fields
-
-
-def _protocol_1_only(data) -> None:
-    """`mgu table` scores protocol 1 only for now: a protocol 2 dataset is refused before any training."""
-    from kitchen_sim.dataset import manifest_recording, read_manifest
-
-    protocol = manifest_recording(read_manifest(data)).protocol if (data / "manifest.json").is_file() else 1
-    if protocol != 1:
-        raise ValueError(f"{data} holds protocol {protocol} episodes and `mgu table` scores protocol 1 only for now; "
-                         f"train each row with `mgu train --data {data}` and score it with "
-                         f"`mgu eval --run RUN --protocol {protocol}`")
 
 
 def cmd_occlusion(args: argparse.Namespace) -> int:

@@ -21,9 +21,27 @@ BLIND_KIND = "blind"
 FLOOR_LABELS = {"blind": "blind floor (mean demonstration)", "expert": "expert (privileged)"}
 
 
-def floor_specs(data: Path) -> dict[str, str]:
-    """Row name -> agent spec of the two reference rows, the blind one replaying `data`'s demonstrations."""
+def floor_specs(data: Path, protocol: int = 1) -> dict[str, str]:
+    """Row name -> agent spec of the two reference rows, the blind one replaying `data`'s demonstrations.
+
+    Raises:
+        ValueError: `data` holds another protocol's episodes (`check_data_protocol`).
+    """
+    check_data_protocol(Path(data), protocol)
     return {"blind": f"{BLIND_KIND}:{data}", "expert": "expert"}
+
+
+def check_data_protocol(data: Path, protocol: int) -> None:
+    """A ValueError naming both when `data`'s episodes were drawn under another protocol than
+    `protocol` (a folder without a manifest passes: reading it names that problem)."""
+    from kitchen_sim.dataset import manifest_recording, read_manifest
+
+    if not (Path(data) / "manifest.json").is_file():
+        return
+    recorded = manifest_recording(read_manifest(Path(data))).protocol
+    if recorded != protocol:
+        raise ValueError(f"{data} holds protocol {recorded} episodes, and this table scores protocol {protocol}: "
+                         f"give --protocol {recorded} (or the data of protocol {protocol})")
 
 
 def mean_demonstrations(data: Path) -> dict[str, np.ndarray]:

@@ -29,7 +29,7 @@ import sys
 from pathlib import Path
 
 from benchmarks.protocol.evaluation import BULKY
-from benchmarks.protocol.rules import PROTOCOL_VERSION
+from benchmarks.protocol.labels import protocol_version
 
 CELL_FILE = "cell.json"
 ROLLOUTS_FILE = "rollouts.json"
@@ -51,7 +51,7 @@ def cell_key(study, training) -> dict:
     key = {"variant": training.variant, "seed": training.seed, "config": config, "keep": study.keep,
            "selection_rollouts": study.selection_rollouts, "eval_every": study.eval_every,
            "dataset": dataset_recipe(study.data), "rollouts_per_task": study.rollouts,
-           "tasks": list(study.tasks), "protocol_version": PROTOCOL_VERSION}
+           "tasks": list(study.tasks), "protocol_version": protocol_version(study.protocol)}
     if study.occlusion_rollouts:  # only then: the cells of a table without occlusion keep their keys
         key.update(occlusion_rollouts=study.occlusion_rollouts, occlusion_conditions=occlusion_conditions())
     return key

@@ -78,6 +78,7 @@ class Study:
     keep: str = "best"  # the checkpoint evaluated: "best" (selected) or "final" (`train_row`)
     overrides: dict = dataclasses.field(default_factory=dict)  # `--set` config fields, for every row that has them
     occlusion_rollouts: int = 0  # per task and condition, scored after each training (`table_run`); 0: none
+    protocol: int = 1  # the layouts every rollout is drawn under (`kitchen_sim.protocols`); the data's
 
     def overrides_for(self, variant: str) -> dict:
         """The `overrides` that are fields of `variant`'s config (an ACT field leaves the MGU rows alone)."""
@@ -118,12 +119,14 @@ class LocalEngine:
         for t in trainings:
             t_train = study.train(t)
             started = time.perf_counter()
-            results = evaluate(t.spec, study.tasks, study.rollouts, workers=self.workers, cache=study.cache)
+            results = evaluate(t.spec, study.tasks, study.rollouts, workers=self.workers, cache=study.cache,
+                               protocol=study.protocol)
             yield t, results, {"train_s": round(t_train), "eval_s": round(time.perf_counter() - started)}
 
-    def evaluate(self, spec: str, tasks: list[str], rollouts: int, conditions: list[str], cache: Path) -> list[dict]:
+    def evaluate(self, spec: str, tasks: list[str], rollouts: int, conditions: list[str], cache: Path,
+                 protocol: int = 1) -> list[dict]:
         """`rollout.evaluate` in this machine's process pool."""
-        return evaluate(spec, tasks, rollouts, conditions, workers=self.workers, cache=cache)
+        return evaluate(spec, tasks, rollouts, conditions, workers=self.workers, cache=cache, protocol=protocol)
 
 
 class DaskEngine:
@@ -193,7 +196,8 @@ class DaskEngine:
         finally:
             bar.close()
 
-    def evaluate(self, spec: str, tasks: list[str], rollouts: int, conditions: list[str], cache: Path) -> list[dict]:
+    def evaluate(self, spec: str, tasks: list[str], rollouts: int, conditions: list[str], cache: Path,
+                 protocol: int = 1) -> list[dict]:
         """`rollout.evaluate` with the uncached rollouts done on the cluster, one task per shard
         (a condition and a task, at most SHARD_ROLLOUTS seeds; ahead of queued trainings), then
         read from the cache.
@@ -210,7 +214,7 @@ class DaskEngine:
         if kind in ("run", "export") and sep:
             spec = f"{kind}:{Path(path).absolute()}"  # what a worker elsewhere can open
         cache = Path(cache).absolute()
-        jobs, _ = plan_rollouts(spec, tasks, rollouts, conditions, cache)
+        jobs, _ = plan_rollouts(spec, tasks, rollouts, conditions, cache, protocol=protocol)
         pieces: dict[tuple[str, str], list[list]] = {}
         for job in jobs:  # (spec, task, seed, condition, path[, protocol])
             piece = pieces.setdefault((job[3], job[1]), [[]])
@@ -230,11 +234,11 @@ class DaskEngine:
                                "their logs (out of memory?), then run the same command again to resume") from err
         finally:
             bar.close()
-        missing, _ = plan_rollouts(spec, tasks, rollouts, conditions, cache)
+        missing, _ = plan_rollouts(spec, tasks, rollouts, conditions, cache, protocol=protocol)
         if missing:
             raise ClusterError(f"the workers did {len(jobs)} rollouts, but {len(missing)} are missing from {cache} "
                                "here: --cache must be on a file system that this machine and every worker share")
-        return evaluate(spec, tasks, rollouts, conditions, cache=cache, progress=False)
+        return evaluate(spec, tasks, rollouts, conditions, cache=cache, progress=False, protocol=protocol)
 
 
 def rollouts_task(jobs: list[tuple]) -> int:
@@ -267,7 +271,8 @@ def shard_task(study: Study, t: Training, task: str, seeds: list[int], _trained:
     not yet in the cache, each written to its own file there, as `evaluate` would; `_trained`, the
     result of `t`'s training task, makes it wait for that. Returns the seconds it took."""
     started = time.perf_counter()
-    jobs, _ = plan_rollouts(t.spec, [task], max(seeds) - EVALUATION.first(task) + 1, [condition], study.cache)
+    jobs, _ = plan_rollouts(t.spec, [task], max(seeds) - EVALUATION.first(task) + 1, [condition], study.cache,
+                            protocol=study.protocol)
     rollouts_task([job for job in jobs if job[2] in seeds])
     return time.perf_counter() - started
 
@@ -302,12 +307,12 @@ def _read_results(study: Study, t: Training) -> list[dict]:
     if finished_run(t.run) is None:
         raise ClusterError(f"the workers trained {t.name}, but {t.run} holds no finished run here: --runs "
                            "must be on a file system that this machine and every worker share")
-    missing, _ = plan_rollouts(t.spec, study.tasks, study.rollouts, cache=study.cache)
+    missing, _ = plan_rollouts(t.spec, study.tasks, study.rollouts, cache=study.cache, protocol=study.protocol)
     if missing:
         raise ClusterError(f"the workers rolled out {t.name}, but {len(missing)} rollout(s) are missing from "
                            f"{study.cache} here: --cache must be on a file system that this machine and every "
                            "worker share")
-    return evaluate(t.spec, study.tasks, study.rollouts, cache=study.cache, progress=False)
+    return evaluate(t.spec, study.tasks, study.rollouts, cache=study.cache, progress=False, protocol=study.protocol)
 
 
 @contextmanager

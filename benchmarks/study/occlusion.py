@@ -16,8 +16,8 @@ from pathlib import Path
 from benchmarks.figures.study import mean_gates, plot_gates
 from benchmarks.protocol.conditions import condition_names
 from benchmarks.protocol.floors import FLOOR_LABELS, floor_specs
+from benchmarks.protocol.labels import protocol_version
 from benchmarks.protocol.rollout import evaluate
-from benchmarks.protocol.rules import PROTOCOL_VERSION
 from benchmarks.protocol.stats import summarise
 from benchmarks.study.cells import committed_occlusion
 from benchmarks.study.paper import ROW_LABELS
@@ -81,6 +81,7 @@ def score_rows(args, conditions: list[str], command: str, gates: dict | None = N
         ValueError: none of the requested rows has a trained model.
     """
     variants, train_seeds = list(dict.fromkeys(args.variants)), getattr(args, "train_seeds", 1)
+    protocol = getattr(args, "protocol", 1)
     if getattr(args, "cells", None):
         trained, missing = committed_cells(Path(args.cells), variants, command, train_seeds)
     else:
@@ -91,10 +92,10 @@ def score_rows(args, conditions: list[str], command: str, gates: dict | None = N
             per_run = [cell_rollouts(cell, args.rollouts, conditions) for cell in folders]
         elif engine is None:
             per_run = [evaluate(f"run:{run}", C.TASK_NAMES, args.rollouts, conditions, workers=args.workers,
-                                cache=args.cache) for run in folders]
+                                cache=args.cache, protocol=protocol) for run in folders]
         else:
-            per_run = [engine.evaluate(f"run:{run}", list(C.TASK_NAMES), args.rollouts, conditions, args.cache)
-                       for run in folders]
+            per_run = [engine.evaluate(f"run:{run}", list(C.TASK_NAMES), args.rollouts, conditions, args.cache,
+                                       protocol=protocol) for run in folders]
         results = [r for rs in per_run for r in rs]
         seeds = [int(run.name.rpartition("_seed")[2]) for run in folders]
         table[variant] = {}
@@ -109,9 +110,10 @@ def score_rows(args, conditions: list[str], command: str, gates: dict | None = N
                 gates[variant] = by_condition
     for name, spec in floor_rows(args, trained, command).items():  # the reference rows, on the same seeds
         if engine is None:
-            results = evaluate(spec, C.TASK_NAMES, args.rollouts, conditions, workers=args.workers, cache=args.cache)
+            results = evaluate(spec, C.TASK_NAMES, args.rollouts, conditions, workers=args.workers, cache=args.cache,
+                               protocol=protocol)
         else:
-            results = engine.evaluate(spec, list(C.TASK_NAMES), args.rollouts, conditions, args.cache)
+            results = engine.evaluate(spec, list(C.TASK_NAMES), args.rollouts, conditions, args.cache, protocol=protocol)
         table[name] = {c: dict(summarise([r for r in results if r["condition"] == c])["overall"], per_seed=[],
                                train_seeds=[], reference=True) for c in conditions}
     return table, missing
@@ -123,13 +125,14 @@ def floor_rows(args, trained: dict[str, list[Path]], command: str) -> dict[str, 
     on; without either it is left out, said on stderr."""
     if not getattr(args, "floors", True):
         return {}
-    specs = floor_specs(Path(args.data)) if getattr(args, "data", None) else None
+    protocol = getattr(args, "protocol", 1)
+    specs = floor_specs(Path(args.data), protocol) if getattr(args, "data", None) else None
     if specs is None:
         for run in (run for runs in trained.values() for run in runs):
             record = run / "train_command.json"
             data = json.loads(record.read_text()).get("args", {}).get("data") if record.is_file() else None
             if data and (Path(data) / "manifest.json").is_file():
-                specs = floor_specs(Path(data))
+                specs = floor_specs(Path(data), protocol)
                 break
     if specs is None:
         print(f"mgu {command}: the blind floor row is left out: no run here records the dataset it was trained "
@@ -200,7 +203,7 @@ def rollout_engine(args):
 
 def scoring_record(command: str, args, conditions: list[str], table: dict, missing: dict) -> dict:
     """The JSON record of a `score_rows` table."""
-    return {"command": command, "protocol_version": PROTOCOL_VERSION, "track": "vision",
+    return {"command": command, "protocol_version": protocol_version(getattr(args, "protocol", 1)), "track": "vision",
             "rollouts_per_task": args.rollouts, "conditions": conditions,
             "train_seeds": getattr(args, "train_seeds", 1), "rows": table,
             "missing": {variant: [str(run) for run in runs] for variant, runs in missing.items()}}

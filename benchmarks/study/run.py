@@ -19,8 +19,8 @@ from pathlib import Path
 from benchmarks.perf.simulator import machine
 from benchmarks.protocol.agents import agent_fingerprint
 from benchmarks.protocol.floors import floor_specs
+from benchmarks.protocol.labels import protocol_version
 from benchmarks.protocol.rollout import evaluate
-from benchmarks.protocol.rules import PROTOCOL_VERSION
 from benchmarks.protocol.stats import summarise
 from benchmarks.study.cells import cell_dir, check_no_other_cells, commit, occlusion_conditions, reuse
 from benchmarks.study.engine import Study, Training, open_engine
@@ -54,6 +54,7 @@ class TableRequest:
     overrides: dict = dataclasses.field(default_factory=dict)  # config fields, checked (`--set`)
     extras: dict[str, str] = dataclasses.field(default_factory=dict)  # row name -> plug-in spec, checked
     floors: bool = True  # the reference rows: blind floor and expert (`benchmarks.protocol.floors`)
+    protocol: int = 1  # the layouts (`kitchen_sim.protocols`): must be the data's
 
 
 def run_dir(runs: Path, variant: str, seed: int) -> Path:
@@ -73,7 +74,8 @@ def run_table(request: TableRequest, command: str) -> int:
 def _run_table(request: TableRequest, command: str, engine, variants: list[str], cells: Path) -> int:
     started = time.perf_counter()
     study = Study(request.data, request.device, request.selection_rollouts, request.eval_every, request.rollouts, request.cache,
-                  keep=request.keep, overrides=request.overrides, occlusion_rollouts=request.occlusion_rollouts)
+                  keep=request.keep, overrides=request.overrides, occlusion_rollouts=request.occlusion_rollouts,
+                  protocol=request.protocol)
     # seed 0 of every row first: a study cut short still has every row
     trainings = [Training(variant, seed, run_dir(request.runs, variant, seed), _epochs(request, variant))
                  for seed in range(request.train_seeds) for variant in variants]
@@ -81,7 +83,7 @@ def _run_table(request: TableRequest, command: str, engine, variants: list[str],
     external = {name: external_row(spec, study, request.workers) for name, spec in request.extras.items()}
     if request.floors:  # read every learned row against both
         external.update({name: dict(external_row(spec, study, request.workers), external=False, reference=True)
-                         for name, spec in floor_specs(request.data).items()})
+                         for name, spec in floor_specs(request.data, request.protocol).items()})
     committed = {t: reuse(cells, study, t) for t in trainings}
     to_run = [t for t in trainings if committed[t] is None]
     finished = [(t, committed[t][0], {"reused": str(cell_dir(cells, t))}) for t in trainings if committed[t]]
@@ -98,7 +100,7 @@ def _run_table(request: TableRequest, command: str, engine, variants: list[str],
                         fingerprints=[fingerprints[t] for t in trainings if t.variant == v])
                 for v in variants if all(t in per_seed for t in trainings if t.variant == v)}
         rows.update(external)
-        meta = {"protocol_version": PROTOCOL_VERSION, "track": "vision",
+        meta = {"protocol_version": protocol_version(request.protocol), "track": "vision",
                 "rollouts_per_task": request.rollouts, "train_seeds": request.train_seeds,
                 "epochs": request.epochs or "variant default",
                 "act_epochs": request.act_epochs or request.epochs or "variant default",
@@ -119,7 +121,7 @@ def occlusion_rollouts(engine, study: Study, training: Training, timing: dict) -
         return None
     started = time.perf_counter()
     results = engine.evaluate(training.spec, list(study.tasks), study.occlusion_rollouts, occlusion_conditions(),
-                              study.cache)
+                              study.cache, protocol=study.protocol)
     timing["occlusion_s"] = round(time.perf_counter() - started)
     return results
 
@@ -133,7 +135,7 @@ def cells_folder(request: TableRequest) -> Path:
 def external_row(spec: str, study: Study, workers: int) -> dict:
     """The table row of plug-in `spec`: its rollouts on the study's tasks and seeds, summarised as
     a built-in row of one training seed is, with its agent spec and fingerprint."""
-    results = evaluate(spec, study.tasks, study.rollouts, workers=workers, cache=study.cache)
+    results = evaluate(spec, study.tasks, study.rollouts, workers=workers, cache=study.cache, protocol=study.protocol)
     return dict(row_summary([summarise(results)]), fingerprints=[agent_fingerprint(spec)], agent=spec,
                 external=True)
 

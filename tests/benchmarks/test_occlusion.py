@@ -56,12 +56,10 @@ def test_a_missing_row_is_reported_and_listed_beside_the_trained_ones(tmp_path, 
     assert "| expert (privileged) |" in md
 
 
-def test_the_blind_floor_replays_the_data_the_runs_record_or_give(tmp_path, capsys, monkeypatch):
+def test_the_blind_floor_replays_the_data_the_runs_record_or_give(tmp_path, small_dataset, monkeypatch):
     run = tmp_path / "runs" / "mgu_only_seed0"
     (run / "best").mkdir(parents=True)
-    data = tmp_path / "data"
-    data.mkdir()
-    (data / "manifest.json").write_text("{}")
+    data = small_dataset
     (run / "train_command.json").write_text(json.dumps({"args": {"data": str(data)}}))
     evaluated = []
 
@@ -75,8 +73,12 @@ def test_the_blind_floor_replays_the_data_the_runs_record_or_give(tmp_path, caps
     md = (tmp_path / "results" / "occlusion.md").read_text()
     assert "| blind floor (mean demonstration) |" in md
     evaluated.clear()
-    assert main([*_occlusion(tmp_path, "mgu_only"), "--data", str(tmp_path / "given")]) == 0
-    assert evaluated[1] == f"blind:{tmp_path / 'given'}"
+    import shutil
+
+    given = tmp_path / "given"
+    shutil.copytree(small_dataset, given)
+    assert main([*_occlusion(tmp_path, "mgu_only"), "--data", str(given)]) == 0
+    assert evaluated[1] == f"blind:{given}"
     evaluated.clear()
     assert main([*_occlusion(tmp_path, "mgu_only"), "--no-floors"]) == 0
     assert evaluated == [f"run:{run}"]
@@ -139,3 +141,12 @@ def test_every_training_seed_is_scored_and_pooled_and_a_missing_seed_is_named(tm
     assert (row["k"], row["n"], row["train_seeds"]) == (1 + len(TASK_NAMES), 2 * len(TASK_NAMES), [0, 1])
     assert row["per_seed"] == [1 / len(TASK_NAMES), 1.0] and record["train_seeds"] == 3
     assert "(seeds 20/100 %)" in (tmp_path / "results" / "occlusion.md").read_text()
+
+
+def test_a_protocol_1_run_is_refused_under_protocol_2_naming_both(tmp_path, capsys):
+    run = tmp_path / "runs" / "mgu_only_seed0"
+    (run / "best").mkdir(parents=True)
+    (run / "summary.json").write_text("{}")  # no protocol recorded: protocol 1's episodes
+    assert main([*_occlusion(tmp_path, "mgu_only"), "--protocol", "2", "--no-floors"]) == 2
+    err = capsys.readouterr().err
+    assert "was trained on protocol 1's episodes and cannot be scored under protocol 2: give --protocol 1" in err

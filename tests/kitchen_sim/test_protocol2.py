@@ -184,14 +184,24 @@ def test_expert_results_under_protocol_2_carry_it_and_are_cached_apart(tmp_path,
     assert json.loads((tmp_path / "e.json").read_text())["protocol_version"] == "1.0"
 
 
-def test_mgu_table_refuses_a_protocol_2_dataset_before_training(tmp_path, capsys):
+def test_mgu_table_scores_a_protocol_2_dataset_under_protocol_2_only(tmp_path, capsys):
     from benchmarks.cli.main import main
 
     out = tmp_path / "p2"
-    assert main(["demos", "--out", str(out), "--per-task", "2", "--val-per-task", "1", "--tasks", "lid_opening",
-                 "--workers", "1", "--protocol", "2"]) == 0
+    assert main(["demos", "--out", str(out), "--per-task", "2", "--val-per-task", "1", "--workers", "1",
+                 "--protocol", "2"]) == 0
     capsys.readouterr()
-    assert main(["table", "--data", str(out), "--out", str(tmp_path / "t"), "--runs", str(tmp_path / "runs")]) == 2
+    table = ["table", "--data", str(out), "--out", str(tmp_path / "t"), "--runs", str(tmp_path / "runs"),
+             "--variants", "mgu_only", "--epochs", "1", "--rollouts", "1", "--selection-rollouts", "0",
+             "--workers", "1", "--cache", str(tmp_path / "cache")]
+    assert main(table) == 2
     err = capsys.readouterr().err
-    assert "scores protocol 1 only for now" in err and "--protocol 2" in err
-    assert not (tmp_path / "runs").exists()
+    assert "holds protocol 2 episodes, and this table scores protocol 1: give --protocol 2" in err
+    assert not (tmp_path / "runs").exists()  # refused before anything trained
+    assert main([*table, "--protocol", "2"]) == 0
+    record = json.loads((tmp_path / "t.json").read_text())
+    assert record["protocol_version"] == "2.0" and set(record["rows"]) == {"mgu_only", "blind", "expert"}
+    cell = json.loads((tmp_path / "t_cells" / "mgu_only_seed0" / "cell.json").read_text())
+    assert cell["key"]["protocol_version"] == "2.0"
+    assert list((tmp_path / "cache").glob("*/protocol2/none/lid_opening/*.json"))
+    assert not list((tmp_path / "cache").glob("*/none/lid_opening/*.json"))  # nothing under protocol 1's layouts
