@@ -1,24 +1,79 @@
-"""The model kinds and their config classes: one place maps a config's `model` ("mgu", "act") to it."""
+"""The model kinds: one place maps a config's `model` ("mgu", "act") to everything of that kind.
+
+Each kind names its config class, policy class, exported graph and the torch-free runtime's
+stepper as ``module:Class`` strings, imported on first use, so that this module imports nothing
+heavy: the robot wing (numpy and onnxruntime only) reads it as the training side does.
+"""
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from mgu_policy.act.config import ACTConfig
 from mgu_policy.config_types import checked_config
-from mgu_policy.mgu.config import MGUConfig
 
-CONFIG_CLASSES: dict[str, type] = {"mgu": MGUConfig, "act": ACTConfig}
+
+@dataclass(frozen=True)
+class ModelKind:
+    """What one model kind is made of, each a ``module:Class`` import path."""
+
+    name: str
+    config: str  # the config dataclass
+    policy: str  # the torch module behind the `Policy` API
+    graph: str  # the ONNX graph of one control step (`mgu_policy.export.graphs`)
+    runtime: str  # how the torch-free runtime drives that graph (`mgu_policy.robot.steppers`)
+    recurrent: bool  # one step per call with a state fed back (else a chunk of actions per call)
+
+
+KINDS: dict[str, ModelKind] = {
+    "mgu": ModelKind("mgu", "mgu_policy.mgu.config:MGUConfig", "mgu_policy.mgu.model:MGUPolicy",
+                     "mgu_policy.export.graphs:MGUStepGraph", "mgu_policy.robot.steppers:RecurrentStepper",
+                     recurrent=True),
+    "act": ModelKind("act", "mgu_policy.act.config:ACTConfig", "mgu_policy.act.model:ACTPolicy",
+                     "mgu_policy.export.graphs:ACTChunkGraph", "mgu_policy.robot.steppers:ChunkStepper",
+                     recurrent=False),
+}
+
+
+def model_kind(name: Any) -> ModelKind:
+    """The kind called `name`.
+
+    Raises:
+        ValueError: no kind has that name (the message lists them).
+    """
+    if name not in KINDS:
+        raise ValueError(f"config 'model' must be one of {list(KINDS)}, got {name!r}")
+    return KINDS[name]
+
+
+def resolve(path: str) -> Any:
+    """The object a ``module:Class`` path names, imported now."""
+    module, _, name = path.partition(":")
+    return getattr(importlib.import_module(module), name)
 
 
 def config_class(model: str) -> type:
-    """The config dataclass of a model kind (`CONFIG_CLASSES`)."""
-    if model not in CONFIG_CLASSES:
-        raise ValueError(f"config 'model' must be one of {list(CONFIG_CLASSES)}, got {model!r}")
-    return CONFIG_CLASSES[model]
+    """The config dataclass of a model kind."""
+    return resolve(model_kind(model).config)
+
+
+def policy_class(model: str) -> type:
+    """The policy class of a model kind (imports torch)."""
+    return resolve(model_kind(model).policy)
+
+
+def graph_class(model: str) -> type:
+    """The exported graph of a model kind's control step (imports torch)."""
+    return resolve(model_kind(model).graph)
+
+
+def runtime_class(model: str) -> type:
+    """How the torch-free runtime drives a model kind's graph (numpy only)."""
+    return resolve(model_kind(model).runtime)
 
 
 def config_from_dict(data: dict[str, Any]) -> Any:

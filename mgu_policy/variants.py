@@ -7,7 +7,7 @@ from typing import Any
 
 from mgu_policy.config_types import check_field_types
 from mgu_policy.policy import Policy
-from mgu_policy.registry import config_class
+from mgu_policy.registry import config_class, policy_class
 from mgu_policy.rows import TABLE_ROWS, VARIANT_NAMES, VARIANTS, Variant, get_variant
 from mgu_policy.training.data import DatasetMeta
 
@@ -44,13 +44,4 @@ def make_config(variant: str, dataset_meta: DatasetMeta | None = None, **overrid
 
 def build_policy(config: Any) -> Policy:
     """A freshly initialised policy for ``config``, dispatching on ``config.model``."""
-    model = getattr(config, "model", None)
-    if model == "mgu":
-        from mgu_policy.mgu.model import MGUPolicy
-
-        return MGUPolicy(config)
-    if model == "act":
-        from mgu_policy.act.model import ACTPolicy
-
-        return ACTPolicy(config)
-    raise ValueError(f"config.model must be 'mgu' or 'act', got {model!r}")
+    return policy_class(getattr(config, "model", None))(config)

@@ -122,6 +122,6 @@ def test_the_robot_wing_imports_neither_torch_nor_mujoco():
 
 def test_the_graph_sees_the_imports_it_checks():
     """The reader is not blind: known edges are found, a planted circle would be."""
-    assert "mgu_policy.mgu.config" in GRAPH["mgu_policy.registry"][0]
+    assert "mgu_policy.registry" in GRAPH["mgu_policy.robot.runtime"][0]
     assert "benchmarks.protocol.agents" in GRAPH["benchmarks.protocol.labels"][0]
     assert "torch" in GRAPH["mgu_policy.mgu.model"][1]

@@ -106,7 +106,9 @@ def mgu_run_policy(parser, run: Path):
     if not (Path(run) / "best").exists():
         parser.error(f"{run} holds no trained checkpoint (no best/); train one with `mgu train`")
     policy = PolicyAgent(Path(run) / "best").policy
-    if getattr(policy.config, "model", None) != "mgu":
+    from mgu_policy.mgu.model import MGUPolicy
+
+    if not isinstance(policy, MGUPolicy):
         parser.error(f"{run} is not an MGU-family policy: the probe reads its view latents")
     return policy.eval()
 

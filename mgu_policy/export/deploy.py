@@ -14,6 +14,7 @@ from torch import nn
 
 from mgu_policy import checkpoint
 from mgu_policy.export.graphs import io_spec
+from mgu_policy.registry import model_kind
 
 FORMAT = "mgu-kitchen-export"
 FORMAT_VERSION = 1
@@ -112,7 +113,7 @@ def deploy_manifest(policy: nn.Module, ops: list[str]) -> dict[str, Any]:
         "variant": _variant_name(config),
         "num_views": len(config.camera_names),
     }
-    if config.model == "mgu":
+    if model_kind(config.model).recurrent:
         model.update(state_size=config.gru_hidden, latent_dim=config.latent_dim,
                      fusion=config.fusion, missing_view=config.missing_view,
                      chunk_size=None, temporal_ensemble=None, ensemble_decay=None)

@@ -13,6 +13,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from mgu_policy.registry import model_kind
+
 
 class MatmulGRUCell(nn.Module):
     """:class:`torch.nn.GRUCell`'s equations with plain matrix products, for export.
@@ -99,7 +101,7 @@ class ACTChunkGraph(nn.Module):
 def counts_steps(config: Any) -> bool:
     """Whether the graph takes the episode's step index (``step``, int64 scalar): MGU-family
     policies with an ``action_baseline``, whose command adds the task's mean at that step."""
-    return config.model == "mgu" and getattr(config, "action_baseline", "none") != "none"
+    return model_kind(config.model).recurrent and getattr(config, "action_baseline", "none") != "none"
 
 
 def io_spec(config: Any) -> tuple[list[dict], list[dict]]:
@@ -107,7 +109,7 @@ def io_spec(config: Any) -> tuple[list[dict], list[dict]]:
     inputs = [{"name": cam, "dtype": "uint8", "shape": [*config.image_shapes[cam], 3]}
               for cam in config.camera_names]
     inputs.append({"name": "task", "dtype": "float32", "shape": [config.num_tasks]})
-    if config.model == "mgu":
+    if model_kind(config.model).recurrent:
         inputs.append({"name": "h", "dtype": "float32", "shape": [config.gru_hidden]})
         if config.missing_view == "renormalise":
             inputs.append({"name": "present", "dtype": "bool",

@@ -69,8 +69,9 @@ from mgu_policy.export.deploy import (
     PARITY_TOL,
     deploy_manifest,
 )
-from mgu_policy.export.graphs import ACTChunkGraph, MGUStepGraph, io_spec
+from mgu_policy.export.graphs import io_spec
 from mgu_policy.files import share_like_mkdir
+from mgu_policy.registry import graph_class, model_kind
 from mgu_policy.robot.hashing import file_sha256
 
 
@@ -151,7 +152,7 @@ def verify_parity(policy: nn.Module, onnx_path: Path, steps: int = 10,
         feeds = _example_inputs(inputs, rng)
         images = {cam: feeds[cam] for cam in config.camera_names}
         task = int(feeds["task"].argmax())
-        if config.model == "mgu":
+        if model_kind(config.model).recurrent:
             feeds["h"] = hidden
             if "step" in feeds:  # the policy counts its own steps from reset
                 feeds["step"] = np.asarray(index, dtype=np.int64)
@@ -220,7 +221,7 @@ def export(checkpoint_dir: str | os.PathLike, out_dir: str | os.PathLike,
     tmp = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.tmp-"))
     share_like_mkdir(tmp)
     try:
-        graph = MGUStepGraph(policy) if config.model == "mgu" else ACTChunkGraph(policy)
+        graph = graph_class(config.model)(policy)
         # The exporter restores the module's train/eval flag afterwards (recursively): the
         # wrapper must itself be in eval mode, or ACT's dropout comes back on.
         _write_onnx(graph.eval(), config, tmp / ONNX_FILE)

@@ -10,8 +10,10 @@ robot computer with nothing but ``numpy`` and ``onnxruntime`` installed::
 
 ``step`` validates the frames (camera names, uint8, (H, W, 3) of the export), runs one control
 step, refuses non-finite outputs and clips the command to the joint limits in ``deploy.json``.
-For ACT the graph predicts a chunk every step and :class:`mgu_policy.robot.ensemble.TemporalEnsembler`
-(numpy, the same class torch's ``ACTPolicy`` uses) averages the chunks covering the step.
+How a model kind's graph is driven is its stepper (:mod:`mgu_policy.robot.steppers`, named by
+:mod:`mgu_policy.registry`): the MGU family's state is fed back each step; for ACT the graph
+predicts a chunk every step and :class:`mgu_policy.robot.ensemble.TemporalEnsembler` (numpy, the
+same class torch's ``ACTPolicy`` uses) averages the chunks covering the step.
 :func:`prepare_frame` turns a raw 640x480 camera frame into the export's input (crop, area
 resize) as ``deploy.json`` describes.
 """
@@ -26,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from mgu_policy.robot.ensemble import TemporalEnsembler
+from mgu_policy.registry import runtime_class
 from mgu_policy.robot.hashing import file_sha256
 
 FORMAT = "mgu-kitchen-export"
@@ -190,20 +192,16 @@ class PolicyRuntime:
         self.high = np.asarray(d["action"]["high"], np.float32)
         self.control_period: float = float(d["control"]["period_s"])
         self._onehots = np.eye(len(self.task_names), dtype=np.float32)
-        self._std = np.asarray(d["action"]["normaliser"]["std"], np.float32)
         self._inputs = {s["name"]: s for s in d["onnx"]["inputs"]}
         self._outputs = [s["name"] for s in d["onnx"]["outputs"]]
         self._session = _session(self.export_dir / d["onnx"]["file"], threads)
         self._check_graph()
         self._renormalise = "present" in self._inputs
-        if self.kind == "act":
-            self.chunk_size = int(d["model"]["chunk_size"])
-            self.temporal_ensemble = bool(d["model"]["temporal_ensemble"])
-            self.ensembler = TemporalEnsembler(self.chunk_size, float(d["model"]["ensemble_decay"]))
-        elif self.kind == "mgu":
-            self.state_size = int(d["model"]["state_size"])
-        else:
-            raise ExportError(f"deploy.json model kind must be 'mgu' or 'act', got {self.kind!r}")
+        try:
+            stepper = runtime_class(self.kind)
+        except ValueError as err:
+            raise ExportError(f"deploy.json: {err}") from None
+        self.stepper = stepper(d, self._run)
         self.reset()
 
     def _check_graph(self) -> None:
@@ -221,11 +219,7 @@ class PolicyRuntime:
     # ------------------------------------------------------------------ episode
     def reset(self) -> None:
         """Start an episode: zero the recurrent state, drop ACT's chunk buffers."""
-        if self.kind == "mgu":
-            self._hidden = np.zeros(self.state_size, np.float32)
-        else:
-            self.ensembler.reset()
-            self._chunk: np.ndarray | None = None
+        self.stepper.reset()
         self._step = 0
         self._telemetry: dict[str, np.ndarray] = {}
 
@@ -302,29 +296,11 @@ class PolicyRuntime:
         """
         feeds, present = self._frames(images)
         feeds["task"] = self._onehots[self.task_index(task)]
-        telemetry: dict[str, np.ndarray] = {}
-        if self.kind == "mgu":
-            feeds["h"] = self._hidden
-            if self._renormalise:
-                feeds["present"] = present
-            if "step" in self._inputs:  # a policy with an action baseline counts its steps
-                feeds["step"] = np.asarray(self._step, dtype=np.int64)
-            command, hidden, gates = self._run(feeds)
-            self._hidden = hidden
-            telemetry["gate_weights"] = gates
-        else:
-            k = self.chunk_size
-            if self.temporal_ensemble:
-                (chunk,) = self._run(feeds)
-                command = self.ensembler.update(chunk)
-                preds = self.ensembler.last_preds / self._std  # normalised, as in torch
-                telemetry["ensemble_count"] = np.array(self.ensembler.last_count)
-                telemetry["ensemble_spread"] = np.array(
-                    preds.std(0, ddof=1).mean() if len(preds) > 1 else 0.0, np.float32)
-            else:
-                if self._step % k == 0:
-                    (self._chunk,) = self._run(feeds)
-                command = self._chunk[self._step % k]
+        if self._renormalise:
+            feeds["present"] = present
+        if "step" in self._inputs:  # a policy with an action baseline counts its steps
+            feeds["step"] = np.asarray(self._step, dtype=np.int64)
+        command, telemetry = self.stepper.step(feeds, self._step)
         self._step += 1
         raw = np.asarray(command, np.float32)
         clipped = np.clip(raw, self.low, self.high)

@@ -94,7 +94,7 @@ def test_renormalised_missing_view_parity(exported):
 def test_runtime_and_torch_policy_share_one_ensembler(exported):
     """One implementation: the runtime and ACTPolicy both hold mgu_policy.robot.ensemble's class."""
     ckpt, out = exported("act")
-    assert isinstance(PolicyRuntime(out).ensembler, TemporalEnsembler)
+    assert isinstance(PolicyRuntime(out).stepper.ensembler, TemporalEnsembler)
     assert type(checkpoint.load(ckpt).ensembler) is TemporalEnsembler
 
 
@@ -237,7 +237,7 @@ def test_task_by_name_or_index(small):
 def test_non_finite_output_raises_and_keeps_the_state(small):
     runtime, images = small
     runtime.step(images, 0)
-    hidden = runtime._hidden.copy()
+    hidden = runtime.stepper.hidden.copy()
     real = runtime._session
 
     class NaNSession:
@@ -249,7 +249,7 @@ def test_non_finite_output_raises_and_keeps_the_state(small):
     runtime._session = NaNSession()
     with pytest.raises(NonFiniteOutputError, match="'command' is not finite"):
         runtime.step(images, 0)
-    np.testing.assert_array_equal(runtime._hidden, hidden)
+    np.testing.assert_array_equal(runtime.stepper.hidden, hidden)
 
 
 def test_commands_are_clipped_to_the_joint_limits(tmp_path):

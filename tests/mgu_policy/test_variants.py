@@ -1,5 +1,7 @@
 """The Table I registry: names, deltas, config building and clear errors."""
 
+import re
+
 import pytest
 
 from mgu_policy.mgu.config import MGUConfig
@@ -81,7 +83,7 @@ def test_build_policy_rejects_unknown_model():
     class Other:
         model = "diffusion"
 
-    with pytest.raises(ValueError, match="config.model must be 'mgu' or 'act'"):
+    with pytest.raises(ValueError, match=re.escape("config 'model' must be one of ['mgu', 'act']")):
         build_policy(Other())
 
 
