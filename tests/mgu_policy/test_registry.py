@@ -23,7 +23,7 @@ def test_every_kind_resolves_to_its_four_parts(kind):
     assert isinstance(policy, torch.nn.Module) and hasattr(policy, "act")
     assert issubclass(graph_class(kind), torch.nn.Module)
     stepper = runtime_class(kind)
-    assert callable(getattr(stepper, "reset")) and callable(getattr(stepper, "step"))
+    assert callable(stepper.reset) and callable(stepper.step)
     assert model_kind(kind).recurrent == hasattr(config, "gru_hidden")
 
 
