@@ -49,6 +49,10 @@ class Policy(nn.Module, ABC):
     so that the training loop can fill them with :meth:`set_action_stats`.
     """
 
+    augments_samples: bool = False
+    """True for a model that augments the samples it draws from a batch itself (ACT, inside
+    ``objective``); the training loop augments every other model's whole batches."""
+
     def set_action_stats(self, mean: np.ndarray | torch.Tensor, std: np.ndarray | torch.Tensor):
         """Store the training split's per-dimension action mean and std in the buffers.
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mgu_policy.config_base import renamed_fields
 from mgu_policy.config_types import checked_config
 
 
@@ -83,6 +84,7 @@ def config_from_dict(data: dict[str, Any]) -> Any:
         ValueError: an unknown model, keys the config class does not have, or a value of the
             wrong kind (see :func:`check_field_types`).
     """
+    data = renamed_fields(data)  # a checkpoint written before a field was renamed
     cls = config_class(data.get("model"))
     if hasattr(cls, "from_dict"):
         return cls.from_dict(data)

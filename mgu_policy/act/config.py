@@ -3,28 +3,27 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
-from mgu_policy.config_types import checked_config
-from mgu_policy.mgu.config import (
-    DEFAULT_CAMERAS,
-    DEFAULT_IMAGE_SHAPES,
-    DEFAULT_TASKS,
+from mgu_policy.config_base import (
     ActionNormalisation,
     Encoder,
     LRSchedule,
+    PolicyConfig,
+    check,
     check_action_normalisation,
-    check_finite,
     check_lr_schedule,
     config_to_dict,
+    renamed_fields,
 )
+from mgu_policy.config_types import checked_config
 
 TaskConditioning = Literal["concat", "token", "both"]
 
 
 @dataclass
-class ACTConfig:
+class ACTConfig(PolicyConfig):
     """Action Chunking with Transformers (Zhao et al., 2023), modified as in the paper's §V-A.
 
     Inputs are the three camera images and the 5-D task one-hot only: no joint state (the
@@ -91,14 +90,14 @@ class ACTConfig:
       defaults and ``epochs``: the recipe of every row (``results/recipe.md``), 50 warm-up
       steps, then a half cosine to 1 % over 150 epochs = 1200 steps of 40 samples. The
       first sittings' Table I ran 200 epochs at a constant lr (``--act-epochs 200``).
-    - Augmentation: the same kinds and amounts as the multi-view gating unit (MGU) rows
-      (symmetric crop up to 3 px, brightness x U(0.8, 1.2), one view blanked with probability
-      0.2, action noise std 0.01), so that the comparison isolates the model; ACT itself used
-      none. The fields carry an ``aug_`` prefix on purpose: the shared loop augments every
-      frame of a batch for configs with ``crop_max_px`` & co., but ACT uses 2 of each
-      sequence's 60 frames, so it augments only its samples, inside ``forward`` with the
-      same :func:`mgu_policy.training.augment.augment_batch` (each sample is a one-frame sequence;
-      30x fewer frames to crop).
+    - Augmentation: the same fields, kinds and amounts as the multi-view gating unit (MGU)
+      rows (:class:`mgu_policy.config_base.PolicyConfig`: crop up to 3 px, brightness x
+      U(0.8, 1.2), one view blanked with probability 0.2, target noise std 0.01), so that the
+      comparison isolates the model; ACT itself used none. ACT uses 2 of each sequence's 60
+      frames, so it augments only its samples (``ACTPolicy.augments_samples``: the training
+      loop leaves its batches alone), inside ``objective`` with the same
+      :func:`mgu_policy.training.augment.augment_batch` (each sample a one-frame sequence; 30x
+      fewer frames to crop). Checkpoints written with the former ``aug_`` names load as these.
     - ``encoder`` (the aiming study's option, as :class:`mgu_policy.mgu.config.MGUConfig`'s):
       ``paper`` is this backbone as it is (the default, Table I's row); ``coords`` appends the
       pixel's x and y to every image as two input channels; ``keypoints`` also takes
@@ -108,15 +107,6 @@ class ACTConfig:
     """
 
     model: str = "act"
-
-    # inputs
-    camera_names: tuple[str, ...] = DEFAULT_CAMERAS
-    image_shapes: dict[str, tuple[int, int]] = field(
-        default_factory=lambda: dict(DEFAULT_IMAGE_SHAPES)
-    )
-    action_dim: int = 5
-    num_tasks: int = 5
-    task_names: tuple[str, ...] = DEFAULT_TASKS
 
     # architecture
     backbone_channels: tuple[int, ...] = (32, 64, 128, 128)
@@ -152,63 +142,32 @@ class ACTConfig:
     batch_size: int = 20
     epochs: int = 150
     weight_decay: float = 1e-4
-    aug_crop_max_px: int = 3
-    aug_brightness_range: tuple[float, float] = (0.8, 1.2)
-    aug_occlusion_prob: float = 0.2
-    aug_action_noise_std: float = 0.01
 
     def __post_init__(self) -> None:
-        self.camera_names = tuple(self.camera_names)
-        self.task_names = tuple(self.task_names)
         self.backbone_channels = tuple(int(c) for c in self.backbone_channels)
-        self.aug_brightness_range = tuple(float(b) for b in self.aug_brightness_range)
-        self.image_shapes = {k: tuple(int(x) for x in v) for k, v in self.image_shapes.items()}
-        _check(self.model == "act", f"model must be 'act' for ACTConfig, got {self.model!r}")
-        check_finite(self)
-        _check(len(self.camera_names) >= 1,
-               f"camera_names must be non-empty, got {self.camera_names}")
-        _check(len(set(self.camera_names)) == len(self.camera_names),
-               f"camera_names must be unique, got {self.camera_names}")
-        _check(set(self.image_shapes) == set(self.camera_names),
-               f"image_shapes must have one (H, W) per camera {list(self.camera_names)}, "
-               f"got keys {list(self.image_shapes)}")
+        check(self.model == "act", f"model must be 'act' for ACTConfig, got {self.model!r}")
         stride = 2 ** len(self.backbone_channels)
-        for cam, shape in self.image_shapes.items():
-            _check(len(shape) == 2 and min(shape) >= stride,
-                   f"image_shapes[{cam!r}] must be (H, W) with both >= {stride} (the backbone "
-                   f"stride for {len(self.backbone_channels)} stages), got {shape}")
-        _check(len(self.task_names) == self.num_tasks,
-               f"task_names must list num_tasks={self.num_tasks} names, got {self.task_names}")
-        _check(len(self.backbone_channels) >= 1 and min(self.backbone_channels) >= 1,
+        self.check_shared(stride, f"the backbone stride for {len(self.backbone_channels)} stages")
+        check(len(self.backbone_channels) >= 1 and min(self.backbone_channels) >= 1,
                f"backbone_channels must be >= 1 positive ints, got {self.backbone_channels}")
-        for name in ("action_dim", "num_tasks", "dim_model", "n_heads", "dim_feedforward",
+        for name in ("dim_model", "n_heads", "dim_feedforward",
                      "n_encoder_layers", "n_decoder_layers", "n_vae_encoder_layers",
                      "latent_dim", "chunk_size", "samples_per_sequence", "eval_stride",
                      "batch_size", "num_keypoints"):
-            _check(getattr(self, name) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
-        _check(self.dim_model % self.n_heads == 0,
+            check(getattr(self, name) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
+        check(self.dim_model % self.n_heads == 0,
                f"dim_model ({self.dim_model}) must be divisible by n_heads ({self.n_heads})")
-        for name in ("backbone_blocks", "epochs", "kl_weight", "ensemble_decay",
-                     "weight_decay", "aug_crop_max_px", "aug_action_noise_std"):
-            _check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
-        _check(self.task_conditioning in get_args(TaskConditioning),
+        for name in ("backbone_blocks", "epochs", "kl_weight", "ensemble_decay", "weight_decay"):
+            check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
+        check(self.task_conditioning in get_args(TaskConditioning),
                f"task_conditioning must be one of {get_args(TaskConditioning)}, "
                f"got {self.task_conditioning!r}")
-        _check(self.encoder in get_args(Encoder),
+        check(self.encoder in get_args(Encoder),
                f"encoder must be one of {get_args(Encoder)}, got {self.encoder!r}")
-        _check(0.0 <= self.dropout < 1.0, f"dropout must be in [0, 1), got {self.dropout}")
-        _check(self.lr > 0, f"lr must be > 0, got {self.lr}")
+        check(0.0 <= self.dropout < 1.0, f"dropout must be in [0, 1), got {self.dropout}")
+        check(self.lr > 0, f"lr must be > 0, got {self.lr}")
         check_lr_schedule(self)
         check_action_normalisation(self)
-        _check(0.0 <= self.aug_occlusion_prob <= 1.0,
-               f"aug_occlusion_prob must be in [0, 1], got {self.aug_occlusion_prob}")
-        lo, hi = self.aug_brightness_range
-        _check(0 < lo <= hi,
-               f"aug_brightness_range must be (lo, hi) with 0 < lo <= hi, got {(lo, hi)}")
-        smallest = min(min(s) for s in self.image_shapes.values())
-        _check(2 * self.aug_crop_max_px < smallest // 2,
-               f"aug_crop_max_px must trim less than a quarter of the smallest side "
-               f"({smallest}), got {self.aug_crop_max_px}")
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (tuples become lists)."""
@@ -221,13 +180,8 @@ class ACTConfig:
     def from_dict(cls, data: dict[str, Any]) -> ACTConfig:
         """Rebuild from :meth:`to_dict`'s output; unknown keys and values of the wrong kind
         raise a ValueError (see :func:`mgu_policy.config_types.check_field_types`)."""
-        return checked_config(cls, data)
+        return checked_config(cls, renamed_fields(data))
 
     @classmethod
     def from_json(cls, text: str) -> ACTConfig:
         return cls.from_dict(json.loads(text))
-
-
-def _check(ok: Any, message: str) -> None:
-    if not ok:
-        raise ValueError(message)

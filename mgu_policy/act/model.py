@@ -33,6 +33,8 @@ from mgu_policy.training.augment import AugmentParams, augment_batch
 class ACTPolicy(Policy):
     """Action Chunking with Transformers on three images and a task one-hot (no joint state)."""
 
+    augments_samples = True  # the one-frame samples `objective` draws, not the loop's whole sequences
+
     def __init__(self, config: ACTConfig) -> None:
         super().__init__()
         self.config = config
@@ -42,10 +44,7 @@ class ACTPolicy(Policy):
         self.register_buffer("action_mean", torch.zeros(config.action_dim))
         self.register_buffer("action_std", torch.ones(config.action_dim))
         self.ensembler = TemporalEnsembler(config.chunk_size, config.ensemble_decay)
-        self.augment = AugmentParams(
-            crop_max_px=config.aug_crop_max_px, brightness_range=config.aug_brightness_range,
-            occlusion_prob=config.aug_occlusion_prob,
-            action_noise_std=config.aug_action_noise_std)
+        self.augment = AugmentParams.from_config(config)
         self.reset()
 
     def predict_chunk(self, images: dict[str, torch.Tensor], task: torch.Tensor,

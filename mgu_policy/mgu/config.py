@@ -2,32 +2,32 @@
 
 from __future__ import annotations
 
-import dataclasses
-import json
-import math
-import os
-from dataclasses import dataclass, field
-from typing import Any, Literal, get_args
+from dataclasses import dataclass
+from typing import Literal, get_args
 
-from mgu_policy.files import atomic_write
+from mgu_policy.config_base import (  # noqa: F401  (config_to_dict, save_config: re-exported for callers)
+    ActionNormalisation,
+    Encoder,
+    LRSchedule,
+    PolicyConfig,
+    check,
+    check_action_normalisation,
+    check_lr_schedule,
+    config_to_dict,
+    save_config,
+)
 
-DEFAULT_CAMERAS = ("top", "side", "hand")
-DEFAULT_IMAGE_SHAPES = {"top": (48, 48), "side": (48, 64), "hand": (48, 64)}
-DEFAULT_TASKS = ("lid_opening", "pan_transport", "ball_transport", "lid_closing", "lid_transport")
 Fusion = Literal["mgu", "uniform", "concat"]
 MissingView = Literal["blank", "renormalise"]
 KLReduction = Literal["sum", "mean"]
 KLReading = Literal["literal", "keep_direction", "per_entry", "free_bits"]
-LRSchedule = Literal["constant", "cosine"]
-ActionNormalisation = Literal["global", "within_task", "raw"]
-Encoder = Literal["paper", "coords", "keypoints"]
 LayoutStage = Literal["hidden", "fused", "views"]
 StepWeighting = Literal["none", "per_step", "keyframe"]
 ActionBaseline = Literal["none", "task_step_mean"]
 
 
 @dataclass
-class MGUConfig:
+class MGUConfig(PolicyConfig):
     """Every setting of one MGU-family model (the six non-ACT rows of Table I, and the other
     MGU variants of :mod:`mgu_policy.rows`).
 
@@ -101,15 +101,12 @@ class MGUConfig:
       ``global`` z-scores each joint over every training step of every task (the default);
       ``within_task`` divides by the pooled within-task std instead (the waist's global std is
       mostly the difference between tasks); ``raw`` keeps radians (metres for the gripper).
-    - Augmentation (training batches only): symmetric crop of 0..``crop_max_px`` (3) px from
-      each side (drawn per sequence and view, same for every frame) then bilinearly resized
-      back; brightness factor uniform in ``brightness_range`` (0.8, 1.2) per sequence and view
-      (applied in 1/64 fixed-point steps); with probability ``occlusion_prob`` (0.2) one random
-      view of a sequence is all zeros for the whole sequence; Gaussian noise of std
-      ``action_noise_std`` (0.01, normalised units) on the target actions. Optional
-      random shift (``shift_max_px`` > 0, off by default): each view of a sequence is padded by
-      that many pixels (edge pixels repeated) and cropped back at a random offset, the same for
-      every frame: a translation without the crop's change of scale (DrQ's augmentation).
+    - Augmentation (training batches only; the fields are :class:`PolicyConfig`'s, shared with
+      ACT): crops, brightness and occlusion drawn per sequence and view, the same for every
+      frame (brightness in 1/64 fixed-point steps), the occluded view all zeros for the whole
+      sequence, and ``target_noise_std`` on the target actions; the random shift pads each view
+      (edge pixels repeated) and crops back at a random offset: a translation without the
+      crop's change of scale (DrQ's augmentation).
 
     Options of the aiming study (``results/encoders.md``, issue #34); each default is the
     paper's model, so Table I's rows are unchanged:
@@ -168,15 +165,6 @@ class MGUConfig:
 
     model: str = "mgu"
 
-    # inputs
-    camera_names: tuple[str, ...] = DEFAULT_CAMERAS
-    image_shapes: dict[str, tuple[int, int]] = field(
-        default_factory=lambda: dict(DEFAULT_IMAGE_SHAPES)
-    )
-    action_dim: int = 5
-    num_tasks: int = 5
-    task_names: tuple[str, ...] = DEFAULT_TASKS
-
     # architecture
     latent_dim: int = 16
     gru_hidden: int = 64
@@ -223,11 +211,6 @@ class MGUConfig:
     batch_size: int = 20
     epochs: int = 150
     weight_decay: float = 0.01
-    crop_max_px: int = 3
-    brightness_range: tuple[float, float] = (0.8, 1.2)
-    occlusion_prob: float = 0.2
-    action_noise_std: float = 0.01
-    shift_max_px: int = 0
     train_window: int = 0
     window_warmup: int = 8
     pretrain_steps: int = 0
@@ -235,139 +218,51 @@ class MGUConfig:
     pretrain_batch: int = 64
 
     def __post_init__(self) -> None:
-        self.camera_names = tuple(self.camera_names)
-        self.task_names = tuple(self.task_names)
         self.encoder_channels = tuple(self.encoder_channels)
         self.encoder_fc = tuple(self.encoder_fc)
-        self.brightness_range = tuple(float(b) for b in self.brightness_range)
-        self.image_shapes = {k: tuple(int(x) for x in v) for k, v in self.image_shapes.items()}
-        _check(self.model == "mgu", f"model must be 'mgu' for MGUConfig, got {self.model!r}")
-        check_finite(self)
-        _check(len(self.camera_names) >= 1,
-               f"camera_names must be non-empty, got {self.camera_names}")
-        _check(
-            len(set(self.camera_names)) == len(self.camera_names),
-            f"camera_names must be unique, got {self.camera_names}",
-        )
-        _check(
-            set(self.image_shapes) == set(self.camera_names),
-            f"image_shapes must have one (H, W) per camera {list(self.camera_names)}, "
-            f"got keys {list(self.image_shapes)}",
-        )
-        for cam, shape in self.image_shapes.items():
-            _check(
-                len(shape) == 2 and min(shape) >= 8,
-                f"image_shapes[{cam!r}] must be (H, W) with both >= 8, got {shape}",
-            )
-        _check(self.task_names and len(self.task_names) == self.num_tasks,
-               f"task_names must list num_tasks={self.num_tasks} names, got {self.task_names}")
-        for name in ("action_dim", "latent_dim", "gru_hidden", "gate_hidden", "head_hidden",
+        check(self.model == "mgu", f"model must be 'mgu' for MGUConfig, got {self.model!r}")
+        self.check_shared(8, "the view encoder's smallest input")
+        for name in ("latent_dim", "gru_hidden", "gate_hidden", "head_hidden",
                      "batch_size", "future_offset", "recon_every", "num_keypoints", "layout_dim",
                      "pretrain_layouts", "pretrain_batch"):
-            _check(getattr(self, name) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
-        _check(self.epochs >= 0, f"epochs must be >= 0, got {self.epochs}")
-        _check(self.fusion in get_args(Fusion),
+            check(getattr(self, name) >= 1, f"{name} must be >= 1, got {getattr(self, name)}")
+        check(self.epochs >= 0, f"epochs must be >= 0, got {self.epochs}")
+        check(self.fusion in get_args(Fusion),
                f"fusion must be one of {get_args(Fusion)}, got {self.fusion!r}")
-        _check(self.missing_view in get_args(MissingView),
+        check(self.missing_view in get_args(MissingView),
                f"missing_view must be one of {get_args(MissingView)}, got {self.missing_view!r}")
-        _check(self.kl_reduction in get_args(KLReduction),
+        check(self.kl_reduction in get_args(KLReduction),
                f"kl_reduction must be one of {get_args(KLReduction)}, got {self.kl_reduction!r}")
-        _check(self.kl_reading in get_args(KLReading),
+        check(self.kl_reading in get_args(KLReading),
                f"kl_reading must be one of {get_args(KLReading)}, got {self.kl_reading!r}")
         check_lr_schedule(self)
         check_action_normalisation(self)
-        _check(self.encoder in get_args(Encoder),
+        check(self.encoder in get_args(Encoder),
                f"encoder must be one of {get_args(Encoder)}, got {self.encoder!r}")
-        _check(not self.layout_to_head or (self.layout_weight > 0 and self.layout_stage == "hidden"),
+        check(not self.layout_to_head or (self.layout_weight > 0 and self.layout_stage == "hidden"),
                "layout_to_head needs the layout read-out on h_t: layout_weight > 0 and layout_stage='hidden'")
-        _check(self.step_weighting in get_args(StepWeighting),
+        check(self.step_weighting in get_args(StepWeighting),
                f"step_weighting must be one of {get_args(StepWeighting)}, got {self.step_weighting!r}")
-        _check(self.action_baseline in get_args(ActionBaseline),
+        check(self.action_baseline in get_args(ActionBaseline),
                f"action_baseline must be one of {get_args(ActionBaseline)}, got {self.action_baseline!r}")
-        _check(self.frozen_encoder_epoch >= 0, f"frozen_encoder_epoch must be >= 0, got {self.frozen_encoder_epoch}")
-        _check(self.feature_copies >= 1, f"feature_copies must be >= 1, got {self.feature_copies}")
-        _check(not (self.frozen_encoder_epoch and self.recon),
+        check(self.frozen_encoder_epoch >= 0, f"frozen_encoder_epoch must be >= 0, got {self.frozen_encoder_epoch}")
+        check(self.feature_copies >= 1, f"feature_copies must be >= 1, got {self.feature_copies}")
+        check(not (self.frozen_encoder_epoch and self.recon),
                "frozen_encoder_epoch trains on cached image features: the reconstruction decoder (recon) needs the frames")
-        _check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")
-        _check(self.layout_stage in get_args(LayoutStage),
+        check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")
+        check(self.layout_stage in get_args(LayoutStage),
                f"layout_stage must be one of {get_args(LayoutStage)}, got {self.layout_stage!r}")
-        _check(not (self.missing_view == "renormalise" and self.fusion == "concat"),
+        check(not (self.missing_view == "renormalise" and self.fusion == "concat"),
                "missing_view='renormalise' needs a gate (fusion 'mgu' or 'uniform'), got 'concat'")
-        _check(len(self.encoder_channels) == 3 and min(self.encoder_channels) >= 1,
+        check(len(self.encoder_channels) == 3 and min(self.encoder_channels) >= 1,
                f"encoder_channels must be 3 positive ints, got {self.encoder_channels}")
-        _check(len(self.encoder_fc) == 2 and min(self.encoder_fc) >= 1,
+        check(len(self.encoder_fc) == 2 and min(self.encoder_fc) >= 1,
                f"encoder_fc must be 2 positive ints, got {self.encoder_fc}")
         for name in ("lambda1", "lambda2", "lambda3", "recon_weight", "weight_decay",
-                     "crop_max_px", "action_noise_std", "latent_mean_bound", "layout_weight",
-                     "shift_max_px", "train_window", "window_warmup", "pretrain_steps"):
-            _check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
-        _check(self.kl_clip > 0, f"kl_clip (alpha) must be > 0, got {self.kl_clip}")
-        _check(self.min_variance > 0, f"min_variance must be > 0, got {self.min_variance}")
-        _check(self.lr > 0, f"lr must be > 0, got {self.lr}")
-        _check(0.0 <= self.occlusion_prob <= 1.0,
-               f"occlusion_prob must be in [0, 1], got {self.occlusion_prob}")
-        lo, hi = self.brightness_range
-        _check(0 < lo <= hi <= 2,
-               f"brightness_range must be (lo, hi) with 0 < lo <= hi <= 2, got {(lo, hi)}")
-        smallest = min(min(s) for s in self.image_shapes.values())
-        _check(2 * self.shift_max_px < smallest // 2,
-               f"shift_max_px must move less than a quarter of the smallest side ({smallest}), "
-               f"got {self.shift_max_px}")
-        _check(2 * self.crop_max_px < smallest // 2,
-               f"crop_max_px must trim less than a quarter of the smallest side ({smallest}), "
-               f"got {self.crop_max_px}")
+                     "latent_mean_bound", "layout_weight", "train_window", "window_warmup", "pretrain_steps"):
+            check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
+        check(self.kl_clip > 0, f"kl_clip (alpha) must be > 0, got {self.kl_clip}")
+        check(self.min_variance > 0, f"min_variance must be > 0, got {self.min_variance}")
+        check(self.lr > 0, f"lr must be > 0, got {self.lr}")
 
 
-def _check(ok: Any, message: str) -> None:
-    if not ok:
-        raise ValueError(message)
-
-
-def check_finite(config: Any) -> None:
-    """Every number of a config (its float fields, and the numbers inside its list fields) is finite.
-
-    Raises:
-        ValueError: naming the field and the value (NaN or infinity, e.g. ``lr=1e309``).
-    """
-    for f in dataclasses.fields(config):
-        value = getattr(config, f.name)
-        items = value if isinstance(value, (tuple, list)) else [value]
-        for item in items:
-            if isinstance(item, float) and not math.isfinite(item):
-                raise ValueError(f"{f.name} must be a finite number, got {value!r}; give a finite value "
-                                 f"(--set {f.name}=...)")
-
-
-def check_lr_schedule(config: Any) -> None:
-    """The learning-rate fields shared by every config: ``lr_schedule``, ``warmup_steps``,
-    ``lr_final_fraction``.
-
-    Raises:
-        ValueError: stating the rule and the value received.
-    """
-    _check(config.lr_schedule in get_args(LRSchedule),
-           f"lr_schedule must be one of {get_args(LRSchedule)}, got {config.lr_schedule!r}")
-    _check(config.warmup_steps >= 0, f"warmup_steps must be >= 0, got {config.warmup_steps}")
-    _check(0.0 <= config.lr_final_fraction <= 1.0,
-           f"lr_final_fraction must be in [0, 1], got {config.lr_final_fraction}")
-
-
-def check_action_normalisation(config: Any) -> None:
-    """``action_normalisation``, shared by every config (see :func:`mgu_policy.training.data.action_stats`).
-
-    Raises:
-        ValueError: stating the values allowed and the value received.
-    """
-    _check(config.action_normalisation in get_args(ActionNormalisation),
-           f"action_normalisation must be one of {get_args(ActionNormalisation)}, "
-           f"got {config.action_normalisation!r}")
-
-
-def config_to_dict(config: Any) -> dict[str, Any]:
-    """A JSON-ready dict of any dataclass config (tuples become lists)."""
-    return json.loads(json.dumps(dataclasses.asdict(config)))
-
-
-def save_config(config: Any, path: str | os.PathLike) -> None:
-    """Write ``config`` as indented JSON, atomically (temporary file then rename)."""
-    atomic_write(path, lambda f: f.write(json.dumps(config_to_dict(config), indent=2) + "\n"))

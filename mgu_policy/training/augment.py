@@ -18,7 +18,7 @@ class AugmentParams:
     crop_max_px: int = 0
     brightness_range: tuple[float, float] = (1.0, 1.0)
     occlusion_prob: float = 0.0
-    action_noise_std: float = 0.0
+    target_noise_std: float = 0.0
     shift_max_px: int = 0
 
     @classmethod
@@ -142,7 +142,7 @@ def augment_batch(batch: Batch, params: AugmentParams, generator: torch.Generato
         if bool((factors != 1.0).any()):
             images[cam] = scale_brightness(images[cam], factors)
     action = batch["action"]
-    if params.action_noise_std > 0:
+    if params.target_noise_std > 0:
         noise = torch.randn(action.shape, generator=generator).to(action.device)
-        action = action + params.action_noise_std * noise * batch["mask"].unsqueeze(-1)
+        action = action + params.target_noise_std * noise * batch["mask"].unsqueeze(-1)
     return {**batch, "images": images, "action": action}

@@ -113,7 +113,7 @@ def feature_batches(data: EpisodeData, features: dict[str, torch.Tensor], batch_
             chosen = x[copy, idx].clone()  # (B, T, F)
             chosen[hidden[:, i]] = blank[cam]
             batch["features"][cam] = chosen
-        if params.action_noise_std > 0:
+        if params.target_noise_std > 0:
             noise = torch.randn(batch["action"].shape, generator=augment_generator)
-            batch["action"] = batch["action"] + params.action_noise_std * noise * batch["mask"].unsqueeze(-1)
+            batch["action"] = batch["action"] + params.target_noise_std * noise * batch["mask"].unsqueeze(-1)
         yield batch

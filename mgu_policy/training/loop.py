@@ -238,7 +238,7 @@ def train(
         for step, batch in enumerate(source):
             if getattr(config, "train_window", 0) > 0:
                 batch = crop_windows(batch, config.train_window, config.window_warmup, generators["data"])
-            if cache is None:
+            if cache is None and not policy.augments_samples:
                 batch = augment_batch(batch, aug, generators["augment"])
             objective = policy.objective(batch)
             loss, terms = objective.loss, objective.metrics

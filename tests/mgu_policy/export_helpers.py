@@ -40,4 +40,4 @@ SMALL_MGU = {"image_shapes": {"top": (16, 16), "side": (16, 20), "hand": (16, 20
 SMALL_ACT = {"image_shapes": {"top": (32, 32), "side": (32, 48), "hand": (32, 48)},
              "backbone_channels": (8, 8, 8, 8), "dim_model": 32, "n_heads": 4,
              "dim_feedforward": 64, "n_encoder_layers": 1, "n_decoder_layers": 1,
-             "n_vae_encoder_layers": 1, "chunk_size": 5, "aug_crop_max_px": 1}
+             "n_vae_encoder_layers": 1, "chunk_size": 5, "crop_max_px": 1}

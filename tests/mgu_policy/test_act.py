@@ -269,8 +269,8 @@ def test_checkpoint_round_trip_gives_identical_actions(tmp_path):
 def test_overfits_a_tiny_dataset():
     """300 steps on 4 sequences of 8 steps: the deployed (z = 0) L1 falls by a large factor."""
     config = tiny_config(dropout=0.0, samples_per_sequence=8, eval_stride=1, lr=5e-4,
-                         aug_crop_max_px=0, aug_brightness_range=(1.0, 1.0),
-                         aug_occlusion_prob=0.0, aug_action_noise_std=0.0,
+                         crop_max_px=0, brightness_range=(1.0, 1.0),
+                         occlusion_prob=0.0, target_noise_std=0.0,
                          image_shapes={"top": (16, 16), "side": (16, 16), "hand": (16, 16)})
     torch.manual_seed(0)
     policy = ACTPolicy(config)

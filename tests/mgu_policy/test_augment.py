@@ -13,7 +13,7 @@ from mgu_policy.training.augment import (
 )
 
 ON = AugmentParams(crop_max_px=2, brightness_range=(0.8, 1.2), occlusion_prob=0.5,
-                   action_noise_std=0.05)
+                   target_noise_std=0.05)
 
 
 def _batch(b=6, t=4):
@@ -93,7 +93,7 @@ def test_occlusion_blanks_exactly_one_whole_view_of_hit_sequences():
 
 def test_action_noise_only_on_real_steps():
     batch = _batch()
-    out = augment_batch(batch, AugmentParams(action_noise_std=0.1),
+    out = augment_batch(batch, AugmentParams(target_noise_std=0.1),
                         torch.Generator().manual_seed(0))
     diff = out["action"] - batch["action"]
     assert torch.equal(diff[0, 2:], torch.zeros(2, 5))

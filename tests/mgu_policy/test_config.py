@@ -111,3 +111,26 @@ def test_an_integer_is_a_number_but_a_boolean_is_not():
         check_field_types(MGUConfig, {"lr": True})
     with pytest.raises(ValueError, match=r"encoder_channels must be a list of integers \(default \[8, 16, 32\]\)"):
         check_field_types(MGUConfig, {"encoder_channels": [8, "16", 32]})
+
+
+def test_configs_written_before_the_renames_load_under_the_names_now(tmp_path):
+    """`action_noise_std` (an MGU config's target noise, not a dataset's recovery noise) became
+    `target_noise_std`; ACT's `aug_*` fields became the shared names."""
+    import json
+
+    from mgu_policy.act.config import ACTConfig
+    from mgu_policy.config_base import config_to_dict
+    from mgu_policy.registry import load_config
+
+    old_mgu = {k: v for k, v in config_to_dict(MGUConfig()).items() if k != "target_noise_std"}
+    old_mgu["action_noise_std"] = 0.02
+    (tmp_path / "mgu.json").write_text(json.dumps(old_mgu))
+    assert load_config(tmp_path / "mgu.json").target_noise_std == 0.02
+    old_act = config_to_dict(ACTConfig())
+    for name in ("crop_max_px", "brightness_range", "occlusion_prob", "target_noise_std", "shift_max_px"):
+        old_act.pop(name)
+    old_act.update(aug_crop_max_px=1, aug_brightness_range=[0.9, 1.1], aug_occlusion_prob=0.1, aug_action_noise_std=0.0)
+    (tmp_path / "act.json").write_text(json.dumps(old_act))
+    act = load_config(tmp_path / "act.json")
+    assert (act.crop_max_px, act.brightness_range, act.occlusion_prob, act.target_noise_std) == (1, (0.9, 1.1), 0.1, 0.0)
+    assert act.shift_max_px == 0  # a field ACT did not have: its default, off
