@@ -63,3 +63,13 @@ def add_scoring_options(s: argparse.ArgumentParser, conditions: list[str], out: 
     s.add_argument("--protocol", type=protocol_arg, default=1,
                    help=PROTOCOL_HELP + "; a run trained under the other protocol is refused")
     s.add_argument("--out", type=Path, default=out, help=f"output prefix (default {out})")
+
+
+def scoring_request(args: argparse.Namespace):
+    """The typed `ScoringRequest` of `mgu occlusion` or `mgu robustness`'s options."""
+    import dataclasses
+
+    from benchmarks.study.scoring import ScoringRequest
+
+    fields = {f.name for f in dataclasses.fields(ScoringRequest)}
+    return ScoringRequest(**{name: getattr(args, name) for name in fields if hasattr(args, name)})

@@ -23,9 +23,9 @@ def add_robustness(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
-    from benchmarks.cli.common import beside, write_config
+    from benchmarks.cli.common import beside, scoring_request, write_config
     from benchmarks.study.robustness import run_robustness
 
-    code = run_robustness(args, args.command_line)
+    code = run_robustness(scoring_request(args), args.command_line)
     write_config(beside(args.out, "config"), args)  # after: a refused command leaves the last record
     return code

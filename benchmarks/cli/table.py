@@ -136,9 +136,9 @@ def table_overrides(pairs: list[str] | None, variants: list[str]) -> dict:
 
 
 def cmd_occlusion(args: argparse.Namespace) -> int:
-    from benchmarks.cli.common import beside, write_config
+    from benchmarks.cli.common import beside, scoring_request, write_config
     from benchmarks.study.occlusion import run_occlusion
 
-    code = run_occlusion(args, args.command_line)
+    code = run_occlusion(scoring_request(args), args.command_line)
     write_config(beside(args.out, "config"), args)
     return code

@@ -13,11 +13,11 @@ import json
 from pathlib import Path
 
 from benchmarks.protocol.conditions import VISUAL_CONDITIONS, visual_condition_names
-from benchmarks.study.occlusion import cell, missing_line, rollout_engine, row_label, score_rows, scoring_record
+from benchmarks.study.scoring import ScoringRequest, cell, missing_line, rollout_engine, row_label, score_rows, scoring_record
 from kitchen_sim.dataset import atomic_write_text
 
 
-def run_robustness(args, command: str) -> int:
+def run_robustness(args: ScoringRequest, command: str) -> int:
     """Score the trained runs of every requested row nominally and under every visual condition.
 
     Writes `args.out` with the suffixes .json (the record), .md (the table) and .png (the plot).

@@ -49,12 +49,12 @@ def test_dask_local_writes_the_same_table_and_cache_keys_as_the_local_path(tmp_p
     assert main(_table_argv(tmp_path, small_dataset, "dask", "--dask", "local")) == 0
 
     local, dask = (json.loads((tmp_path / w / "table1.json").read_text()) for w in ("local", "dask"))
-    assert list(dask["rows"]) == VARIANTS
+    assert list(dask["rows"]) == [*VARIANTS, "blind", "expert"]  # the reference rows last
     assert dask["rows"] == local["rows"]
     assert {k: v for k, v in dask.items() if k not in TIMES} == {k: v for k, v in local.items() if k not in TIMES}
     assert set(dask["timings_s"]) == set(local["timings_s"]) == {"mgu_only_seed0", "uniform_kl_seed0"}
     keys = _cache_keys(tmp_path / "dask" / "cache")
-    assert len(keys) == 2 * 5 and keys == _cache_keys(tmp_path / "local" / "cache")
+    assert len(keys) == (2 + 2) * 5 and keys == _cache_keys(tmp_path / "local" / "cache")  # rows and floors
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import json
 
 import kitchen_sim  # noqa: F401  (first imported by conftest.py, before mujoco)
 from benchmarks.cli.main import main
-from benchmarks.study import occlusion
+from benchmarks.study import scoring
 from kitchen_sim import TASK_NAMES
 
 
@@ -38,7 +38,7 @@ def test_a_missing_row_is_reported_and_listed_beside_the_trained_ones(tmp_path, 
         evaluated.append(spec)
         return [{"condition": c, "task": t, "success": c == "none"} for c in conditions for t in tasks]
 
-    monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
+    monkeypatch.setattr(scoring, "evaluate", fake_evaluate)
     assert main(_occlusion(tmp_path, "proposed", "mgu_only")) == 0
     out, err = capsys.readouterr()
     assert evaluated == [f"run:{tmp_path / 'runs' / 'mgu_only_seed0'}", "expert"]
@@ -67,7 +67,7 @@ def test_the_blind_floor_replays_the_data_the_runs_record_or_give(tmp_path, smal
         evaluated.append(spec)
         return [{"condition": c, "task": t, "success": True} for c in conditions for t in tasks]
 
-    monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
+    monkeypatch.setattr(scoring, "evaluate", fake_evaluate)
     assert main(_occlusion(tmp_path, "mgu_only")) == 0
     assert evaluated[1:] == [f"blind:{data}", "expert"]
     md = (tmp_path / "results" / "occlusion.md").read_text()
@@ -92,7 +92,7 @@ def test_the_gate_weights_per_view_under_each_condition_are_recorded_and_drawn(t
         return [{"condition": c, "task": t, "success": True,
                  "gates": [[[w] * 2 for w in weights[c]]] * 3} for c in conditions for t in tasks]  # (T, V, D)
 
-    monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
+    monkeypatch.setattr(scoring, "evaluate", fake_evaluate)
     assert main(_occlusion(tmp_path, "proposed")) == 0
     record = json.loads((tmp_path / "results" / "occlusion.json").read_text())
     assert record["gates"]["proposed"] == weights
@@ -117,7 +117,7 @@ def test_a_fixed_fusion_reports_no_gate(tmp_path, monkeypatch):
         return [{"condition": c, "task": t, "success": True, "gates": [[[1 / 3] * 2] * 3] * 3}
                 for c in conditions for t in tasks]
 
-    monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
+    monkeypatch.setattr(scoring, "evaluate", fake_evaluate)
     assert main(_occlusion(tmp_path, "concat_kl")) == 0
     record = json.loads((tmp_path / "results" / "occlusion.json").read_text())
     assert record["gates"] == {} and record["rows"]["concat_kl"]
@@ -132,7 +132,7 @@ def test_every_training_seed_is_scored_and_pooled_and_a_missing_seed_is_named(tm
         every = spec.endswith("seed1")
         return [{"condition": c, "task": t, "success": every or t == tasks[0]} for c in conditions for t in tasks]
 
-    monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
+    monkeypatch.setattr(scoring, "evaluate", fake_evaluate)
     assert main(_occlusion(tmp_path, "mgu_only") + ["--train-seeds", "3"]) == 0
     err = capsys.readouterr().err
     assert f"no trained mgu_only model in {tmp_path / 'runs' / 'mgu_only_seed2'}" in err

@@ -21,7 +21,7 @@ from benchmarks.protocol.conditions import (
     visual_perturbation,
 )
 from benchmarks.protocol.rollout import plan_rollouts, run_rollout
-from benchmarks.study import occlusion
+from benchmarks.study import scoring
 from kitchen_sim import TASK_NAMES
 from kitchen_sim import constants as C
 from kitchen_sim.env import KitchenEnv
@@ -98,7 +98,7 @@ def test_the_suite_writes_a_table_with_intervals_a_plot_and_names_missing_rows(t
         return [{"condition": c, "task": t, "success": c == "none" or (c == "camera_rot_1deg" and t == tasks[0])}
                 for c in conditions for t in tasks]
 
-    monkeypatch.setattr(occlusion, "evaluate", fake_evaluate)
+    monkeypatch.setattr(scoring, "evaluate", fake_evaluate)
     assert main(_robustness(tmp_path, "proposed", "mgu_only")) == 0
     assert asked == [["none", "camera_rot_1deg", "camera_rot_4deg", "light_30pct"]] * 2  # the row, the expert
     err = capsys.readouterr().err
