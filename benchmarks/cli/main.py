@@ -197,11 +197,12 @@ def cmd_report(args) -> int:
 
 def cmd_export(args) -> int:
     from benchmarks.protocol.agents import checkpoint_dir
+    from benchmarks.protocol.labels import agent_protocol
     from mgu_policy.export.writer import export
 
     if args.run is None:
         raise ValueError("the following arguments are required: --run (the run folder to export)")
-    out = export(checkpoint_dir(Path(args.run)), args.out)
+    out = export(checkpoint_dir(Path(args.run)), args.out, protocol=agent_protocol(f"run:{args.run}") or 1)
     write_config(beside(args.out, "export_config"), args)  # beside: the export folder is checksummed
     print(f"wrote {out}")
     return 0

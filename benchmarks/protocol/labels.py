@@ -27,14 +27,15 @@ def protocol_version(protocol: int = 1) -> str:
 
 
 def agent_protocol(spec: str) -> int | None:
-    """The protocol a trained policy's episodes were drawn under (`summary.json`'s `protocol`, 1
-    where absent), or None for an agent that was not trained on a dataset (expert, plug-ins)."""
+    """The protocol a trained policy's episodes were drawn under (a run's `summary.json`, an
+    export's `deploy.json`: its `protocol`, 1 where absent), or None for an agent that was not
+    trained on a dataset (expert, plug-ins)."""
     kind, _, body = spec.partition(":")
-    if kind != "run":
+    if kind not in ("run", "export"):
         return None
-    summary = Path(body) / "summary.json"
+    record = Path(body) / ("summary.json" if kind == "run" else "deploy.json")
     try:
-        return int(json.loads(summary.read_text()).get("protocol", 1))
+        return int(json.loads(record.read_text()).get("protocol", 1))
     except (OSError, ValueError, AttributeError, TypeError):
         return 1
 

@@ -188,7 +188,7 @@ def _is_replaceable(out_dir: Path) -> bool:
 
 
 def export(checkpoint_dir: str | os.PathLike, out_dir: str | os.PathLike,
-           verify_steps: int = 10) -> Path:
+           verify_steps: int = 10, protocol: int = 1) -> Path:
     """Export a checkpoint for the torch-free runtime and the real arm.
 
     Args:
@@ -196,6 +196,8 @@ def export(checkpoint_dir: str | os.PathLike, out_dir: str | os.PathLike,
         out_dir: the export folder to write; an empty folder or an earlier export there is
             replaced, any other existing folder is refused.
         verify_steps: steps of the onnxruntime-vs-torch parity check run before the rename.
+        protocol: the benchmark protocol whose episodes the policy was trained on, recorded in
+            ``deploy.json`` when it is not 1 (the robot ignores it; `mgu eval --exported` reads it).
 
     Returns:
         ``out_dir``.
@@ -235,6 +237,8 @@ def export(checkpoint_dir: str | os.PathLike, out_dir: str | os.PathLike,
             shutil.copyfile(checkpoint_dir / name, tmp / name)
         manifest = deploy_manifest(policy, ops)
         manifest["onnx"]["parity_max_abs"] = worst
+        if protocol != 1:  # absent for protocol 1, whose exports stay as they were
+            manifest["protocol"] = int(protocol)
         (tmp / DEPLOY_FILE).write_text(json.dumps(manifest, indent=2) + "\n")
         lines = [f"{file_sha256(tmp / name)}  {name}\n" for name in sorted(EXPORT_FILES)]
         (tmp / CHECKSUM_FILE).write_text("".join(lines))

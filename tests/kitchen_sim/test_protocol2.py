@@ -205,3 +205,27 @@ def test_mgu_table_scores_a_protocol_2_dataset_under_protocol_2_only(tmp_path, c
     assert cell["key"]["protocol_version"] == "2.0"
     assert list((tmp_path / "cache").glob("*/protocol2/none/lid_opening/*.json"))
     assert not list((tmp_path / "cache").glob("*/none/lid_opening/*.json"))  # nothing under protocol 1's layouts
+
+
+def test_an_export_records_its_protocol_and_is_refused_under_the_other(tmp_path):
+    import numpy as np
+    import pytest
+
+    from benchmarks.cli.main import main
+    from benchmarks.protocol.labels import check_agent_protocol
+    from mgu_policy import checkpoint
+    from mgu_policy.variants import build_policy, make_config
+    from tests.mgu_policy.export_helpers import SMALL_MGU, STATS_MEAN, STATS_STD
+
+    policy = build_policy(make_config("proposed", **SMALL_MGU))
+    policy.set_action_stats(STATS_MEAN, STATS_STD.astype(np.float32))
+    for protocol in (1, 2):
+        run = tmp_path / f"run{protocol}"
+        checkpoint.save(policy, run / "best")
+        (run / "summary.json").write_text(json.dumps({"protocol": protocol} if protocol == 2 else {}))
+        assert main(["export", "--run", str(run), "--out", str(tmp_path / f"export{protocol}")]) == 0
+    deploy = [json.loads((tmp_path / f"export{p}" / "deploy.json").read_text()) for p in (1, 2)]
+    assert "protocol" not in deploy[0] and deploy[1]["protocol"] == 2  # protocol 1's exports as they were
+    check_agent_protocol(f"export:{tmp_path / 'export2'}", 2)
+    with pytest.raises(ValueError, match="trained on protocol 2's episodes and cannot be scored under protocol 1"):
+        check_agent_protocol(f"export:{tmp_path / 'export2'}", 1)
