@@ -147,6 +147,8 @@ def _remove_temporaries(out: Path, tasks: list[str]) -> None:
 
 def _generate(out: Path, per_task: int, val_per_task: int, tasks: list[str], workers: int,
               progress: bool, recording: RecordingSettings) -> dict:
+    # Long on purpose: keeping what a resume may keep, recording the rest and writing the
+    # manifest are one transaction, and its one try block cleans up on every way out.
     manifest = out / MANIFEST
     if manifest.is_file():
         before = manifest_recording(json.loads(manifest.read_text()))

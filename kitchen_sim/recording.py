@@ -100,6 +100,7 @@ def record_episode(task: str, seed: int, render: bool = True, envs: EnvPool | No
         ValueError: `noise_std` or `noise_corr_steps` is negative or not finite, or
             `grasp_miss_rate` is outside [0, 1].
     """
+    # Long: the docstring states what the episode is a function of; the body is one control loop.
     RecordingSettings(noise_std, noise_corr_steps, layout_spread, image_scale, grasp_miss_rate, protocol)  # checks each
     if envs is None:
         with EnvPool() as own:

@@ -125,6 +125,7 @@ def study(cells: Path | Sequence[Path], variants: list[str], draws: int = 10_000
 
 
 def markdown(record: dict, command: str) -> str:
+    # Long on purpose: the report's sections in the order they are read, one after the other.
     rows, comparisons = record["rows"], record["comparisons"]
     label = lambda v: ROW_LABELS.get(v, v)  # noqa: E731
     lines = ["# The three-seed study: results\n", f"Command: `{command}` (reads only the committed cells)\n",

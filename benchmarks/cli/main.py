@@ -218,6 +218,8 @@ def cmd_perf(args) -> int:
 
 # ---------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
+    # Long on purpose: one flat declaration per subcommand, in `mgu --help`'s order, so each
+    # command's options read top to bottom (the larger families live in their own modules).
     p = argparse.ArgumentParser(prog="mgu", description=__doc__,
                                 epilog=f"Numbers are checked as they are read: --workers takes 1 to {MAX_WORKERS}, "
                                        "counts of rollouts, epochs and episodes take 1 or more.")

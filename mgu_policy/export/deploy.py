@@ -99,6 +99,7 @@ def _camera_entry(cam: str, shape: tuple[int, int]) -> dict[str, Any]:
 
 def deploy_manifest(policy: nn.Module, ops: list[str]) -> dict[str, Any]:
     """Everything the runtime and the robot adapter need, as a JSON-ready dict."""
+    # Long on purpose: one literal that reads top to bottom as deploy.json does.
     import onnx
 
     config = policy.config

@@ -19,12 +19,9 @@ def task_step_means(data: EpisodeData, num_tasks: int) -> torch.Tensor:
     n, steps, dims = data.action.shape
     table = torch.zeros(num_tasks, steps, dims)
     for task in range(num_tasks):
-        mine = data.task == task
-        if not bool(mine.any()):
+        if not bool((data.task == task).any()):
             continue
-        actions, mask = data.action[mine], data.mask[mine].unsqueeze(-1).float()
-        count = mask.sum(dim=0)  # (T, 1)
-        mean = (actions * mask).sum(dim=0) / count.clamp_min(1)
+        mean, count = data.task_step_mean(task)
         last = int((count[:, 0] > 0).nonzero().max())
         mean[last + 1:] = mean[last]
         table[task] = mean

@@ -59,6 +59,14 @@ class EpisodeData:
     def __len__(self) -> int:
         return int(self.task.shape[0])
 
+    def task_step_mean(self, task: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """The mean action ``(T, A)`` at each step over `task`'s episodes real there, and how many
+        they are ``(T, 1)`` (0 past the task's longest episode, where the mean is 0)."""
+        mine = self.task == task
+        actions, mask = self.action[mine], self.mask[mine].unsqueeze(-1).float()  # (n_t, T, A), (n_t, T, 1)
+        count = mask.sum(dim=0)
+        return (actions * mask).sum(dim=0) / count.clamp_min(1), count
+
     def normalised(self, mean: torch.Tensor, std: torch.Tensor) -> EpisodeData:
         """A view with actions mapped to (a - mean) / std (padding stays zero)."""
         action = (self.action - mean) / std * self.mask.unsqueeze(-1)

@@ -25,19 +25,17 @@ from mgu_policy.training.cached_features import build_cache, feature_batches, fr
 from mgu_policy.training.data import (
     EpisodeData,
     LayoutFn,
-    action_stats,
     batches,
     check_compatible,
     crop_windows,
     dataset_fingerprint,
-    layout_stats,
-    load_split,
     read_manifest,
     read_meta,
 )
 from mgu_policy.training.diagnostics import SamplePool, joint_rmse, term_grad_norms
 from mgu_policy.training.pretrain import PretrainFn, pretrain_encoders
 from mgu_policy.training.schedule import make_scheduler
+from mgu_policy.training.splits import prepared_splits
 from mgu_policy.training.state import (
     STATE_FILE,
     preserved_rng,
@@ -46,7 +44,6 @@ from mgu_policy.training.state import (
     save_state,
     seed_everything,
 )
-from mgu_policy.training.weighting import keyframe_weights, step_weights
 from mgu_policy.variants import build_policy, make_config
 
 EvalFn = Callable[[Policy], float]
@@ -83,6 +80,10 @@ def make_optimizer(policy: Policy, config: Any) -> torch.optim.Optimizer:
         return torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay, fused=True)
     except (RuntimeError, TypeError, ValueError):  # no fused kernel for this device or dtype
         return torch.optim.AdamW(params, lr=config.lr, weight_decay=config.weight_decay)
+
+
+FEATURE_SAVE_EVERY = 25  # on cached features an epoch takes a second: the run is saved every 25
+# epochs there, not after each (a kill loses at most that much, and the resume is still exact)
 
 
 def train(
@@ -149,6 +150,7 @@ def train(
         RuntimeError: ``device`` is CUDA and torch sees none.
         TrainingDivergedError: the loss stopped being finite.
     """
+    # Long: the docstring documents every metric the loop logs; the body is the loop itself.
     if eval_every < 1:
         raise ValueError(f"eval_every must be >= 1 (epochs between closed-loop checks), got {eval_every}")
     if keep not in KEEP_RULES:
@@ -165,33 +167,71 @@ def train(
         raise ValueError(f"epochs must be >= 1 to train a model, got {config.epochs}; "
                          "give --epochs 1 or more")
     check_compatible(meta, config)
-    wants_layout = getattr(config, "layout_weight", 0.0) > 0
-    if wants_layout and layout_fn is None:
-        raise ValueError("layout_weight > 0 needs layout targets: pass layout_fn (`mgu train` "
-                         "passes the kitchen's, read from the episodes' simulator state)")
-    fn = layout_fn if wants_layout else None
-    train_data = load_split(data_dir, "train", layout_fn=fn)
-    val_data = load_split(data_dir, "val", layout_fn=fn)
-    if len(train_data) == 0:
-        raise ValueError(f"{data_dir} has no episodes with split 'train'")
-    mean, std = action_stats(train_data, config.action_normalisation)
-    train_data, val_data = train_data.normalised(mean, std), val_data.normalised(mean, std)
-    weighting = getattr(config, "step_weighting", "none")
-    if weighting == "per_step":
-        table = step_weights(train_data, config.num_tasks, config.step_weight_floor)
-        train_data, val_data = train_data.with_weights(table), val_data.with_weights(table)
-    elif weighting == "keyframe":
-        train_data = train_data.with_entry_weights(keyframe_weights(train_data, config.step_weight_floor))
-        val_data = val_data.with_entry_weights(keyframe_weights(val_data, config.step_weight_floor))
-    if wants_layout:
-        if train_data.layout.shape[-1] != config.layout_dim:
-            raise ValueError(f"the layout targets have {train_data.layout.shape[-1]} numbers, the "
-                             f"config's layout_dim is {config.layout_dim}; --set layout_dim="
-                             f"{train_data.layout.shape[-1]}")
-        layout_mean, layout_std = layout_stats(train_data)
-        train_data = train_data.with_layout(layout_mean, layout_std)
-        val_data = val_data.with_layout(layout_mean, layout_std)
+    train_data, val_data, mean, std = prepared_splits(data_dir, config, layout_fn)
 
+    policy, optimizer, scheduler, generators, run = _start_run(config, train_data, mean, std, seed, dev, out,
+                                                               data_dir, pretrain_fn)
+    steps_per_epoch = math.ceil(len(train_data) / config.batch_size)
+    save_config(config, out / "config.json")
+    aug = AugmentParams.from_config(config)
+
+    total = (config.epochs - run["epoch"]) * steps_per_epoch
+    if callable(progress):
+        bar = progress(total, f"train {variant}", "batch")
+    else:
+        bar = tqdm(total=total, disable=not progress, desc=f"train {variant}", unit="batch")
+    cache = None  # the frozen image features, from frozen_encoder_epoch on (cached_features)
+    for epoch in range(run["epoch"], config.epochs):
+        started = time.perf_counter()
+        if cache is None and 0 < getattr(config, "frozen_encoder_epoch", 0) <= epoch:
+            freeze_image_encoders(policy)
+            cache = build_cache(policy, train_data, val_data, aug, config.feature_copies, seed, config.batch_size)
+        policy.train()
+        source = (batches(train_data, config.batch_size, generator=generators["data"], device=dev) if cache is None
+                  else feature_batches(train_data, cache.train, config.batch_size, params=aug, blank=cache.blank,
+                                       data_generator=generators["data"], augment_generator=generators["augment"]))
+        def diverged(step: int, terms: dict, epoch: int = epoch) -> None:
+            _diverged(out, run, epoch, step, terms)
+
+        sums, pool, grad_norms, lr = _epoch_steps(policy, optimizer, scheduler, source, config, aug, generators,
+                                                  frozen=cache is not None, bar=bar, diverged=diverged,
+                                                  steps_per_epoch=steps_per_epoch)
+        run["seconds"] += time.perf_counter() - started
+
+        record = {"epoch": epoch + 1, "lr": lr, **{f"train_{k}": v for k, v in sums.items()},
+                  **pool.statistics(), **grad_norms}
+        record.update({f"val_{k}": v for k, v in validate(policy, val_data, config.batch_size, dev, meta.action_names,
+                                                          None if cache is None else cache.val).items()})
+        if eval_fn is not None and ((epoch + 1) % eval_every == 0 or epoch + 1 == config.epochs):
+            record["success_rate"] = _evaluate(eval_fn, policy)
+        bad = [name for name, p in policy.named_parameters() if not bool(torch.isfinite(p).all())]
+        if bad:
+            _diverged(out, run, epoch, steps_per_epoch - 1, {"non-finite weights": bad[:5]}, what="the weights are")
+        _append_jsonl(out / "metrics.jsonl", record)
+        _update_best(out, run, record, policy, selecting=None if keep == "final" else
+                     ("success" if eval_fn is not None else "val_loss"))
+        run["epoch"] = epoch + 1
+        if cache is None or (epoch + 1) % FEATURE_SAVE_EVERY == 0 or epoch + 1 == config.epochs:
+            checkpoint.save(policy, out / "last")
+            save_state(out, policy, optimizer, scheduler, generators, run)
+        bar.set_description(f"train {variant} epoch {epoch + 1}/{config.epochs}", refresh=False)
+    bar.close()
+    if keep == "final":
+        checkpoint.save(policy, out / "best")
+
+    selected_by = "final" if keep == "final" else ("success_rate" if eval_fn is not None else "val_loss")
+    summary = _summary(run, config, variant, seed, dev, selected_by, len(train_data))
+    protocol = read_manifest(data_dir).get("protocol", 1)  # the benchmark protocol its episodes were drawn under
+    if protocol != 1:  # absent for protocol 1, whose summaries stay as they were
+        summary["protocol"] = protocol
+    _write_json(out / "summary.json", summary)
+    return summary
+
+
+def _start_run(config: Any, train_data, mean, std, seed: int, dev: torch.device, out: Path, data_dir,
+               pretrain_fn: PretrainFn | None):
+    """A new run's policy, optimiser, schedule, generators and record, or a saved run's, resumed
+    exactly (the policy seeded and built first either way, so a resume replays the same draws)."""
     seed_everything(seed)
     policy = build_policy(config)
     policy.set_action_stats(mean, std)
@@ -215,76 +255,39 @@ def train(
         (out / "metrics.jsonl").write_text("")
         if getattr(config, "pretrain_steps", 0) > 0:
             run["seconds"] += _pretrain(policy, config, pretrain_fn, seed, out, dev)
-    save_config(config, out / "config.json")
-    aug = AugmentParams.from_config(config)
+    return policy, optimizer, scheduler, generators, run
 
-    total = (config.epochs - run["epoch"]) * steps_per_epoch
-    if callable(progress):
-        bar = progress(total, f"train {variant}", "batch")
-    else:
-        bar = tqdm(total=total, disable=not progress, desc=f"train {variant}", unit="batch")
-    cache = None  # the frozen image features, from frozen_encoder_epoch on (cached_features)
-    for epoch in range(run["epoch"], config.epochs):
-        started = time.perf_counter()
-        if cache is None and 0 < getattr(config, "frozen_encoder_epoch", 0) <= epoch:
-            freeze_image_encoders(policy)
-            cache = build_cache(policy, train_data, val_data, aug, config.feature_copies, seed, config.batch_size)
-        policy.train()
-        sums: dict[str, float] = defaultdict(float)
-        pool, grad_norms = SamplePool(), {}
-        source = (batches(train_data, config.batch_size, generator=generators["data"], device=dev) if cache is None
-                  else feature_batches(train_data, cache.train, config.batch_size, params=aug, blank=cache.blank,
-                                       data_generator=generators["data"], augment_generator=generators["augment"]))
-        for step, batch in enumerate(source):
-            if getattr(config, "train_window", 0) > 0:
-                batch = crop_windows(batch, config.train_window, config.window_warmup, generators["data"])
-            if cache is None and not policy.augments_samples:
-                batch = augment_batch(batch, aug, generators["augment"])
-            objective = policy.objective(batch)
-            loss, terms = objective.loss, objective.metrics
-            if not torch.isfinite(loss):
-                _diverged(out, run, epoch, step, terms)
-            if step == 0 and objective.parts and policy.encoder_parameters() and cache is None:
-                grad_norms = term_grad_norms(objective.parts, policy.encoder_parameters())
-            pool.add(objective.samples)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            lr = optimizer.param_groups[0]["lr"]
-            optimizer.step()
-            scheduler.step()
-            for name, value in {"loss": float(loss.detach()), **terms}.items():
-                sums[name] += value / steps_per_epoch
-            bar.update()
-            bar.set_postfix({k: f"{v:.3g}" for k, v in terms.items()}, refresh=False)
-        run["seconds"] += time.perf_counter() - started
 
-        record = {"epoch": epoch + 1, "lr": lr, **{f"train_{k}": v for k, v in sums.items()},
-                  **pool.statistics(), **grad_norms}
-        record.update({f"val_{k}": v for k, v in validate(policy, val_data, config.batch_size, dev, meta.action_names,
-                                                          None if cache is None else cache.val).items()})
-        if eval_fn is not None and ((epoch + 1) % eval_every == 0 or epoch + 1 == config.epochs):
-            record["success_rate"] = _evaluate(eval_fn, policy)
-        bad = [name for name, p in policy.named_parameters() if not bool(torch.isfinite(p).all())]
-        if bad:
-            _diverged(out, run, epoch, steps_per_epoch - 1, {"non-finite weights": bad[:5]}, what="the weights are")
-        _append_jsonl(out / "metrics.jsonl", record)
-        checkpoint.save(policy, out / "last")
-        _update_best(out, run, record, policy, selecting=None if keep == "final" else
-                     ("success" if eval_fn is not None else "val_loss"))
-        run["epoch"] = epoch + 1
-        save_state(out, policy, optimizer, scheduler, generators, run)
-        bar.set_description(f"train {variant} epoch {epoch + 1}/{config.epochs}", refresh=False)
-    bar.close()
-    if keep == "final":
-        checkpoint.save(policy, out / "best")
-
-    selected_by = "final" if keep == "final" else ("success_rate" if eval_fn is not None else "val_loss")
-    summary = _summary(run, config, variant, seed, dev, selected_by, len(train_data))
-    protocol = read_manifest(data_dir).get("protocol", 1)  # the benchmark protocol its episodes were drawn under
-    if protocol != 1:  # absent for protocol 1, whose summaries stay as they were
-        summary["protocol"] = protocol
-    _write_json(out / "summary.json", summary)
-    return summary
+def _epoch_steps(policy: Policy, optimizer, scheduler, source, config: Any, aug: AugmentParams,
+                 generators: dict[str, torch.Generator], frozen: bool, bar, diverged: Callable[[int, dict], Any],
+                 steps_per_epoch: int):
+    """One epoch's optimiser steps over the batches of `source`: (the mean loss terms, the
+    pooled samples, the encoder gradient norms of the first batch, the last step's lr).
+    `diverged(step, terms)` is called (and raises) when the loss stops being finite."""
+    sums: dict[str, float] = defaultdict(float)
+    pool, grad_norms, lr = SamplePool(), {}, optimizer.param_groups[0]["lr"]
+    for step, batch in enumerate(source):
+        if getattr(config, "train_window", 0) > 0:
+            batch = crop_windows(batch, config.train_window, config.window_warmup, generators["data"])
+        if not frozen and not policy.augments_samples:
+            batch = augment_batch(batch, aug, generators["augment"])
+        objective = policy.objective(batch)
+        loss, terms = objective.loss, objective.metrics
+        if not torch.isfinite(loss):
+            diverged(step, terms)
+        if step == 0 and objective.parts and policy.encoder_parameters() and not frozen:
+            grad_norms = term_grad_norms(objective.parts, policy.encoder_parameters())
+        pool.add(objective.samples)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        lr = optimizer.param_groups[0]["lr"]
+        optimizer.step()
+        scheduler.step()
+        for name, value in {"loss": float(loss.detach()), **terms}.items():
+            sums[name] += value / steps_per_epoch
+        bar.update()
+        bar.set_postfix({k: f"{v:.3g}" for k, v in terms.items()}, refresh=False)
+    return sums, pool, grad_norms, lr
 
 
 @torch.no_grad()

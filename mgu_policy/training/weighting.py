@@ -21,8 +21,7 @@ def step_weights(data: EpisodeData, num_tasks: int, floor: float) -> torch.Tenso
         if not bool(mine.any()):
             continue
         actions, mask = data.action[mine], data.mask[mine].unsqueeze(-1).float()  # (n_t, T, A), (n_t, T, 1)
-        count = mask.sum(dim=0)  # (T, 1)
-        mean = (actions * mask).sum(dim=0) / count.clamp_min(1)
+        mean, count = data.task_step_mean(task)
         var = ((actions - mean).square() * mask).sum(dim=0) / count.clamp_min(1)
         table[task] = torch.where(count > 0, 1.0 / var.clamp_min(floor), torch.zeros_like(var))
     per_entry = table[data.task] * data.mask.unsqueeze(-1)
