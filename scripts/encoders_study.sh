@@ -64,8 +64,10 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # frozen encoders' cached features (mgu_policy/training/cached_features.py)
   [det_frozen]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --epochs 1800 --eval-every 300"
   [det_frozen144]="data/noisy_corr144|proposed|--set sample_latents=false --set frozen_encoder_epoch=35 --epochs 475 --eval-every 100"
+  # added while det_frozen trained, before its tuning score: the same within the 45-minute budget
+  [det_frozen600]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --epochs 600 --eval-every 150"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
