@@ -170,7 +170,7 @@ def cmd_video(args) -> int:
     else:
         if not (args.run and args.task):
             raise ValueError("give --episode FILE, or --run RUN with --task T [--rollout-seed S]")
-        from benchmarks.figures import rollout_video
+        from benchmarks.figures.rollout_video import rollout_video
 
         path = rollout_video(args.run, args.task, args.rollout_seed, args.out, condition=args.condition)
     write_config(beside(args.out, "config"), args)
