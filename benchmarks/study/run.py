@@ -24,6 +24,7 @@ from benchmarks.protocol.rollout import evaluate
 from benchmarks.protocol.stats import summarise
 from benchmarks.study.cells import cell_dir, check_no_other_cells, commit, occlusion_conditions, reuse
 from benchmarks.study.engine import Study, Training, open_engine
+from benchmarks.study.floor_cells import commit_floor, reused_floor
 from benchmarks.study.table import row_summary, write_table
 from kitchen_sim.lock import folder_lock
 
@@ -82,7 +83,7 @@ def _run_table(request: TableRequest, command: str, engine, variants: list[str],
     check_no_other_cells(cells, study, trainings)
     external = {name: external_row(spec, study, request.workers) for name, spec in request.extras.items()}
     if request.floors:  # read every learned row against both
-        external.update({name: dict(external_row(spec, study, request.workers), external=False, reference=True)
+        external.update({name: floor_row(name, spec, study, request.workers, cells)
                          for name, spec in floor_specs(request.data, request.protocol).items()})
     committed = {t: reuse(cells, study, t) for t in trainings}
     to_run = [t for t in trainings if committed[t] is None]
@@ -138,6 +139,18 @@ def external_row(spec: str, study: Study, workers: int) -> dict:
     results = evaluate(spec, study.tasks, study.rollouts, workers=workers, cache=study.cache, protocol=study.protocol)
     return dict(row_summary([summarise(results)]), fingerprints=[agent_fingerprint(spec)], agent=spec,
                 external=True)
+
+
+def floor_row(name: str, spec: str, study: Study, workers: int, cells: Path) -> dict:
+    """A reference row (`benchmarks.protocol.floors`): its committed rollouts when the cells hold
+    them, else rolled out now and committed; summarised as an external row is."""
+    results = reused_floor(cells, study, name)
+    if results is None:
+        results = evaluate(spec, study.tasks, study.rollouts, workers=workers, cache=study.cache,
+                           protocol=study.protocol)
+        commit_floor(cells, study, name, spec, results)
+    return dict(row_summary([summarise(results)]), fingerprints=[agent_fingerprint(spec)], agent=spec,
+                external=False, reference=True)
 
 
 def _epochs(request: TableRequest, variant: str) -> int | None:
