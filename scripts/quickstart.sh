@@ -2,7 +2,7 @@
 # The main job on a small default: set up, check rendering, generate the demonstrations,
 # train the proposed model briefly, score it on the evaluation seeds, write a results table
 # and a rollout video, then score the best committed policy on the same seeds (table + video).
-# About 7 minutes on 2 cores (plus the first set-up, ~1 min). Everything lands in out/quickstart/.
+# About 9 minutes on 2 cores (plus the first set-up, ~1 min). Everything lands in out/quickstart/.
 set -euo pipefail
 # The whole script is one { } block: bash reads it to the end before running it, so an edit of
 # this file while it runs changes the next run only, never the running one.
