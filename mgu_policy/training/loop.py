@@ -33,7 +33,7 @@ from mgu_policy.training.data import (
     read_meta,
 )
 from mgu_policy.training.diagnostics import SamplePool, joint_rmse, term_grad_norms
-from mgu_policy.training.pretrain import PretrainFn, pretrain_encoders
+from mgu_policy.training.pretrain import PretrainFn, pretrain_run
 from mgu_policy.training.schedule import make_scheduler
 from mgu_policy.training.splits import prepared_splits
 from mgu_policy.training.state import (
@@ -254,7 +254,7 @@ def _start_run(config: Any, train_data, mean, std, seed: int, dev: torch.device,
         out.mkdir(parents=True, exist_ok=True)
         (out / "metrics.jsonl").write_text("")
         if getattr(config, "pretrain_steps", 0) > 0:
-            run["seconds"] += _pretrain(policy, config, pretrain_fn, seed, out, dev)
+            run["seconds"] += pretrain_run(policy, config, pretrain_fn, seed, out, dev)
     return policy, optimizer, scheduler, generators, run
 
 
@@ -313,26 +313,6 @@ def validate(policy: Policy, data: EpisodeData, batch_size: int, device: torch.d
     if sq_err is not None and len(sq_err):
         sums.update(joint_rmse(sq_err, policy.action_std.tolist(), action_names))
     return {**sums, **pool.statistics()}
-
-
-def _pretrain(policy: Policy, config: Any, pretrain_fn: PretrainFn | None, seed: int, out: Path,
-              device: torch.device) -> float:
-    """Perception pre-training of a new run's encoders; returns its seconds (rendering included)."""
-    if pretrain_fn is None:
-        raise ValueError("pretrain_steps > 0 needs rendered layouts: pass pretrain_fn (`mgu train` passes "
-                         "the kitchen's renderer)")
-    if device.type != "cpu":
-        raise ValueError("perception pre-training runs on the CPU only for now; train with --device cpu")
-    started = time.perf_counter()
-    images, targets = pretrain_fn(config.pretrain_layouts)
-    with preserved_rng():
-        fit = pretrain_encoders(policy.encoders, images, targets, steps=config.pretrain_steps,
-                                batch_size=config.pretrain_batch, lr=config.lr, seed=seed + 2,
-                                augment=AugmentParams.from_config(config))
-    seconds = time.perf_counter() - started
-    _write_json(out / "pretrain.json", {**fit.metrics, "layouts": config.pretrain_layouts,
-                                        "steps": config.pretrain_steps, "seconds": round(seconds, 1)})
-    return seconds
 
 
 def _evaluate(eval_fn: EvalFn, policy: Policy) -> float:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import json
+import time
 from collections.abc import Callable
-from typing import NamedTuple
+from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -12,6 +15,7 @@ from torch import nn
 
 from mgu_policy.mgu.encoders import images_to_float
 from mgu_policy.training.augment import AugmentParams, augment_batch
+from mgu_policy.training.state import preserved_rng
 
 PretrainFn = Callable[[int], tuple[dict[str, np.ndarray], np.ndarray]]
 """``n`` -> ``n`` frames ``{camera: uint8 (n, H, W, 3)}`` and their layout targets ``(n, L)``."""
@@ -103,3 +107,24 @@ def localisation_rmse(encoders: nn.ModuleDict, fit: Pretrained, images: dict[str
     preds = fit.heads(encoders, frames)
     y = torch.as_tensor(np.asarray(targets), dtype=torch.float32)
     return {cam: ((p * fit.std + fit.mean - y).square().mean(dim=0).sqrt()).numpy() for cam, p in preds.items()}
+
+
+def pretrain_run(policy, config: Any, pretrain_fn: PretrainFn | None, seed: int, out: Path,
+                 device: torch.device) -> float:
+    """Perception pre-training of a new run's encoders; returns its seconds (rendering included)."""
+    if pretrain_fn is None:
+        raise ValueError("pretrain_steps > 0 needs rendered layouts: pass pretrain_fn (`mgu train` passes "
+                         "the kitchen's renderer)")
+    if device.type != "cpu":
+        raise ValueError("perception pre-training runs on the CPU only for now; train with --device cpu")
+    started = time.perf_counter()
+    images, targets = pretrain_fn(config.pretrain_layouts)
+    with preserved_rng():
+        fit = pretrain_encoders(policy.encoders, images, targets, steps=config.pretrain_steps,
+                                batch_size=config.pretrain_batch, lr=config.lr, seed=seed + 2,
+                                augment=AugmentParams.from_config(config))
+    seconds = time.perf_counter() - started
+    record = {**fit.metrics, "layouts": config.pretrain_layouts, "steps": config.pretrain_steps,
+              "seconds": round(seconds, 1)}
+    (out / "pretrain.json").write_text(json.dumps(record, indent=1))
+    return seconds
