@@ -66,8 +66,12 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [det_frozen144]="data/noisy_corr144|proposed|--set sample_latents=false --set frozen_encoder_epoch=35 --epochs 475 --eval-every 100"
   # added while det_frozen trained, before its tuning score: the same within the 45-minute budget
   [det_frozen600]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --epochs 600 --eval-every 150"
+  # added in the fourth session, before they ran: det_frozen and det_frozen144 with the recurrence
+  # of the cached-feature phase compiled (torch.compile; run each after emptying torch's disk cache)
+  [det_frozen_fast]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --epochs 1800 --eval-every 300"
+  [det_frozen144_fast]="data/noisy_corr144|proposed|--set sample_latents=false --set frozen_encoder_epoch=35 --set compile_recurrence=true --epochs 475 --eval-every 100"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600 det_frozen_fast det_frozen144_fast)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"

@@ -161,6 +161,10 @@ class MGUConfig(PolicyConfig):
       for ``feature_copies`` (8) augmented copies of every frame are computed once; every later
       step trains the rest of the model on them (:mod:`mgu_policy.training.cached_features`), at
       about a tenth of the cost of a step on images.
+    - ``compile_recurrence`` (False): in that cached-feature phase, run the recurrence through
+      ``torch.compile`` (about three times faster a step on a CPU; needs a C++ compiler; the first
+      compile on a machine takes minutes and is cached on disk after). Its values equal the
+      uncompiled recurrence's to float rounding, not bit for bit.
     """
 
     model: str = "mgu"
@@ -201,6 +205,7 @@ class MGUConfig(PolicyConfig):
     action_baseline: ActionBaseline = "none"
     frozen_encoder_epoch: int = 0
     feature_copies: int = 8
+    compile_recurrence: bool = False
 
     # training
     lr: float = 2e-3
@@ -247,6 +252,8 @@ class MGUConfig(PolicyConfig):
                f"action_baseline must be one of {get_args(ActionBaseline)}, got {self.action_baseline!r}")
         check(self.frozen_encoder_epoch >= 0, f"frozen_encoder_epoch must be >= 0, got {self.frozen_encoder_epoch}")
         check(self.feature_copies >= 1, f"feature_copies must be >= 1, got {self.feature_copies}")
+        check(not self.compile_recurrence or self.frozen_encoder_epoch > 0,
+              "compile_recurrence compiles the cached-feature phase: set frozen_encoder_epoch > 0 as well")
         check(not (self.frozen_encoder_epoch and self.recon),
                "frozen_encoder_epoch trains on cached image features: the reconstruction decoder (recon) needs the frames")
         check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")

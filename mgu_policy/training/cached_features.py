@@ -8,11 +8,13 @@ once, and each later step feeds one copy per sequence to the rest of the model: 
 part of the encoders, the gate, the GRU and the heads. A step then costs the recurrence alone
 (about a tenth of an image step on a CPU), so many more steps fit in the same minutes. One-view
 occlusion (a blanked view's features are those of an all-zero frame) and target noise are drawn
-per step as before.
+per step as before. With ``compile_recurrence`` the recurrence runs through ``torch.compile``
+(:func:`compile_recurrence`), about three times faster again.
 """
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -45,6 +47,20 @@ def freeze_image_encoders(policy) -> None:
             if not name.startswith(RECURRENT_PART):
                 p.requires_grad_(False)
                 p.grad = None
+
+
+def compile_recurrence(policy) -> None:
+    """Run ``policy.sequence`` (the 60-step recurrence) through ``torch.compile`` from now on.
+
+    On a CPU a cached-feature step is dominated by the thousands of small operations of the
+    recurrence and its backward pass; the compiled graph fuses them (about 0.04 s a step instead
+    of 0.12 here). The first call of each batch shape compiles (minutes on a 2-core machine, then
+    cached on disk by torch). Raises ValueError when no C++ compiler is installed.
+    """
+    if not any(shutil.which(cc) for cc in ("c++", "g++", "clang++")):
+        raise ValueError("compile_recurrence needs a C++ compiler (torch.compile builds its kernels with one): "
+                         "install one (e.g. apt install g++) or train without compile_recurrence")
+    policy.sequence = torch.compile(policy.sequence, dynamic=False)
 
 
 @torch.no_grad()

@@ -21,7 +21,12 @@ from mgu_policy.mgu.config import config_to_dict, save_config
 from mgu_policy.policy import Policy
 from mgu_policy.rows import KEEP_RULES
 from mgu_policy.training.augment import AugmentParams, augment_batch
-from mgu_policy.training.cached_features import build_cache, feature_batches, freeze_image_encoders
+from mgu_policy.training.cached_features import (
+    build_cache,
+    compile_recurrence,
+    feature_batches,
+    freeze_image_encoders,
+)
 from mgu_policy.training.data import (
     EpisodeData,
     LayoutFn,
@@ -186,6 +191,8 @@ def train(
         if cache is None and 0 < getattr(config, "frozen_encoder_epoch", 0) <= epoch:
             freeze_image_encoders(policy)
             cache = build_cache(policy, train_data, val_data, aug, config.feature_copies, seed, config.batch_size)
+            if getattr(config, "compile_recurrence", False):
+                compile_recurrence(policy)
         policy.train()
         source = (batches(train_data, config.batch_size, generator=generators["data"], device=dev) if cache is None
                   else feature_batches(train_data, cache.train, config.batch_size, params=aug, blank=cache.blank,

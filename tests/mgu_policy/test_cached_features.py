@@ -102,3 +102,38 @@ def test_a_run_freezes_at_its_epoch_and_resumes_bit_identical(tiny_dataset, tmp_
     assert torch.equal(seen[conv], final[conv])  # frozen from the freeze on
     recurrent = next(k for k in final if k.endswith("fc2.weight"))
     assert not torch.equal(seen[recurrent], final[recurrent])  # still learning
+
+
+def test_the_compiled_recurrence_gives_the_uncompiled_loss_and_gradients(tiny_dataset, tiny_meta):
+    from mgu_policy.training.cached_features import compile_recurrence
+
+    torch.manual_seed(0)
+    config = make_config("proposed", tiny_meta, **SMALL_ARCH, **FROZEN, compile_recurrence=True)
+    eager, compiled = build_policy(config), build_policy(config)
+    compiled.load_state_dict(eager.state_dict())
+    train_data, val_data = load_split(tiny_dataset, "train"), load_split(tiny_dataset, "val")
+    cache = build_cache(eager, train_data, val_data, AugmentParams(), copies=1, seed=0, batch_size=4)
+    batch = next(feature_batches(train_data, cache.train, 4))
+    compile_recurrence(compiled)
+    losses = []
+    for policy in (eager, compiled):
+        freeze_image_encoders(policy)
+        policy.train()
+        loss = policy.objective(batch).loss
+        loss.backward()
+        losses.append(loss.item())
+    assert losses[1] == pytest.approx(losses[0], rel=1e-5)
+    for (name, a), b in zip(eager.named_parameters(), compiled.parameters(), strict=True):
+        if a.requires_grad:
+            torch.testing.assert_close(b.grad, a.grad, rtol=1e-4, atol=1e-6, msg=name)
+    with pytest.raises(ValueError, match="frozen_encoder_epoch"):
+        make_config("proposed", tiny_meta, compile_recurrence=True)
+
+
+def test_compile_recurrence_without_a_compiler_names_the_fix(tiny_meta, monkeypatch):
+    import mgu_policy.training.cached_features as cached
+
+    monkeypatch.setattr(cached.shutil, "which", lambda name: None)
+    policy = build_policy(make_config("proposed", tiny_meta, **SMALL_ARCH, **FROZEN, compile_recurrence=True))
+    with pytest.raises(ValueError, match="C\\+\\+ compiler.*without compile_recurrence"):
+        cached.compile_recurrence(policy)
