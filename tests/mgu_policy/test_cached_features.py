@@ -113,7 +113,10 @@ def test_the_compiled_recurrence_gives_the_uncompiled_loss_and_gradients(tiny_da
     compiled.load_state_dict(eager.state_dict())
     train_data, val_data = load_split(tiny_dataset, "train"), load_split(tiny_dataset, "val")
     cache = build_cache(eager, train_data, val_data, AugmentParams(), copies=1, seed=0, batch_size=4)
-    batch = next(feature_batches(train_data, cache.train, 4))
+    full = next(feature_batches(train_data, cache.train, 4))
+    steps = 6  # the compile time grows with the unrolled steps: a short window keeps the test quick
+    batch = {"task": full["task"], "action": full["action"][:, :steps], "mask": full["mask"][:, :steps],
+             "features": {cam: x[:, :steps] for cam, x in full["features"].items()}}
     compile_recurrence(compiled)
     losses = []
     for policy in (eager, compiled):
