@@ -49,9 +49,16 @@ class Policy(nn.Module, ABC):
     so that the training loop can fill them with :meth:`set_action_stats`.
     """
 
-    augments_samples: bool = False
-    """True for a model that augments the samples it draws from a batch itself (ACT, inside
-    ``objective``); the training loop augments every other model's whole batches."""
+    def training_view(self, batch: Batch, generator: torch.Generator) -> tuple[Batch, torch.Generator]:
+        """What one training step learns from, for the loop to augment, and the generator of
+        its augmentation: by default the batch itself and the loop's ``generator``.
+
+        A model that learns from samples of the sequences (ACT: a few frames of each and their
+        action chunks) returns those samples as one-frame sequences instead, so that the loop
+        (:func:`mgu_policy.training.augment.augment_batch`, the one place augmentation happens)
+        crops the frames the step uses, not the whole sequences.
+        """
+        return batch, generator
 
     def set_action_stats(self, mean: np.ndarray | torch.Tensor, std: np.ndarray | torch.Tensor):
         """Store the training split's per-dimension action mean and std in the buffers.

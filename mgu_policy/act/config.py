@@ -94,10 +94,9 @@ class ACTConfig(PolicyConfig):
       rows (:class:`mgu_policy.config_base.PolicyConfig`: crop up to 3 px, brightness x
       U(0.8, 1.2), one view blanked with probability 0.2, target noise std 0.01), so that the
       comparison isolates the model; ACT itself used none. ACT uses 2 of each sequence's 60
-      frames, so it augments only its samples (``ACTPolicy.augments_samples``: the training
-      loop leaves its batches alone), inside ``objective`` with the same
-      :func:`mgu_policy.training.augment.augment_batch` (each sample a one-frame sequence; 30x
-      fewer frames to crop). Checkpoints written with the former ``aug_`` names load as these.
+      frames, so the training loop augments only those samples (``ACTPolicy.training_view``
+      gives them to it as one-frame sequences; 30x fewer frames to crop), with the same
+      :func:`mgu_policy.training.augment.augment_batch` as every model. Checkpoints written with the former ``aug_`` names load as these.
     - ``encoder`` (the aiming study's option, as :class:`mgu_policy.mgu.config.MGUConfig`'s):
       ``paper`` is this backbone as it is (the default, Table I's row); ``coords`` appends the
       pixel's x and y to every image as two input channels; ``keypoints`` also takes

@@ -27,13 +27,19 @@ from mgu_policy.act.tokens import ObservationTokens
 from mgu_policy.act.transformer import ChunkTransformer
 from mgu_policy.policy import Batch, Objective, Policy
 from mgu_policy.robot.ensemble import TemporalEnsembler
-from mgu_policy.training.augment import AugmentParams, augment_batch
+
+
+SAMPLES_KEY = "act_samples"  # marks a batch that is already training_view's samples
+
+
+def _from_frames(frames: Batch) -> ChunkSamples:
+    """:meth:`ACTPolicy.training_view`'s one-frame sequences back as chunk samples."""
+    images = {cam: x[:, 0] for cam, x in frames["images"].items()}
+    return ChunkSamples(images=images, task=frames["task"], action=frames["action"], valid=frames["mask"])
 
 
 class ACTPolicy(Policy):
     """Action Chunking with Transformers on three images and a task one-hot (no joint state)."""
-
-    augments_samples = True  # the one-frame samples `objective` draws, not the loop's whole sequences
 
     def __init__(self, config: ACTConfig) -> None:
         super().__init__()
@@ -44,7 +50,6 @@ class ACTPolicy(Policy):
         self.register_buffer("action_mean", torch.zeros(config.action_dim))
         self.register_buffer("action_std", torch.ones(config.action_dim))
         self.ensembler = TemporalEnsembler(config.chunk_size, config.ensemble_decay)
-        self.augment = AugmentParams.from_config(config)
         self.reset()
 
     def predict_chunk(self, images: dict[str, torch.Tensor], task: torch.Tensor,
@@ -66,8 +71,8 @@ class ACTPolicy(Policy):
     def forward(self, batch: Batch) -> tuple[torch.Tensor, dict[str, float]]:
         """CVAE loss on chunks starting at real steps of every sequence.
 
-        Training mode: ``samples_per_sequence`` random steps per sequence, augmented, and z
-        drawn from the style encoder's posterior. Eval mode: the fixed steps 0,
+        Training mode: ``samples_per_sequence`` random steps per sequence (augmented by the
+        training loop, :meth:`training_view`), and z drawn from the style encoder's posterior. Eval mode: the fixed steps 0,
         ``eval_stride``, ... and z = 0 as at test time, so a validation loss is deterministic
         and measures the deployed policy (its ``kl`` term is still the posterior's).
         """
@@ -76,11 +81,14 @@ class ACTPolicy(Policy):
 
     def objective(self, batch: Batch) -> Objective:
         """:meth:`forward`, with the sample ``action_sq_err`` ``(N, A)``: the squared error of
-        every valid entry of the predicted chunks (normalised units)."""
+        every valid entry of the predicted chunks (normalised units). ``batch`` is sequences, or
+        in training the samples :meth:`training_view` drew from them (as the loop passes them,
+        augmented); sequences in training mode are sampled here, without augmentation."""
         cfg = self.config
-        if self.training:
-            seq, start = random_steps(batch["mask"], cfg.samples_per_sequence)
-            s = self._augmented(gather_chunks(batch, seq, start, cfg.chunk_size))
+        if batch.get(SAMPLES_KEY):
+            s = _from_frames(batch)
+        elif self.training:
+            s = _from_frames(self.training_view(batch, torch.Generator())[0])
         else:
             seq, start = strided_steps(batch["mask"], cfg.eval_stride)
             s = gather_chunks(batch, seq, start, cfg.chunk_size)
@@ -97,14 +105,18 @@ class ACTPolicy(Policy):
         sq_err = (pred.detach() - s.action)[s.valid].square()  # (N, A)
         return Objective(loss, metrics, {}, {"action_sq_err": sq_err})
 
-    def _augmented(self, s: ChunkSamples) -> ChunkSamples:
-        """The shared augmentations, each sample treated as a one-frame sequence."""
-        generator = torch.Generator().manual_seed(int(torch.randint(0, 2**62, ())))
-        frames = {"images": {cam: x[:, None] for cam, x in s.images.items()},  # (N, 1, H, W, 3)
-                  "task": s.task, "action": s.action, "mask": s.valid}
-        out = augment_batch(frames, self.augment, generator)
-        images = {cam: x[:, 0] for cam, x in out["images"].items()}
-        return ChunkSamples(images=images, task=s.task, action=out["action"], valid=s.valid)
+    def training_view(self, batch: Batch, generator: torch.Generator) -> tuple[Batch, torch.Generator]:
+        """``samples_per_sequence`` random steps of every sequence, each a one-frame sequence
+        (``images`` ``(N, 1, H, W, 3)``, its chunk as ``action`` ``(N, k, A)``, ``mask`` the
+        chunk's validity), and the generator to augment them with: ACT's own, seeded from the
+        global stream after the steps are drawn (as every ACT run was trained), not the loop's."""
+        cfg = self.config
+        seq, start = random_steps(batch["mask"], cfg.samples_per_sequence)
+        s = gather_chunks(batch, seq, start, cfg.chunk_size)
+        own = torch.Generator().manual_seed(int(torch.randint(0, 2**62, ())))
+        frames = {"images": {cam: x[:, None] for cam, x in s.images.items()},
+                  "task": s.task, "action": s.action, "mask": s.valid, SAMPLES_KEY: True}
+        return frames, own
 
     def reset(self) -> None:
         self.ensembler.reset()

@@ -276,8 +276,9 @@ def _epoch_steps(policy: Policy, optimizer, scheduler, source, config: Any, aug:
     for step, batch in enumerate(source):
         if getattr(config, "train_window", 0) > 0:
             batch = crop_windows(batch, config.train_window, config.window_warmup, generators["data"])
-        if not frozen and not policy.augments_samples:
-            batch = augment_batch(batch, aug, generators["augment"])
+        if not frozen:  # cached features were augmented when the cache was built (cached_features)
+            batch, generator = policy.training_view(batch, generators["augment"])
+            batch = augment_batch(batch, aug, generator)
         objective = policy.objective(batch)
         loss, terms = objective.loss, objective.metrics
         if not torch.isfinite(loss):

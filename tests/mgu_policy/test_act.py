@@ -307,3 +307,22 @@ def test_shared_training_loop_trains_and_checkpoints_act(tiny_dataset, tmp_path)
     policy = checkpoint.load(tmp_path / "run" / "best")
     assert isinstance(policy, ACTPolicy)
     assert not torch.equal(policy.action_std, torch.ones(5))  # the loop set the normaliser
+
+
+def test_the_loop_augments_acts_sampled_frames_in_the_one_place_augmentation_happens(tiny_dataset, tmp_path,
+                                                                                      monkeypatch):
+    import mgu_policy.training.loop as loop
+
+    seen = []
+    real = loop.augment_batch
+
+    def noting(batch, params, generator):
+        seen.append({cam: tuple(x.shape) for cam, x in batch["images"].items()})
+        return real(batch, params, generator)
+
+    monkeypatch.setattr(loop, "augment_batch", noting)
+    train(tiny_dataset, "act", tmp_path / "act", epochs=1, progress=False, overrides={**TINY, "batch_size": 5})
+    train(tiny_dataset, "proposed", tmp_path / "mgu", epochs=1, progress=False, overrides={"batch_size": 5})
+    act_steps, mgu_steps = seen[:len(seen) // 2], seen[len(seen) // 2:]
+    assert act_steps and all(shape[1] == 1 for step in act_steps for shape in step.values())  # one frame each
+    assert all(shape[1] > 1 for step in mgu_steps for shape in step.values())  # whole sequences
