@@ -118,7 +118,7 @@ def with_config_defaults(key: dict) -> dict:
         return key
     try:
         return {**key, "config": json.loads(json.dumps(config_to_dict(config_from_dict(config))))}
-    except (TypeError, ValueError, KeyError):
+    except (TypeError, ValueError):
         return key
 
 

@@ -9,7 +9,6 @@ from pathlib import Path
 
 from benchmarks.protocol.floors import FLOOR_LABELS
 from benchmarks.protocol.stats import pooled, summarise
-from benchmarks.study.cells import with_config_defaults
 from benchmarks.study.paper import PAPER_TABLE1, ROW_LABELS, TASK_ORDER
 from kitchen_sim.dataset import atomic_write_text
 from kitchen_sim.lock import folder_lock
@@ -69,6 +68,8 @@ def _check_same_run(run: Path, done: dict, data: Path, variant: str, epochs: int
                     overrides: dict, keep: str = "best") -> None:
     """A finished run in `run` is only reused if it is the variant asked for, with the whole
     config that would be trained now (epochs may grow: training resumes) and the same dataset."""
+    from mgu_policy.mgu.config import config_to_dict
+    from mgu_policy.registry import config_from_dict
     from mgu_policy.training.data import dataset_fingerprint
 
     differ = []
@@ -76,8 +77,11 @@ def _check_same_run(run: Path, done: dict, data: Path, variant: str, epochs: int
         differ.append(f"variant={done.get('variant')!r} (asked {variant!r})")
     else:
         wanted = wanted_config(data, variant, epochs, overrides)
-        # fields added since the run was saved take their defaults, as on resume (else compared as recorded)
-        saved = with_config_defaults({"config": done.get("config", {})})["config"]
+        saved = done.get("config", {})
+        try:  # fields added since the run was saved take their defaults, as on resume
+            saved = json.loads(json.dumps(config_to_dict(config_from_dict(saved))))
+        except (ValueError, TypeError, KeyError):
+            pass  # compared as recorded: any difference is reported below
         differ += [f"{k}={saved.get(k)!r} (asked {wanted.get(k)!r})" for k in sorted(set(saved) | set(wanted))
                    if k != "epochs" and saved.get(k) != wanted.get(k)]
     kept = "final" if done.get("selected_by") == "final" else "best"
