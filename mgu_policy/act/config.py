@@ -96,7 +96,8 @@ class ACTConfig(PolicyConfig):
       comparison isolates the model; ACT itself used none. ACT uses 2 of each sequence's 60
       frames, so the training loop augments only those samples (``ACTPolicy.training_view``
       gives them to it as one-frame sequences; 30x fewer frames to crop), with the same
-      :func:`mgu_policy.training.augment.augment_batch` as every model. Checkpoints written with the former ``aug_`` names load as these.
+      :func:`mgu_policy.training.augment.augment_batch` as every model. Checkpoints written
+      with the former ``aug_`` names load as these.
     - ``encoder`` (the aiming study's option, as :class:`mgu_policy.mgu.config.MGUConfig`'s):
       ``paper`` is this backbone as it is (the default, Table I's row); ``coords`` appends the
       pixel's x and y to every image as two input channels; ``keypoints`` also takes

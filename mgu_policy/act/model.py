@@ -28,7 +28,6 @@ from mgu_policy.act.transformer import ChunkTransformer
 from mgu_policy.policy import Batch, Objective, Policy
 from mgu_policy.robot.ensemble import TemporalEnsembler
 
-
 SAMPLES_KEY = "act_samples"  # marks a batch that is already training_view's samples
 
 
