@@ -33,3 +33,10 @@ def draw_layout(protocol: int, rng: np.random.Generator, spread: float = 1.0) ->
     if spread != 1.0:
         raise ValueError("layout_spread applies to protocol 1's layouts only; protocol 2's are already wide")
     return sample_layout_protocol2(rng)
+
+
+def episode_layout(protocol: int, seed: int) -> Layout:
+    """The starting layout that `KitchenEnv(protocol=protocol).reset(seed=seed)` draws."""
+    from gymnasium.utils import seeding
+
+    return draw_layout(protocol, seeding.np_random(seed)[0])

@@ -36,6 +36,7 @@ from kitchen_sim.dataset import (
 )
 from kitchen_sim.lock import exclusive
 from kitchen_sim.progress import progress_bar
+from kitchen_sim.protocols import episode_layout
 from kitchen_sim.validation import check_episode, validate
 from kitchen_sim.visual import ViewRenderer, VisualRanges
 
@@ -78,7 +79,9 @@ def _pool_job(job: dict) -> tuple[str, str]:
 def _render_copy(job: dict, views: ViewRenderer) -> tuple[str, str]:
     """Write one randomised copy; returns (its file, relative to the dataset, and its sha256)."""
     ranges = VisualRanges(**job["ranges"])
-    perturbation = ranges.sample(copy_key(job["seed"], job["task"], job["episode_seed"], job["copy"]))
+    protocol = job.get("protocol", 1)  # protocol 2's distractors keep clear of the episode's own layout
+    layout = episode_layout(protocol, job["episode_seed"]) if protocol != 1 and ranges.distractors else None
+    perturbation = ranges.sample(copy_key(job["seed"], job["task"], job["episode_seed"], job["copy"]), layout=layout)
     views.apply(perturbation)
     source = Path(job["source"])
     record = {"seed": job["seed"], "copy": job["copy"], "stream": RERENDER_STREAM, "source_file": job["source_file"],
@@ -194,7 +197,7 @@ def _rerender(source: Path, partial: Path, manifest: dict, record: dict, workers
                 jobs.append({"source": str(source / entry["file"]), "source_file": entry["file"],
                              "source_sha256": entry["sha256"], "dest": str(dest), "file": file, "copy": copy,
                              "task": entry["task"], "episode_seed": entry["seed"], "seed": record["seed"],
-                             "ranges": record["ranges"]})
+                             "ranges": record["ranges"], "protocol": recording.protocol})
     kept = sum(1 for e in entries if e["copy"] > 0) - len(jobs)
     bar = progress_bar(len(jobs) + kept, "rerender", unit="ep", initial=kept, disable=not progress)
     pool = (mp.get_context("spawn").Pool(workers, initializer=_init_worker, initargs=(image_scale,))

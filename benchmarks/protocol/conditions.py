@@ -20,6 +20,7 @@ import numpy as np
 
 from kitchen_sim import constants as C
 from kitchen_sim.env import tile_views
+from kitchen_sim.protocols import episode_layout
 from kitchen_sim.visual import VisualPerturbation, VisualRanges
 
 PATCH_FRACTION = 0.5  # side of the square patch, as a fraction of the image height
@@ -62,11 +63,14 @@ def visual_condition_names() -> list[str]:
     return list(VISUAL_CONDITIONS)
 
 
-def visual_perturbation(name: str, seed: int) -> VisualPerturbation:
-    """What visual condition `name` changes in the rollout of `seed`: a pure function of both."""
+def visual_perturbation(name: str, seed: int, protocol: int = 1) -> VisualPerturbation:
+    """What visual condition `name` changes in the rollout of `seed` under `protocol`: a pure
+    function of the three. Under protocol 2 the distractors keep clear of the episode's own
+    layout (its props can stand anywhere); under protocol 1 of the spawn areas, as always."""
     c = VISUAL_CONDITIONS[name]
     value = int(c.value) if c.factor == "distractors" else c.value
-    return VisualRanges(**{c.factor: value}).sample([seed, VISUAL_STREAM], exact=True)
+    layout = episode_layout(protocol, seed) if c.factor == "distractors" and protocol != 1 else None
+    return VisualRanges(**{c.factor: value}).sample([seed, VISUAL_STREAM], exact=True, layout=layout)
 
 
 def condition_names() -> list[str]:
@@ -99,7 +103,7 @@ def with_condition(env: gym.Env, name: str, seed: int) -> tuple[gym.Env, dict]:
     """
     check_condition(name)
     if name in VISUAL_CONDITIONS:
-        return env, {"visual": visual_perturbation(name, seed)}
+        return env, {"visual": visual_perturbation(name, seed, getattr(env.unwrapped, "protocol", 1))}
     kind, _, cam = name.partition("_")
     if kind == "blank":
         if cam == "random":

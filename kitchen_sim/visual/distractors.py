@@ -4,7 +4,9 @@
 collide with nothing (contype = conaffinity = 0), hidden under the counter until a perturbation
 puts them on it. It is used for rendering only; the env's physics runs on its own model.
 `place_distractors` draws objects on the free parts of the counter that the top camera sees, clear
-of every prop's spawn area, the goals, the sink and the robot's base.
+of the sink, the robot's base and either every prop's protocol 1 spawn area (no layout given: how
+every protocol 1 result was rendered) or the props, the pan's handle and the goal spot of the
+episode's own layout (protocol 2, whose props can stand anywhere on the counter).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import numpy as np
 
 from kitchen_sim import constants as C
 from kitchen_sim.dimensions import BALL, LID, PAN, PLATE, POT, SINK
-from kitchen_sim.layout import LID_OPENING_GOAL_OFFSET, POSITION_RANGE
+from kitchen_sim.layout import LID_OPENING_GOAL_OFFSET, POSITION_RANGE, Layout
 from kitchen_sim.scene import load_model
 from kitchen_sim.visual.perturbation import DISTRACTOR_SHAPES, Distractor
 
@@ -28,6 +30,8 @@ AREA_X, AREA_Y = (0.08, 0.62), (-0.45, 0.30)  # the counter in the top camera's 
 HALF_SIZE = (0.015, 0.03)  # m, footprint half extent (radius) of a distractor
 HALF_HEIGHT = (0.01, 0.03)  # m
 GAP = 0.02  # m between a distractor and a keep-out area or another distractor
+MARGIN = 0.01  # m added to a prop's own radius when the layout is known
+HANDLE_REACH = 0.11  # m from the pan's rim along its handle, toward the robot
 TRIES = 500
 
 
@@ -54,9 +58,15 @@ def visual_model() -> mujoco.MjModel:
     return model
 
 
-def keep_out() -> list[tuple[float, float, float]]:
-    """Discs (x, y, radius) no distractor may touch: every prop's spawn area, the lid-opening goal,
-    the pan's handle and the robot's base (the sink is kept out apart)."""
+def keep_out(layout: Layout | None = None) -> list[tuple[float, float, float]]:
+    """Discs (x, y, radius) no distractor may touch (the sink is kept out apart).
+
+    Without `layout`: every prop's protocol 1 spawn area, the lid-opening goal, the pan's handle
+    and the robot's base. With it: the episode's own props, the pan's handle (a row of discs), the
+    ball (with room for the fingers), the lid-opening goal spot and the robot's base.
+    """
+    if layout is not None:
+        return layout_keep_out(layout)
     spread = POSITION_RANGE * math.sqrt(2)
     px, py = PAN["pos"]
     reach = PAN["radius"] + 2 * PAN["handle"][0]
@@ -67,12 +77,23 @@ def keep_out() -> list[tuple[float, float, float]]:
             (*goal, 0.06), (0.0, 0.0, 0.12)]
 
 
+def layout_keep_out(layout: Layout) -> list[tuple[float, float, float]]:
+    """:func:`keep_out` of one episode's layout."""
+    ux, uy = math.cos(layout.pan_yaw), math.sin(layout.pan_yaw)  # the handle points from the pan to the robot
+    handle = [(layout.pan[0] - along * ux, layout.pan[1] - along * uy, PAN["handle"][1] + MARGIN)
+              for along in np.linspace(PAN["radius"], PAN["radius"] + HANDLE_REACH, 5)]
+    return [(*layout.pot, max(POT["radius"], LID["radius"]) + MARGIN), (*layout.plate, PLATE["radius"] + MARGIN),
+            (*layout.pan, PAN["radius"] + MARGIN), *handle, (*layout.ball, BALL["radius"] + 0.03),
+            (*layout.lid_opening_goal, LID["radius"] + MARGIN), (0.0, 0.0, 0.12)]
+
+
 def _in_sink(x: float, y: float, radius: float) -> bool:
     return (SINK["x"][0] - radius < x < SINK["x"][1] + radius) and (SINK["y"][0] - radius < y < SINK["y"][1] + radius)
 
 
-def place_distractors(rng: np.random.Generator, n: int) -> tuple[Distractor, ...]:
-    """`n` distractors of the shapes in turn (box, cylinder, sphere, box, ...), drawn from `rng`.
+def place_distractors(rng: np.random.Generator, n: int, layout: Layout | None = None) -> tuple[Distractor, ...]:
+    """`n` distractors of the shapes in turn (box, cylinder, sphere, box, ...), drawn from `rng`,
+    clear of :func:`keep_out` (of `layout`'s props when given).
 
     Raises:
         ValueError: `n` is outside [0, MAX_DISTRACTORS].
@@ -80,7 +101,7 @@ def place_distractors(rng: np.random.Generator, n: int) -> tuple[Distractor, ...
     """
     if not 0 <= n <= MAX_DISTRACTORS:
         raise ValueError(f"distractors must be from 0 to {MAX_DISTRACTORS}, got {n}")
-    discs = keep_out()
+    discs = keep_out(layout)
     placed: list[Distractor] = []
     for i in range(n):
         shape = DISTRACTOR_SHAPES[i % len(DISTRACTOR_SHAPES)]

@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from kitchen_sim import constants as C
+from kitchen_sim.layout import Layout
 from kitchen_sim.visual.distractors import MAX_DISTRACTORS, place_distractors
 from kitchen_sim.visual.perturbation import COLOUR_GROUPS, CameraOffset, LightChange, VisualPerturbation
 
@@ -61,12 +62,14 @@ class VisualRanges:
     def to_json(self) -> dict:
         return {k: (int(v) if k == "distractors" else float(v)) for k, v in asdict(self).items()}
 
-    def sample(self, key: Sequence[int], exact: bool = False) -> VisualPerturbation:
-        """The perturbation of seed key `key` (e.g. `[seed, copy]`): a pure function of both.
+    def sample(self, key: Sequence[int], exact: bool = False, layout: Layout | None = None) -> VisualPerturbation:
+        """The perturbation of seed key `key` (e.g. `[seed, copy]`): a pure function of its arguments.
 
         Args:
             exact: every factor at its full size (in a random direction or sign) instead of a
                 size drawn up to it.
+            layout: the episode's layout, which the distractors keep clear of (protocol 2); None:
+                they keep clear of protocol 1's spawn areas, as every protocol 1 result was drawn.
         """
         rng = {name: np.random.default_rng([*key, stream]) for name, stream in STREAMS.items()}
         cameras = {}
@@ -89,7 +92,7 @@ class VisualRanges:
         if self.colours:
             r = rng["colours"]
             colours = {g: tuple(_signed(r, self.colours, exact) for _ in range(3)) for g in COLOUR_GROUPS}
-        distractors = place_distractors(rng["distractors"], int(self.distractors)) if self.distractors else ()
+        distractors = place_distractors(rng["distractors"], int(self.distractors), layout) if self.distractors else ()
         return VisualPerturbation(cameras, light, colours, distractors)
 
 

@@ -134,3 +134,20 @@ def test_eval_and_video_accept_a_visual_condition(tmp_path):
     args = parse_args(["video", "--run", "RUN", "--task", "lid_opening", "--condition", "distractors_3",
                        "--out", str(tmp_path / "v.gif")])
     assert args.condition == "distractors_3"
+
+
+def test_a_protocol_2_env_meets_distractors_placed_around_its_own_layout():
+    from benchmarks.protocol.conditions import VISUAL_STREAM, with_condition
+    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.protocols import episode_layout
+    from kitchen_sim.visual import VisualRanges
+
+    seed = 2_000_004
+    env = KitchenEnv("ball_transport", protocol=2)
+    try:
+        _, options = with_condition(env, "distractors_6", seed)
+    finally:
+        env.close()
+    expected = VisualRanges(distractors=6).sample([seed, VISUAL_STREAM], exact=True, layout=episode_layout(2, seed))
+    assert options["visual"] == expected
+    assert visual_perturbation("distractors_6", seed, protocol=1) != expected  # protocol 1's stay as they were

@@ -110,6 +110,25 @@ def test_light_changes_brightness_and_no_geometry_or_colour(views, states):
     assert all(darker[cam].mean() < nominal[cam].mean() - 10 for cam in C.CAMERAS)
 
 
+def test_protocol_2_distractors_keep_clear_of_the_episodes_own_props_where_protocol_1_areas_do_not():
+    from kitchen_sim.layout import Layout
+    from kitchen_sim.protocols import episode_layout
+    from kitchen_sim.visual.distractors import layout_keep_out
+
+    def touching(distractors, layout: Layout) -> int:  # distractors over a prop, the ball or the goal spot
+        return sum(math.hypot(d.pos[0] - x, d.pos[1] - y) < r + d.size[0]
+                   for d in distractors for x, y, r in layout_keep_out(layout)[:-1])
+
+    seeds = range(2_000_000, 2_000_060)
+    blind, aware = 0, 0
+    for seed in seeds:
+        layout = episode_layout(2, seed)
+        blind += touching(VisualRanges(distractors=6).sample([seed]).distractors, layout)
+        aware += touching(VisualRanges(distractors=6).sample([seed], layout=layout).distractors, layout)
+    assert blind > 0 and aware == 0  # protocol 1's spawn areas leave protocol 2's props uncovered
+    assert VisualRanges(distractors=3).sample([5], layout=None) == VisualRanges(distractors=3).sample([5])
+
+
 def test_distractors_add_pixels_of_their_own_and_change_no_other_pixel(views, states):
     p = VisualRanges(distractors=6).sample([2])
     assert len(p.distractors) == 6
