@@ -8,6 +8,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import torch
 
 from mgu_policy.variants import make_config
 
@@ -90,3 +91,15 @@ def small_config(variant: str, meta, **overrides):
     if variant == "act":
         return make_config(variant, meta, **overrides)
     return make_config(variant, meta, **spec)
+
+
+def random_batch(b=3, t=6, layout=True):
+    """A batch of `b` random sequences of `t` steps at the benchmark's image sizes (with layout targets)."""
+    g = torch.Generator().manual_seed(0)
+    batch = {"images": {cam: torch.randint(0, 256, (b, t, 48, w, 3), generator=g, dtype=torch.uint8)
+                        for cam, w in (("top", 48), ("side", 64), ("hand", 64))},
+             "task": torch.tensor([0, 1, 2])[:b], "action": torch.randn(b, t, 5, generator=g),
+             "mask": torch.ones(b, t, dtype=torch.bool)}
+    if layout:
+        batch["layout"] = torch.randn(b, t, 14, generator=g)
+    return batch

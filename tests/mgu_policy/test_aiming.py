@@ -17,7 +17,7 @@ from mgu_policy.spatial import KeypointHead, add_coordinate_channels, pixel_grid
 from mgu_policy.training.augment import random_shift
 from mgu_policy.training.loop import train
 from mgu_policy.variants import build_policy, make_config
-from tests.mgu_policy.synthetic import SMALL_ARCH
+from tests.mgu_policy.synthetic import SMALL_ARCH, random_batch
 from tests.mgu_policy.test_runtime import TOL, rollout_parity
 
 ENCODERS = ["paper", "coords", "keypoints"]
@@ -78,22 +78,11 @@ def test_soft_argmax_of_a_flat_map_is_the_centre_and_keypoint_head_shapes():
     assert torch.equal(coords[0, 3], pixel_grid(4, 6)[0]) and torch.equal(coords[1, 4], pixel_grid(4, 6)[1])
 
 
-def _batch(b=3, t=6, layout=True):
-    g = torch.Generator().manual_seed(0)
-    batch = {"images": {cam: torch.randint(0, 256, (b, t, 48, w, 3), generator=g, dtype=torch.uint8)
-                        for cam, w in (("top", 48), ("side", 64), ("hand", 64))},
-             "task": torch.tensor([0, 1, 2])[:b], "action": torch.randn(b, t, 5, generator=g),
-             "mask": torch.ones(b, t, dtype=torch.bool)}
-    if layout:
-        batch["layout"] = torch.randn(b, t, 14, generator=g)
-    return batch
-
-
 @pytest.mark.parametrize("sample", [True, False])
 def test_deterministic_latents_make_training_passes_repeatable(sample):
     torch.manual_seed(0)
     policy = build_policy(make_config("proposed", sample_latents=sample)).train()
-    batch = _batch(layout=False)
+    batch = random_batch(layout=False)
     first, second = policy.objective(batch).loss, policy.objective(batch).loss
     assert torch.equal(first, second) is (not sample)
 
@@ -102,14 +91,14 @@ def test_deterministic_latents_make_training_passes_repeatable(sample):
 def test_layout_read_out_adds_a_weighted_term_at_its_stage(stage):
     torch.manual_seed(0)
     policy = build_policy(make_config("proposed", layout_weight=100.0, layout_stage=stage)).train()
-    objective = policy.objective(_batch())
+    objective = policy.objective(random_batch())
     assert objective.metrics["layout"] > 0
     assert objective.parts["layout"].item() == pytest.approx(100.0 * objective.metrics["layout"], rel=1e-5)
     objective.loss.backward()
     readout = policy.layout_readout if stage != "views" else policy.layout_readout[0]
     assert readout.weight.grad.abs().sum() > 0
     with pytest.raises(ValueError, match="layout targets"):
-        policy.objective(_batch(layout=False))
+        policy.objective(random_batch(layout=False))
     assert "layout_readout" not in {n.split(".")[0] for n, _ in build_policy(make_config("proposed")).named_parameters()}
 
 
@@ -142,7 +131,7 @@ def test_keypoints_work_in_the_other_mgu_rows(variant):
     torch.manual_seed(0)
     policy = build_policy(make_config(variant, encoder="keypoints", sample_latents=False,
                                       layout_weight=10.0)).train()
-    objective = policy.objective(_batch())
+    objective = policy.objective(random_batch())
     objective.loss.backward()
     assert policy.encoders["top"].keypoints.scores.weight.grad.abs().sum() > 0
 
@@ -203,49 +192,6 @@ def test_layout_weight_without_targets_is_refused(tiny_dataset, tmp_path):
     with pytest.raises(ValueError, match="layout_dim"):
         train(tiny_dataset, "proposed", tmp_path / "run2", epochs=1, progress=False, layout_fn=_layout_of_file,
               overrides={**SMALL_ARCH, "layout_weight": 1.0})
-
-
-def test_windows_as_long_as_the_episode_give_the_full_episode_loss():
-    from mgu_policy.training.data import crop_windows
-
-    torch.manual_seed(0)
-    policy = build_policy(make_config("proposed", sample_latents=False)).eval()
-    batch = _batch(t=8)
-    cut = crop_windows(batch, 8, 4, torch.Generator().manual_seed(0))
-    assert cut is batch
-    assert policy.objective(cut).loss.item() == policy.objective(batch).loss.item()
-
-
-def test_a_window_with_its_whole_history_as_warm_up_gives_the_episodes_loss_on_those_steps():
-    """Truncation changes what is back-propagated, not the values: with a warm-up reaching the
-    episode's start, the window's loss equals the full pass's loss on the same steps."""
-    from mgu_policy.training.data import crop_windows
-
-    torch.manual_seed(0)
-    policy = build_policy(make_config("proposed", sample_latents=False, future_offset=1)).eval()
-    batch = _batch(t=10)
-    cut = crop_windows(batch, 4, 100, torch.Generator().manual_seed(2))
-    starts = [int(m.nonzero()[0]) for m in cut["mask"]]  # warm-up steps before the first real one = the start
-    full_mask = torch.zeros_like(batch["mask"])
-    for i, s in enumerate(starts):
-        full_mask[i, s:s + 4] = True
-        assert torch.equal(cut["action"][i, s:s + 4], batch["action"][i, s:s + 4])
-    assert any(s > 0 for s in starts)
-    reference = policy.objective({**batch, "mask": full_mask}).metrics["action"]
-    assert policy.objective(cut).metrics["action"] == pytest.approx(reference, rel=1e-5)
-
-
-def test_short_warm_up_marks_its_steps_without_a_loss_and_pads_to_the_longest_cut():
-    from mgu_policy.training.data import crop_windows
-
-    batch = _batch(b=3, t=20)
-    cut = crop_windows(batch, 5, 3, torch.Generator().manual_seed(4))
-    assert cut["images"]["top"].shape[:2] == cut["mask"].shape == cut["layout"].shape[:2]
-    assert cut["mask"].shape[1] <= 8 and (cut["mask"].sum(dim=1) == 5).all()
-    for i in range(3):  # the first real step is the window's start: its frame matches the source
-        first = int(cut["mask"][i].nonzero()[0])
-        src = [s for s in range(20) if torch.equal(batch["images"]["top"][i, s], cut["images"]["top"][i, first])]
-        assert src and torch.equal(cut["action"][i, first], batch["action"][i, src[0]])
 
 
 @pytest.mark.parametrize("encoder", ENCODERS)
@@ -367,73 +313,11 @@ def test_weights_that_turn_non_finite_stop_the_run_naming_the_epoch(tiny_dataset
     assert len((tmp_path / "run/metrics.jsonl").read_text().splitlines()) == 1
 
 
-def test_step_weights_are_the_inverse_across_episode_variance_with_mean_one():
-    from mgu_policy.training.data import EpisodeData
-    from mgu_policy.training.weighting import step_weights
-
-    g = torch.Generator().manual_seed(0)
-    action = torch.randn(40, 5, 2, generator=g)
-    action[:, :, 1] *= 3.0  # joint 1 varies 3x more across episodes: a ninth of the weight
-    action[:20, 2, 0] = 0.5  # task 0 at step 2: no variation, floored
-    data = EpisodeData({}, torch.tensor([0] * 20 + [1] * 20), action, torch.ones(40, 5, dtype=torch.bool), [])
-    table = step_weights(data, 2, floor=0.01)
-    assert table.shape == (2, 5, 2)
-    per_entry = table[data.task]
-    assert per_entry.mean().item() == pytest.approx(1.0, rel=1e-5)
-    ratio = (table[:, [0, 1, 3, 4], 0] / table[:, [0, 1, 3, 4], 1]).median().item()
-    assert ratio == pytest.approx(9.0, rel=0.5)
-    assert table[0, 2, 0].item() == pytest.approx(table.max().item())  # the floor: the largest weight
-    weighted = data.with_weights(table)
-    assert torch.equal(weighted.weights, per_entry)
-
-
-def test_weights_enter_the_action_terms():
-    from mgu_policy.mgu.losses import policy_loss
-
-    pred, target = torch.zeros(1, 6, 2), torch.ones(1, 6, 2)
-    mask = torch.ones(1, 6, dtype=torch.bool)
-    weights = torch.ones(1, 6, 2)
-    weights[0, :, 1] = 3.0
-    _, plain = policy_loss(pred, pred, target, mask, None, lambda1=1, lambda2=1, lambda3=0, future_offset=2)
-    _, weighted = policy_loss(pred, pred, target, mask, None, lambda1=1, lambda2=1, lambda3=0, future_offset=2,
-                              weights=weights)
-    assert plain["action"].item() == 1.0 and weighted["action"].item() == pytest.approx(2.0)
-    assert weighted["future"].item() == pytest.approx(2.0)
-
-
-def test_keyframe_weights_single_out_the_steps_a_continued_motion_misses():
-    from mgu_policy.training.data import EpisodeData
-    from mgu_policy.training.weighting import keyframe_weights
-
-    t = torch.arange(10, dtype=torch.float32)
-    action = torch.stack([0.1 * t, torch.zeros(10)], dim=1).unsqueeze(0).repeat(2, 1, 1)  # straight lines
-    action[0, 6:, 1] = 1.0  # episode 0: a jump at step 6 (a phase change)
-    mask = torch.ones(2, 10, dtype=torch.bool)
-    mask[1, 8:] = False  # episode 1 ends at step 8
-    data = EpisodeData({}, torch.tensor([0, 0]), action, mask, [])
-    w = keyframe_weights(data, floor=0.01)
-    assert w.shape == (2, 10, 2) and torch.equal(w[..., 0], w[..., 1])
-    assert w[0, 6, 0] == w.max() and w[0, 7, 0] > w[0, 5, 0]  # the jump, and the step after it
-    assert w[mask].mean().item() == pytest.approx(1.0, rel=1e-5)
-    assert (w[1, 8:] == 0).all()  # padding
-    assert w[1, 3, 0] == pytest.approx(w[0, 3, 0].item())  # both floored where the motion continues
-
-
-def test_a_run_with_keyframe_weighting_trains_and_its_validation_rmse_stays_unweighted(tiny_dataset, tmp_path):
-    plain = train(tiny_dataset, "proposed", tmp_path / "a", epochs=1, overrides=dict(SMALL_ARCH), progress=False)
-    keyed = train(tiny_dataset, "proposed", tmp_path / "b", epochs=1, progress=False,
-                  overrides={**SMALL_ARCH, "step_weighting": "keyframe"})
-    assert keyed["config"]["step_weighting"] == "keyframe" and plain["status"] == keyed["status"]
-    a, b = (json.loads((tmp_path / x / "metrics.jsonl").read_text().splitlines()[0]) for x in ("a", "b"))
-    assert a["train_action"] != b["train_action"]  # the weights enter the loss
-    assert "val_rmse_waist" in b  # the per-joint RMSE is of the plain errors
-
-
 def test_layout_to_head_feeds_the_read_out_to_both_heads_and_exports_with_parity(exported):
     torch.manual_seed(0)
     policy = build_policy(make_config("proposed", layout_weight=10.0, layout_to_head=True)).train()
     assert policy.head_now[0].in_features == 64 + 14 and policy.head_future[0].in_features == 64 + 14
-    objective = policy.objective(_batch())
+    objective = policy.objective(random_batch())
     objective.loss.backward()
     assert policy.layout_readout.weight.grad.abs().sum() > 0
     with pytest.raises(ValueError, match="layout_to_head needs"):
