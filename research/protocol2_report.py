@@ -3,7 +3,9 @@
     python -m research.protocol2_report --results results/protocol2 --out results/protocol2.json
 
 Reads `mgu eval` result files from RESULTS: `expert.json`, `blind.json` and every `row_<name>.json`
-(a learned row; its dataset's size per task is read through the run's `train_command.json`).
+(a learned row; its dataset's size per task is read through the run's `train_command.json`); and
+every `mgu table` result `table<name>.json` there, whose learned rows become `<table>/<row>` (their
+dataset's size per task read through the table's `--data`).
 Rates are fractions of the evaluation seeds' rollouts; a file of another protocol or seed range is
 refused.
 """
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from pathlib import Path
 
@@ -35,6 +38,13 @@ def _demos_per_task(run: Path) -> int | None:
     """The episodes per task of the dataset `run` was trained on (its `train_command.json`), or None."""
     try:
         data = Path(json.loads((run / "train_command.json").read_text())["args"]["data"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return _episodes_per_task(data)
+
+
+def _episodes_per_task(data: Path) -> int | None:
+    try:
         episodes = json.loads((data / "manifest.json").read_text())["episodes"]
     except (OSError, ValueError, KeyError, TypeError):
         return None
@@ -56,6 +66,19 @@ def report(results: Path) -> dict:
         row["demos_per_task"] = _demos_per_task(Path(result["agent"].partition(":")[2]))
         out["rows"][name] = row
         out["commands"][name] = result["command"]
+    for path in sorted(results.glob("table*.json")):
+        if path.stem.endswith("_config"):
+            continue
+        table = _read(path)
+        words = shlex.split(table["command"])
+        data = Path(words[words.index("--data") + 1]) if "--data" in words else None
+        for name, row in table["rows"].items():
+            if name in ("blind", "expert"):
+                continue
+            out["rows"][f"{path.stem}/{name}"] = {"overall": row["overall"]["rate"], "rollouts": row["overall"]["n"],
+                                                  "train_seeds": row["train_seeds"],
+                                                  "demos_per_task": _episodes_per_task(data) if data else None}
+            out["commands"][f"{path.stem}/{name}"] = table["command"]
     return out
 
 
