@@ -7,8 +7,9 @@ Reads the cells `scripts/encoders_study.sh` committed under ``ROOT/<cell>/`` (``
 and applies the rule written in ``results/encoders.md`` before the runs: the winner is the
 highest tuning score among cells trained in at most ``--max-minutes`` (45); cells within
 ``--bar`` (10) points of it are tied, a tie goes to a cell without privileged labels
-(``layout_weight`` 0), then to the shorter training. Writes ``OUT_cells.md`` (the table) and
-``OUT.json``: ``{"chosen": the winner's encoder, "winner": its cell, "paper_budget": {...},
+(``layout_weight`` 0), then to the shorter training. Writes ``OUT_cells.md`` (the table),
+``OUT_minutes.png`` (every cell's tuning score against its minutes of training, the budget drawn)
+and ``OUT.json``: ``{"chosen": the winner's encoder, "winner": its cell, "paper_budget": {...},
 "object_gain": G, "cells": {...}}``. ``paper_budget`` (the chosen recipe's ``proposed`` at 36
 demonstrations per task on the evaluation seeds, pooled over its training seeds) and
 ``object_gain`` are read from ``ROOT/eval/<cell>-s<seed>/`` when those cells exist, else null:
@@ -95,6 +96,35 @@ def markdown(cells: dict[str, dict], winner: str | None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float, path: Path, command: str) -> None:
+    """Every cell's tuning success (with its Wilson interval) against its minutes of training."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    for name, c in sorted(cells.items(), key=lambda kv: kv[1]["minutes"]):
+        low, high = wilson(c["k"], c["n"])
+        frozen = "frozen" in name
+        ax.errorbar(c["minutes"], 100 * c["rate"], yerr=[[100 * (c["rate"] - low)], [100 * (high - c["rate"])]],
+                    fmt="o", color="C1" if frozen else ("C3" if c["privileged"] else "C0"), capsize=2,
+                    markersize=7 if name == winner else 5)
+        ax.annotate(name + (" (winner)" if name == winner else ""), (c["minutes"], 100 * c["rate"]),
+                    xytext=(4, 3), textcoords="offset points", fontsize=7)
+    ax.axvline(max_minutes, color="grey", linestyle="--", linewidth=1)
+    ax.text(max_minutes, 2, f" budget {max_minutes:g} min", fontsize=7, color="grey")
+    ax.set_xlabel("minutes of training (one torch thread, 2-vCPU machine)")
+    ax.set_ylabel("success on the tuning seeds (%)")
+    ax.set_ylim(0, 100)
+    ax.set_title("Aiming study: success against training minutes\n"
+                 "orange: cached-feature steps (frozen encoders); red: privileged labels", fontsize=9)
+    fig.text(0.01, 0.005, command, fontsize=6, color="grey")
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("root", type=Path, help="the study's results folder (results/encoders)")
@@ -126,6 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     Path(f"{args.out}.json").write_text(json.dumps(report, indent=1) + "\n")
     text = markdown(cells, winner)
     Path(f"{args.out}_cells.md").write_text(text)
+    plot_minutes(cells, winner, args.max_minutes, Path(f"{args.out}_minutes.png"), command)
     print(text)
     return 0
 
