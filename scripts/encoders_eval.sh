@@ -18,7 +18,12 @@ ROLLOUTS=${ROLLOUTS:-20}  # evaluation rollouts per task per seed
 ROOT=${ROOT:-runs/encoders}
 RESULTS=${RESULTS:-results/encoders}
 [ -f "$RESULTS/$cell/train_command.json" ] || { echo "no finished cell $cell in $RESULTS" >&2; exit 2; }
-for seed in "${@:-0 1 2}"; do
+if [ -f "$RESULTS/$cell/refit.json" ]; then
+  echo "$cell is a refitted head, not a training recipe: give the cell it was refitted from" >&2; exit 2
+fi
+seeds=("$@")
+[ ${#seeds[@]} -gt 0 ] || seeds=(0 1 2)
+for seed in "${seeds[@]}"; do
   out=$RESULTS/eval/$cell-s$seed
   if [ -f "$out/eval.json" ]; then echo "$cell seed $seed: done (in $out)"; continue; fi
   if [ "$seed" = 0 ]; then

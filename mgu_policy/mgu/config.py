@@ -163,8 +163,9 @@ class MGUConfig(PolicyConfig):
       about a tenth of the cost of a step on images.
     - ``compile_recurrence`` (False): in that cached-feature phase, run the recurrence through
       ``torch.compile`` (about three times faster a step on a CPU; needs a C++ compiler; the first
-      compile on a machine takes minutes and is cached on disk after). Its values equal the
-      uncompiled recurrence's to float rounding, not bit for bit.
+      compile on a machine takes minutes and is cached on disk after; each batch shape and the
+      validation pass compile once). Its values equal the uncompiled recurrence's to float
+      rounding, not bit for bit. Needs deterministic latents and whole sequences.
     """
 
     model: str = "mgu"
@@ -252,8 +253,13 @@ class MGUConfig(PolicyConfig):
                f"action_baseline must be one of {get_args(ActionBaseline)}, got {self.action_baseline!r}")
         check(self.frozen_encoder_epoch >= 0, f"frozen_encoder_epoch must be >= 0, got {self.frozen_encoder_epoch}")
         check(self.feature_copies >= 1, f"feature_copies must be >= 1, got {self.feature_copies}")
-        check(not self.compile_recurrence or self.frozen_encoder_epoch > 0,
-              "compile_recurrence compiles the cached-feature phase: set frozen_encoder_epoch > 0 as well")
+        if self.compile_recurrence:
+            check(self.frozen_encoder_epoch > 0,
+                  "compile_recurrence compiles the cached-feature phase: set frozen_encoder_epoch > 0 as well")
+            check(not self.sample_latents, "compile_recurrence: a compiled graph draws the latents' noise from its "
+                  "own generator, not torch's: set sample_latents=false (or train uncompiled)")
+            check(self.train_window == 0, "compile_recurrence compiles one graph per sequence length: windows "
+                  "(train_window) of varying length would recompile; train whole sequences")
         check(not (self.frozen_encoder_epoch and self.recon),
                "frozen_encoder_epoch trains on cached image features: the reconstruction decoder (recon) needs the frames")
         check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")

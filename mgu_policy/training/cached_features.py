@@ -57,10 +57,15 @@ def compile_recurrence(policy) -> None:
     of 0.12 here). The first call of each batch shape compiles (minutes on a 2-core machine, then
     cached on disk by torch). Raises ValueError when no C++ compiler is installed.
     """
+    check_compiler()
+    policy.sequence = torch.compile(policy.sequence, dynamic=False)
+
+
+def check_compiler() -> None:
+    """Raise ValueError, naming the fix, when no C++ compiler is installed (``compile_recurrence``)."""
     if not any(shutil.which(cc) for cc in ("c++", "g++", "clang++")):
         raise ValueError("compile_recurrence needs a C++ compiler (torch.compile builds its kernels with one): "
                          "install one (e.g. apt install g++) or train without compile_recurrence")
-    policy.sequence = torch.compile(policy.sequence, dynamic=False)
 
 
 @torch.no_grad()

@@ -23,6 +23,7 @@ from mgu_policy.rows import KEEP_RULES
 from mgu_policy.training.augment import AugmentParams, augment_batch
 from mgu_policy.training.cached_features import (
     build_cache,
+    check_compiler,
     compile_recurrence,
     feature_batches,
     freeze_image_encoders,
@@ -174,6 +175,8 @@ def train(
     check_compatible(meta, config)
     train_data, val_data, mean, std = prepared_splits(data_dir, config, layout_fn)
 
+    if getattr(config, "compile_recurrence", False):
+        check_compiler()  # now, not epochs later when the encoders freeze
     policy, optimizer, scheduler, generators, run = _start_run(config, train_data, mean, std, seed, dev, out,
                                                                data_dir, pretrain_fn)
     steps_per_epoch = math.ceil(len(train_data) / config.batch_size)

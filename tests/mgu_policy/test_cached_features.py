@@ -131,12 +131,20 @@ def test_the_compiled_recurrence_gives_the_uncompiled_loss_and_gradients(tiny_da
             torch.testing.assert_close(b.grad, a.grad, rtol=1e-4, atol=1e-6, msg=name)
     with pytest.raises(ValueError, match="frozen_encoder_epoch"):
         make_config("proposed", tiny_meta, compile_recurrence=True)
+    with pytest.raises(ValueError, match="sample_latents=false"):
+        make_config("proposed", tiny_meta, frozen_encoder_epoch=2, compile_recurrence=True)
+    with pytest.raises(ValueError, match="train_window"):
+        make_config("proposed", tiny_meta, **FROZEN, compile_recurrence=True, train_window=4)
 
 
-def test_compile_recurrence_without_a_compiler_names_the_fix(tiny_meta, monkeypatch):
+def test_compile_recurrence_without_a_compiler_names_the_fix(tiny_dataset, tiny_meta, tmp_path, monkeypatch):
     import mgu_policy.training.cached_features as cached
 
     monkeypatch.setattr(cached.shutil, "which", lambda name: None)
     policy = build_policy(make_config("proposed", tiny_meta, **SMALL_ARCH, **FROZEN, compile_recurrence=True))
     with pytest.raises(ValueError, match="C\\+\\+ compiler.*without compile_recurrence"):
         cached.compile_recurrence(policy)
+    with pytest.raises(ValueError, match="C\\+\\+ compiler"):  # at the start of a run, not at the freeze
+        train(tiny_dataset, "proposed", tmp_path / "run", epochs=3, progress=False,
+              overrides={**SMALL_ARCH, **FROZEN, "compile_recurrence": True})
+    assert not (tmp_path / "run").exists()
