@@ -16,8 +16,8 @@ from mgu_policy.training.data import EpisodeData, crop_windows
 from mgu_policy.training.loop import train
 from mgu_policy.variants import build_policy, make_config
 from tests.mgu_policy.export_helpers import SMALL_MGU, STATS_MEAN, STATS_STD, random_images
-from tests.mgu_policy.synthetic import SMALL_ARCH
-from tests.mgu_policy.test_aiming import _batch, crash_then_resume
+from tests.mgu_policy.synthetic import SMALL_ARCH, random_batch
+from tests.mgu_policy.test_aiming import crash_then_resume
 from tests.mgu_policy.test_runtime import TOL, rollout_parity
 
 BASELINE = {"action_baseline": "task_step_mean", "sample_latents": False}
@@ -79,7 +79,7 @@ def test_the_baseline_enters_the_loss_at_each_steps_own_index_in_windows():
     config = make_config("proposed", **BASELINE, future_offset=1)
     policy = build_policy(config).eval()
     policy.set_action_baseline(torch.randn(config.num_tasks, 10, config.action_dim))
-    batch = _batch(t=10, layout=False)
+    batch = random_batch(t=10, layout=False)
     cut = crop_windows(batch, 4, 100, torch.Generator().manual_seed(2))
     starts = [int(m.nonzero()[0]) for m in cut["mask"]]
     assert any(s > 0 for s in starts)
