@@ -32,6 +32,7 @@ HALF_HEIGHT = (0.01, 0.03)  # m
 GAP = 0.02  # m between a distractor and a keep-out area or another distractor
 MARGIN = 0.01  # m added to a prop's own radius when the layout is known
 HANDLE_REACH = 0.11  # m from the pan's rim along its handle, toward the robot
+BALL_MARGIN = 0.03  # m kept clear around the ball (room for the fingers, as protocol 2's BALL_CLEARANCE)
 TRIES = 500
 
 
@@ -83,7 +84,7 @@ def layout_keep_out(layout: Layout) -> list[tuple[float, float, float]]:
     handle = [(layout.pan[0] - along * ux, layout.pan[1] - along * uy, PAN["handle"][1] + MARGIN)
               for along in np.linspace(PAN["radius"], PAN["radius"] + HANDLE_REACH, 5)]
     return [(*layout.pot, max(POT["radius"], LID["radius"]) + MARGIN), (*layout.plate, PLATE["radius"] + MARGIN),
-            (*layout.pan, PAN["radius"] + MARGIN), *handle, (*layout.ball, BALL["radius"] + 0.03),
+            (*layout.pan, PAN["radius"] + MARGIN), *handle, (*layout.ball, BALL["radius"] + BALL_MARGIN),
             (*layout.lid_opening_goal, LID["radius"] + MARGIN), (0.0, 0.0, 0.12)]
 
 

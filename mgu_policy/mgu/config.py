@@ -160,7 +160,8 @@ class MGUConfig(PolicyConfig):
       (convolutions, keypoints, the image part of the first FC layer) is frozen and its outputs
       for ``feature_copies`` (8) augmented copies of every frame are computed once; every later
       step trains the rest of the model on them (:mod:`mgu_policy.training.cached_features`), at
-      about a tenth of the cost of a step on images.
+      about a tenth of the cost of a step on images. With ``recon`` the reconstruction term trains
+      in the image phase only (the cached phase has no frames to reconstruct).
     - ``compile_recurrence`` (False): in that cached-feature phase, run the recurrence through
       ``torch.compile`` (about three times faster a step on a CPU; needs a C++ compiler; the first
       compile on a machine takes minutes and is cached on disk after; each batch shape and the
@@ -260,8 +261,6 @@ class MGUConfig(PolicyConfig):
                   "own generator, not torch's: set sample_latents=false (or train uncompiled)")
             check(self.train_window == 0, "compile_recurrence compiles one graph per sequence length: windows "
                   "(train_window) of varying length would recompile; train whole sequences")
-        check(not (self.frozen_encoder_epoch and self.recon),
-               "frozen_encoder_epoch trains on cached image features: the reconstruction decoder (recon) needs the frames")
         check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")
         check(self.layout_stage in get_args(LayoutStage),
                f"layout_stage must be one of {get_args(LayoutStage)}, got {self.layout_stage!r}")

@@ -281,7 +281,7 @@ class MGUPolicy(Policy):
             terms["layout"] = masked_mean((pred - target).square().flatten(2).mean(dim=-1), mask)
             parts["layout"] = c.layout_weight * terms["layout"]
             loss = loss + parts["layout"]
-        if self.decoders is not None:
+        if self.decoders is not None and frames:  # no frames: cached features, the image phase is over
             every = c.recon_every
             latents = seq.view_latents[:, ::every]  # (B, T', V, D), T' = ceil(T / every)
             recon = sum(

@@ -49,8 +49,26 @@ def test_freezing_stops_the_image_part_and_keeps_the_recurrent_part_learning(tin
     frozen = {n for n, p in enc.named_parameters() if not p.requires_grad}
     assert {"conv.0.weight", "fc1_features.weight", "keypoints.scores.weight"} <= frozen
     assert not frozen & {"fc1_hidden.weight", "fc2.weight", "fc3.weight"}
-    with pytest.raises(ValueError, match="recon"):
-        make_config("mgu_recon", tiny_meta, frozen_encoder_epoch=3)
+
+
+def test_reconstruction_trains_in_the_image_phase_only(tiny_dataset, tmp_path, monkeypatch):
+    import mgu_policy.training.loop as loop
+
+    decoder_at_freeze = {}
+    real_cache = loop.build_cache
+
+    def noting_the_decoder(policy, *args, **kwargs):
+        decoder_at_freeze.update({k: v.clone() for k, v in policy.decoders.state_dict().items()})
+        return real_cache(policy, *args, **kwargs)
+
+    monkeypatch.setattr(loop, "build_cache", noting_the_decoder)
+    train(tiny_dataset, "mgu_recon", tmp_path / "run", epochs=4, overrides={**SMALL_ARCH, **FROZEN}, progress=False)
+    lines = [json.loads(x) for x in (tmp_path / "run/metrics.jsonl").read_text().splitlines()]
+    assert [("train_recon" in line, "val_recon" in line) for line in lines] == [(True, True)] * 2 + [(False, False)] * 2
+    from safetensors.torch import load_file
+
+    final = load_file(tmp_path / "run/last/model.safetensors")
+    assert decoder_at_freeze and all(torch.equal(v, final[f"decoders.{k}"]) for k, v in decoder_at_freeze.items())
 
 
 def test_a_run_freezes_at_its_epoch_and_resumes_bit_identical(tiny_dataset, tmp_path, monkeypatch):
