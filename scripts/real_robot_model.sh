@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# The real-robot model of the aiming study (issue #34 item 7, results/encoders.md "The real-robot
+# model"): the study's recipe trained on randomised re-renderings of the recipe's data at the same
+# optimiser steps, then it and the recipe's nominal-image run scored by `mgu robustness` under the
+# camera, light and colour conditions the rule reads; the randomised model's weights are kept in
+# results/real_robot/cells/ (to commit) and exported. Steps run in order and a finished one is
+# skipped; rerun to resume. Usage:
+#   scripts/real_robot_model.sh [data|train|score|export ...]   # default: all four
+# Needs data/noisy_corr and the winner's run (runs/encoders/$CELL, `scripts/encoders_study.sh $CELL`).
+set -euo pipefail
+# One { } block: bash reads it whole before running it, so an edit changes the next run only.
+{
+cd "$(dirname "$0")/.."
+mgu=.venv/bin/mgu
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # one thread, as the study's cells: minutes comparable
+CELL=${CELL:-det_frozen_fast}                # the study's winner, trained on the nominal images
+ROLLOUTS=${ROLLOUTS:-10}                      # per task per condition: 50 per condition
+ROOT=${ROOT:-runs/real_robot}
+RESULTS=${RESULTS:-results/real_robot}
+NOMINAL=data/noisy_corr
+RANDOMISED=data/noisy_corr_randomised
+# The robustness study's randomisation (results/robustness.md): about the middle of the suite's sizes.
+RERENDER=(--copies 3 --keep-source --camera-deg 3 --camera-cm 2 --light 0.3 --colours 0.15 --distractors 2
+          --copy-seed 0 --workers 2)
+# The winner's recipe at its optimiser steps on 4x the episodes: 38 image epochs of 32 batches
+# (1,216 steps, det_frozen_fast's 1,200), then 413 cached-feature epochs (13,216 steps, its 13,200).
+RECIPE=(--set sample_latents=false --set frozen_encoder_epoch=38 --set compile_recurrence=true
+        --epochs 451 --eval-every 150)
+CONDITIONS=(camera_rot_1deg camera_rot_2deg camera_shift_1cm camera_shift_2cm light_30pct colours_20pct)
+
+steps=("$@")
+[ ${#steps[@]} -gt 0 ] || steps=(data train score export)
+for s in "${steps[@]}"; do
+  case $s in
+    data)
+      [ -f "$RANDOMISED/manifest.json" ] || $mgu rerender --data "$NOMINAL" --out "$RANDOMISED" "${RERENDER[@]}" ;;
+    train)
+      run=$ROOT/randomised/proposed_seed0
+      if [ ! -f "$run/summary.json" ]; then
+        echo "train: $CELL's recipe on $RANDOMISED ($(date -u +%H:%M))"
+        $mgu train --data "$RANDOMISED" --variant proposed --out "$run" --keep final --selection-rollouts 2 \
+            "${RECIPE[@]}"
+      fi
+      # the selected (final) checkpoint's weights, ~2.5 MB, kept to commit like the robustness study's
+      mkdir -p "$RESULTS/cells/proposed-randomised-s0/best"
+      cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json} "$RESULTS/cells/proposed-randomised-s0/"
+      cp "$run"/best/* "$RESULTS/cells/proposed-randomised-s0/best/" ;;
+    score)
+      mkdir -p "$ROOT/nominal"
+      [ -e "$ROOT/nominal/proposed_seed0" ] || ln -s "$(pwd)/runs/encoders/$CELL" "$ROOT/nominal/proposed_seed0"
+      for kind in nominal randomised; do
+        echo "score: the model trained on $kind images ($(date -u +%H:%M))"
+        $mgu robustness --runs "$ROOT/$kind" --variants proposed --conditions "${CONDITIONS[@]}" \
+            --rollouts "$ROLLOUTS" --workers 2 --data "$NOMINAL" --out "$RESULTS/$kind"
+      done ;;
+    export)  # the exported policy (ONNX, torch-free runtime) on the nominal scene, the suite's seeds
+      $mgu export --run "$ROOT/randomised/proposed_seed0" --out runs/export/real_robot
+      $mgu eval --exported runs/export/real_robot --rollouts "$ROLLOUTS" --workers 2 \
+          --out "$RESULTS/exported.json" ;;
+    *) echo "unknown step $s: data, train, score or export" >&2; exit 2 ;;
+  esac
+done
+exit
+}
