@@ -74,9 +74,11 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # hold the ball: perception pre-training (privileged labels), or a shift in place of the trimming
   # crop; scored on 40 tuning seeds per task (ROLLOUTS=40), against det_frozen_fast on the same 200
   [det_frozen_pre]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set pretrain_steps=1500 --epochs 1800 --eval-every 300"
+  # added 03:19, before it ran: the same options on mgu_only (no KL alignment)
+  [det_frozen_nokl]="data/noisy_corr|mgu_only|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --epochs 1800 --eval-every 300"
   [det_frozen_shift]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set crop_max_px=0 --set shift_max_px=3 --epochs 1800 --eval-every 300"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600 det_frozen_fast det_frozen144_fast det_frozen_pre det_frozen_shift)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600 det_frozen_fast det_frozen144_fast det_frozen_pre det_frozen_shift det_frozen_nokl)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
