@@ -74,7 +74,7 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # hold the ball: perception pre-training (privileged labels), or a shift in place of the trimming
   # crop; scored on 40 tuning seeds per task (ROLLOUTS=40), against det_frozen_fast on the same 200
   [det_frozen_pre]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set pretrain_steps=1500 --epochs 1800 --eval-every 300"
-  # added 03:19, before it ran: the same options on mgu_only (no KL alignment)
+  # added 03:18, before it ran: the same options on mgu_only (no KL alignment)
   [det_frozen_nokl]="data/noisy_corr|mgu_only|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --epochs 1800 --eval-every 300"
   [det_frozen_shift]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set crop_max_px=0 --set shift_max_px=3 --epochs 1800 --eval-every 300"
 )
