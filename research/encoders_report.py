@@ -7,7 +7,12 @@ Reads the cells `scripts/encoders_study.sh` committed under ``ROOT/<cell>/`` (``
 and applies the rule written in ``results/encoders.md`` before the runs: the winner is the
 highest tuning score among cells trained in at most ``--max-minutes`` (45); cells within
 ``--bar`` (10) points of it are tied, a tie goes to a cell without privileged labels
-(``layout_weight`` 0), then to the shorter training. Writes ``OUT_cells.md`` (the table),
+(``layout_weight`` 0 and no ``pretrain_steps``), then to the shorter training. A second round
+(written 02:41 of the fifth session) follows: cells scored on ``CHALLENGE_ROLLOUTS`` (200) tuning
+rollouts challenge that winner on the same 200 (its ``tuning200.json``) and replace it with at
+least ``--challenge-margin`` (10) more successes, trained in at most ``--max-minutes``; the best
+challenger wins, a tie within the margin going to the one without privileged labels. Only
+``proposed`` cells can win: another row (e.g. ``mgu_only``) is reported beside them. Writes ``OUT_cells.md`` (the table),
 ``OUT_minutes.png`` (every cell's tuning score against its minutes of training, the budget drawn)
 and ``OUT.json``: ``{"chosen": the winner's encoder, "winner": its cell, "paper_budget": {...},
 "object_gain": G, "cells": {...}}``. ``paper_budget`` (the chosen recipe's ``proposed`` at 36
@@ -46,8 +51,9 @@ def cell_row(folder: Path) -> dict | None:
         "k": overall["k"], "n": overall["n"], "rate": overall["rate"],
         "per_task": {t: v["rate"] for t, v in tuning["summary"]["tasks"].items()},
         "minutes": round(summary.get("train_seconds", 0.0) / 60, 1),
+        "variant": summary.get("variant", "proposed"),
         "encoder": config.get("encoder", "paper"),
-        "privileged": config.get("layout_weight", 0.0) > 0,
+        "privileged": config.get("layout_weight", 0.0) > 0 or config.get("pretrain_steps", 0) > 0,
         "object_gain": sensitivity.get("object_gain"), "arm_gain": sensitivity.get("arm_gain"),
         **readout,
     }
@@ -61,6 +67,25 @@ def choose(cells: dict[str, dict], max_minutes: float = 45.0, bar: float = 0.10)
     best = max(c["rate"] for c in eligible.values())
     tied = {name: c for name, c in eligible.items() if best - c["rate"] < bar - 1e-9}
     return min(tied, key=lambda name: (tied[name]["privileged"], tied[name]["minutes"], -tied[name]["rate"], name))
+
+
+CHALLENGE_ROLLOUTS = 200  # tuning rollouts of a second-round cell (40 per task)
+
+
+def challenge(cells: dict[str, dict], incumbent: str | None, incumbent_k: int | None,
+              max_minutes: float = 45.0, margin: int = 10) -> str | None:
+    """The second round (module docstring): the cell that replaces ``incumbent``, whose score on
+    the same 200 rollouts is ``incumbent_k``, or ``incumbent`` itself when none does."""
+    if incumbent is None or incumbent_k is None:
+        return incumbent
+    challengers = {name: c for name, c in cells.items() if c["n"] == CHALLENGE_ROLLOUTS
+                   and c.get("variant", "proposed") == "proposed" and c["minutes"] <= max_minutes
+                   and c["k"] >= incumbent_k + margin}
+    if not challengers:
+        return incumbent
+    best = max(c["k"] for c in challengers.values())
+    tied = {name: c for name, c in challengers.items() if best - c["k"] < margin}
+    return min(tied, key=lambda name: (tied[name]["privileged"], -tied[name]["k"], tied[name]["minutes"], name))
 
 
 def evaluation(root: Path, winner: str | None) -> tuple[dict | None, float | None]:
@@ -91,6 +116,8 @@ def markdown(cells: dict[str, dict], winner: str | None) -> str:
         gain = "-" if c["object_gain"] is None else f"{c['object_gain']:.2f}"
         arm = "-" if c["arm_gain"] is None else f"{c['arm_gain']:.2f}"
         mark = " (winner)" if name == winner else ""
+        if c.get("variant", "proposed") != "proposed":
+            mark += f" ({c['variant']})"
         lines.append(f"| `{name}`{mark} | {c['encoder']} | {'yes' if c['privileged'] else 'no'} | "
                      f"{c['k']}/{c['n']} | {per_task} | {gain} | {arm} | {readout} | {c['minutes']} |")
     return "\n".join(lines) + "\n"
@@ -131,6 +158,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, required=True, help="output prefix: writes OUT.json and OUT_cells.md")
     p.add_argument("--max-minutes", type=float, default=45.0, help="longest training a winner may take (45)")
     p.add_argument("--bar", type=float, default=0.10, help="score difference below which cells tie (0.10)")
+    p.add_argument("--challenge-margin", type=int, default=10,
+                   help="successes of 200 by which a second-round cell must beat the winner (10)")
     p.add_argument("--baseline", type=str, action="append", default=[], metavar="NAME=CELL_FOLDER",
                    help="a finished cell from elsewhere that takes part in the choice, e.g. "
                         "recipe=results/recipe/proposed_corrnoise (repeatable)")
@@ -147,7 +176,12 @@ def main(argv: list[str] | None = None) -> int:
         cells[name] = row
     if not cells:
         p.error(f"{args.root} holds no finished cell (no <cell>/tuning.json)")
-    winner = choose(cells, args.max_minutes, args.bar)
+    first_round = {name: c for name, c in cells.items()
+                   if c["n"] != CHALLENGE_ROLLOUTS and c.get("variant", "proposed") == "proposed"}
+    winner = choose(first_round, args.max_minutes, args.bar)
+    on_200 = _read(args.root / winner / "tuning200.json") if winner else None
+    winner = challenge(cells, winner, on_200["summary"]["overall"]["k"] if on_200 else None,
+                       args.max_minutes, args.challenge_margin)
     budget, gain = evaluation(args.root, winner)
     command = " ".join(["python -m research.encoders_report", *(sys.argv[1:] if argv is None else argv)])
     report = {"command": command, "chosen": cells[winner]["encoder"] if winner else None, "winner": winner,

@@ -7,14 +7,18 @@ import pytest
 from research import encoders_report
 
 
-def _cell(root, name, k, minutes, encoder="paper", layout=0.0, gain=0.5):
+def _tuning(k, n):
+    tasks = {t: {"k": k // 5, "n": n // 5, "rate": k / n} for t in ("a", "b", "c", "d", "e")}
+    return json.dumps({"summary": {"overall": {"k": k, "n": n, "rate": k / n}, "tasks": tasks}})
+
+
+def _cell(root, name, k, minutes, encoder="paper", layout=0.0, gain=0.5, n=100, variant="proposed", pretrain=0):
     folder = root / name
     folder.mkdir(parents=True)
-    tasks = {t: {"k": k // 5, "n": 20, "rate": k / 100} for t in ("a", "b", "c", "d", "e")}
-    (folder / "tuning.json").write_text(json.dumps({"summary": {"overall": {"k": k, "n": 100, "rate": k / 100},
-                                                                "tasks": tasks}}))
-    (folder / "summary.json").write_text(json.dumps({"train_seconds": minutes * 60}))
-    (folder / "config.json").write_text(json.dumps({"encoder": encoder, "layout_weight": layout}))
+    (folder / "tuning.json").write_text(_tuning(k, n))
+    (folder / "summary.json").write_text(json.dumps({"train_seconds": minutes * 60, "variant": variant}))
+    (folder / "config.json").write_text(json.dumps({"encoder": encoder, "layout_weight": layout,
+                                                    "pretrain_steps": pretrain}))
     (folder / "sensitivity.json").write_text(json.dumps({"summary": {"all": {"object_gain": gain, "arm_gain": 0.1}}}))
     return folder
 
@@ -67,3 +71,20 @@ def test_a_baseline_cell_from_elsewhere_takes_part(tmp_path):
     assert report["winner"] == "recipe" and report["chosen"] == "paper"
     with pytest.raises(SystemExit):
         encoders_report.main([str(root), "--baseline", str(base), "--out", str(tmp_path / "o")])
+
+
+def test_second_round_cells_replace_the_winner_only_by_the_margin_on_the_same_200(tmp_path):
+    root = tmp_path / "encoders"
+    _cell(root, "fast", 89, 34)
+    (root / "fast" / "tuning200.json").write_text(_tuning(169, 200))
+    _cell(root, "pre", 178, 31, n=200, pretrain=1500)  # 9 more: not enough
+    _cell(root, "nokl", 199, 30, n=200, variant="mgu_only")  # another row: never the winner
+    assert encoders_report.main([str(root), "--out", str(tmp_path / "o")]) == 0
+    report = json.loads((tmp_path / "o.json").read_text())
+    assert report["winner"] == "fast" and report["cells"]["pre"]["privileged"]
+    assert "`nokl` (mgu_only)" in (tmp_path / "o_cells.md").read_text()
+    _cell(root, "shift", 181, 33, n=200)  # 12 more, not privileged: beats pre's 190 within the margin
+    _cell(root, "pre2", 190, 31, n=200, pretrain=1500)
+    _cell(root, "slow", 199, 50, n=200)  # over the budget
+    assert encoders_report.main([str(root), "--out", str(tmp_path / "o")]) == 0
+    assert json.loads((tmp_path / "o.json").read_text())["winner"] == "shift"
