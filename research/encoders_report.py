@@ -136,7 +136,8 @@ def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float,
         frozen = "frozen" in name
         ax.errorbar(c["minutes"], 100 * c["rate"], yerr=[[100 * (c["rate"] - low)], [100 * (high - c["rate"])]],
                     fmt="o", color="C1" if frozen else ("C3" if c["privileged"] else "C0"), capsize=2,
-                    markersize=7 if name == winner else 5)
+                    markersize=7 if name == winner else 5,
+                    markeredgecolor="C3" if c["privileged"] else None, markeredgewidth=2 if c["privileged"] else None)
         ax.annotate(name + (" (winner)" if name == winner else ""), (c["minutes"], 100 * c["rate"]),
                     xytext=(4, 3), textcoords="offset points", fontsize=7)
     ax.axvline(max_minutes, color="grey", linestyle="--", linewidth=1)
@@ -145,7 +146,7 @@ def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float,
     ax.set_ylabel("success on the tuning seeds (%)")
     ax.set_ylim(0, 100)
     ax.set_title("Aiming study: success against training minutes\n"
-                 "orange: cached-feature steps (frozen encoders); red: privileged labels", fontsize=9)
+                 "orange: cached-feature steps (frozen encoders); red (or red-edged): privileged labels", fontsize=9)
     fig.text(0.01, 0.005, command, fontsize=6, color="grey")
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     fig.savefig(path, dpi=120)
