@@ -77,8 +77,13 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # added 03:18, before it ran: the same options on mgu_only (no KL alignment)
   [det_frozen_nokl]="data/noisy_corr|mgu_only|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --epochs 1800 --eval-every 300"
   [det_frozen_shift]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set crop_max_px=0 --set shift_max_px=3 --epochs 1800 --eval-every 300"
+  # added in the sixth session (05:53), before they ran: det_frozen_fast against memorising its
+  # 160 training episodes (training action loss 0.0011, validation 0.0087): ten times the weight
+  # decay, or four times the augmented copies of every frame in the feature cache
+  [det_frozen_wd]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set weight_decay=0.1 --epochs 1800 --eval-every 300"
+  [det_frozen_copies]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set feature_copies=32 --epochs 1800 --eval-every 300"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600 det_frozen_fast det_frozen144_fast det_frozen_pre det_frozen_shift det_frozen_nokl)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600 det_frozen_fast det_frozen144_fast det_frozen_pre det_frozen_shift det_frozen_nokl det_frozen_wd det_frozen_copies)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
