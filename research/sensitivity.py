@@ -7,7 +7,10 @@ the expert closes the gripper, and fed to the policy open loop, five times over:
 the task's object moved sideways (tangentially about the waist axis) by +-`delta` metres in every
 frame, and with the arm turned about the waist by +-`delta / r` radians in every frame (r: the
 grasp point's distance from the waist axis), the object left where it is. Only the images change;
-the physics is not run again. Two gains of the waist command at the closing step:
+the physics is not run again. With `--training-layouts DATA` the probe uses the first seeds of each
+task's training split in DATA's manifest instead: the layouts the policy was trained on, where a
+policy that memorised its episodes through other cues (the other objects' places) still shows a
+low object gain. Two gains of the waist command at the closing step:
 
 - object gain: its change over the change the object needs (delta / r). 1 = it follows the
   object exactly; 0 = it ignores where the object is.
@@ -89,7 +92,24 @@ def probe_episode(policy, views: ViewRenderer, index: SceneIndex, task: str, see
             "object_gain": round(obj, 3), "arm_gain": round(arm, 3)}
 
 
-def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float) -> list[dict]:
+def training_seeds(data_dir: Path, task: str, n: int) -> list[int]:
+    """The first `n` seeds of `task`'s training split in the dataset's manifest.
+
+    Raises:
+        ValueError: the manifest is missing, or holds fewer than `n` training episodes of `task`.
+    """
+    manifest = Path(data_dir) / "manifest.json"
+    if not manifest.exists():
+        raise ValueError(f"{data_dir} has no manifest.json: give the dataset the run was trained on")
+    seeds = sorted(e["seed"] for e in json.loads(manifest.read_text())["episodes"]
+                   if e["task"] == task and e["split"] == "train")
+    if len(seeds) < n:
+        raise ValueError(f"{data_dir} holds {len(seeds)} training episodes of {task!r}, asked for {n}")
+    return seeds[:n]
+
+
+def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float,
+          training_layouts: Path | None = None) -> list[dict]:
     from benchmarks.protocol.agents import PolicyAgent
 
     agent = PolicyAgent(run / "best")
@@ -98,7 +118,9 @@ def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float) -> lis
     rows = []
     with EnvPool() as envs:
         for task in tasks:
-            for seed in TUNING.seeds(task, seeds_per_task, skip=SEED_SKIP):
+            seeds = (TUNING.seeds(task, seeds_per_task, skip=SEED_SKIP) if training_layouts is None
+                     else training_seeds(training_layouts, task, seeds_per_task))
+            for seed in seeds:
                 rows.append(probe_episode(policy, views, index, task, seed, envs, delta))
                 print(f"{task} {seed}: object gain {rows[-1]['object_gain']:+.2f}, arm gain {rows[-1]['arm_gain']:+.2f}",
                       flush=True)
@@ -120,6 +142,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("run", type=Path, help="run folder written by `mgu train` (its best/ checkpoint)")
     p.add_argument("--tasks", nargs="+", choices=C.TASK_NAMES, default=list(C.TASK_NAMES))
     p.add_argument("--seeds", type=int, default=4, help="tuning seeds per task")
+    p.add_argument("--training-layouts", type=Path, metavar="DATA",
+                   help="probe the first seeds of each task's training split in DATA instead of tuning seeds")
     p.add_argument("--delta", type=float, default=0.01, help="sideways move of the object, metres")
     p.add_argument("--out", type=Path, required=True, help="output prefix: writes .json and .md")
     args = p.parse_args(argv)
@@ -127,14 +151,19 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"{args.run} holds no trained checkpoint (no best/); train one with `mgu train`")
     if not 0 < args.delta <= 0.05:
         p.error(f"--delta must be in (0, 0.05] metres, got {args.delta}")
-    rows = probe(args.run, args.tasks, args.seeds, args.delta)
+    try:
+        seeds_told = (f"{args.seeds} tuning seeds per task from the {SEED_SKIP + 1}st" if args.training_layouts is None
+                      else f"the first {args.seeds} training layouts per task of `{args.training_layouts}`")
+        rows = probe(args.run, args.tasks, args.seeds, args.delta, args.training_layouts)
+    except ValueError as err:
+        p.error(str(err))
     summary = summarise(rows)
     command = " ".join(["python -m research.sensitivity", *(sys.argv[1:] if argv is None else argv)])
     args.out.parent.mkdir(parents=True, exist_ok=True)
     Path(f"{args.out}.json").write_text(json.dumps({"run": str(args.run), "delta_m": args.delta, "command": command,
                                                     "summary": summary, "episodes": rows}, indent=1) + "\n")
-    lines = [f"Waist command's response at the expert's closing step, `{args.run}`, {args.seeds} tuning seeds per task "
-             f"from the {SEED_SKIP + 1}st, object moved by +-{args.delta * 100:g} cm (medians; object gain 1 and arm gain 0 "
+    lines = [f"Waist command's response at the expert's closing step, `{args.run}`, {seeds_told}, "
+             f"object moved by +-{args.delta * 100:g} cm (medians; object gain 1 and arm gain 0 "
              "= it aims at the object).", "", "| task | episodes | object gain | arm gain |", "|---|---|---|---|"]
     lines += [f"| {name} | {s['episodes']} | {s['object_gain']:.2f} | {s['arm_gain']:.2f} |" for name, s in summary.items()]
     Path(f"{args.out}.md").write_text("\n".join(lines) + "\n")

@@ -82,3 +82,16 @@ def test_bad_input_is_refused_with_the_problem_named(tmp_path, capsys, args, mes
     with pytest.raises(SystemExit):
         sensitivity.main([str(run), "--out", str(tmp_path / "s"), *args])
     assert message in capsys.readouterr().err
+
+
+def test_training_layouts_are_the_first_training_seeds_of_the_manifest(tmp_path):
+    import json
+    episodes = [{"task": "ball_transport", "seed": s, "split": split}
+                for s, split in ((200002, "train"), (200000, "train"), (200001, "val"), (200005, "train"))]
+    episodes.append({"task": "lid_opening", "seed": 1, "split": "train"})
+    (tmp_path / "manifest.json").write_text(json.dumps({"episodes": episodes}))
+    assert sensitivity.training_seeds(tmp_path, "ball_transport", 2) == [200000, 200002]
+    with pytest.raises(ValueError, match="holds 3 training episodes of 'ball_transport', asked for 4"):
+        sensitivity.training_seeds(tmp_path, "ball_transport", 4)
+    with pytest.raises(ValueError, match="has no manifest.json"):
+        sensitivity.training_seeds(tmp_path / "nowhere", "ball_transport", 1)
