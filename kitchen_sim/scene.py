@@ -22,6 +22,9 @@ def load_model(path: Path = C.SCENE_XML) -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_path(str(path))
 
 
+OBJECTS = ("pot", "lid_a", "pan", "plate", "lid_b", "ball")  # the free bodies: the props the tasks move
+
+
 @dataclass(frozen=True)
 class SceneIndex:
     """Ids and qpos/qvel addresses looked up by name from the MJCF (no bare slices elsewhere)."""
@@ -42,7 +45,7 @@ class SceneIndex:
         """Look every name the simulator code uses up in `model`."""
         act = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n)  # noqa: E731
         joint = lambda n: model.joint(n)  # noqa: E731
-        objects = ("pot", "lid_a", "pan", "plate", "lid_b", "ball")
+        objects = OBJECTS
         return cls(
             action_actuators=np.array([act(n) for n in C.ACTION_ACTUATORS]),
             fixed_actuators={n: act(n) for n in C.FIXED_JOINTS},

@@ -30,7 +30,7 @@ import numpy as np
 from kitchen_sim import constants as C
 from kitchen_sim.env import EnvPool
 from kitchen_sim.recording import record_episode
-from kitchen_sim.scene import SceneIndex
+from kitchen_sim.scene import OBJECTS, SceneIndex
 from kitchen_sim.seeds import TUNING
 from kitchen_sim.tasks import make_task
 from kitchen_sim.visual import ViewRenderer
@@ -64,8 +64,10 @@ def waist_command(policy, views: ViewRenderer, qpos: np.ndarray, qvel: np.ndarra
 
 
 def probe_episode(policy, views: ViewRenderer, index: SceneIndex, task: str, seed: int, envs: EnvPool,
-                  delta: float) -> dict:
-    """The two gains of one expert episode (see the module docstring)."""
+                  delta: float, move: tuple[str, ...] | None = None) -> dict:
+    """The two gains of one expert episode (see the module docstring); with `move`, the object
+    gain is that of moving those bodies (e.g. ``("pot", "lid_a")``, a prop the task never
+    touches, with what rests on it) instead of the task's object: an aiming policy ignores them."""
     ep = record_episode(task, seed, render=False, envs=envs)
     k = close_step(ep.phases)
     qpos, qvel = ep.sim_qpos[:k + 1].copy(), ep.sim_qvel[:k + 1]
@@ -73,13 +75,14 @@ def probe_episode(policy, views: ViewRenderer, index: SceneIndex, task: str, see
     sideways = np.array([-np.sin(azimuth), np.cos(azimuth)])  # +delta turns the needed waist by +delta/r
     turn = delta / radius
     task_index = C.TASK_NAMES.index(task)
-    target = index.free_qpos[make_task(task).target]
+    moved_bodies = move or (make_task(task).target,)
     waist = index.arm_qpos[0]
 
     def moved(what: str, sign: float) -> float:
         q = qpos.copy()
         if what == "object":
-            q[:, target:target + 2] += sign * delta * sideways
+            for body in moved_bodies:
+                q[:, index.free_qpos[body]:index.free_qpos[body] + 2] += sign * delta * sideways
         else:
             q[:, waist] += sign * turn
         return waist_command(policy, views, q, qvel, task_index)
@@ -109,7 +112,7 @@ def training_seeds(data_dir: Path, task: str, n: int) -> list[int]:
 
 
 def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float,
-          training_layouts: Path | None = None) -> list[dict]:
+          training_layouts: Path | None = None, move: tuple[str, ...] | None = None) -> list[dict]:
     from benchmarks.protocol.agents import PolicyAgent
 
     agent = PolicyAgent(run / "best")
@@ -121,7 +124,7 @@ def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float,
             seeds = (TUNING.seeds(task, seeds_per_task, skip=SEED_SKIP) if training_layouts is None
                      else training_seeds(training_layouts, task, seeds_per_task))
             for seed in seeds:
-                rows.append(probe_episode(policy, views, index, task, seed, envs, delta))
+                rows.append(probe_episode(policy, views, index, task, seed, envs, delta, move))
                 print(f"{task} {seed}: object gain {rows[-1]['object_gain']:+.2f}, arm gain {rows[-1]['arm_gain']:+.2f}",
                       flush=True)
     views.close()
@@ -144,6 +147,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=4, help="tuning seeds per task")
     p.add_argument("--training-layouts", type=Path, metavar="DATA",
                    help="probe the first seeds of each task's training split in DATA instead of tuning seeds")
+    p.add_argument("--move", nargs="+", choices=OBJECTS, metavar="BODY",
+                   help="move these bodies (a prop the task never touches) for the object gain instead of the task's object")
     p.add_argument("--delta", type=float, default=0.01, help="sideways move of the object, metres")
     p.add_argument("--out", type=Path, required=True, help="output prefix: writes .json and .md")
     args = p.parse_args(argv)
@@ -154,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         seeds_told = (f"{args.seeds} tuning seeds per task from the {SEED_SKIP + 1}st" if args.training_layouts is None
                       else f"the first {args.seeds} training layouts per task of `{args.training_layouts}`")
-        rows = probe(args.run, args.tasks, args.seeds, args.delta, args.training_layouts)
+        rows = probe(args.run, args.tasks, args.seeds, args.delta, args.training_layouts,
+                     tuple(args.move) if args.move else None)
     except ValueError as err:
         p.error(str(err))
     summary = summarise(rows)
@@ -162,8 +168,9 @@ def main(argv: list[str] | None = None) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     Path(f"{args.out}.json").write_text(json.dumps({"run": str(args.run), "delta_m": args.delta, "command": command,
                                                     "summary": summary, "episodes": rows}, indent=1) + "\n")
+    moved = ", ".join(args.move) if args.move else "the task's object"
     lines = [f"Waist command's response at the expert's closing step, `{args.run}`, {seeds_told}, "
-             f"object moved by +-{args.delta * 100:g} cm (medians; object gain 1 and arm gain 0 "
+             f"{moved} moved by +-{args.delta * 100:g} cm (medians; object gain 1 and arm gain 0 "
              "= it aims at the object).", "", "| task | episodes | object gain | arm gain |", "|---|---|---|---|"]
     lines += [f"| {name} | {s['episodes']} | {s['object_gain']:.2f} | {s['arm_gain']:.2f} |" for name, s in summary.items()]
     Path(f"{args.out}.md").write_text("\n".join(lines) + "\n")

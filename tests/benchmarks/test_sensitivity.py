@@ -95,3 +95,13 @@ def test_training_layouts_are_the_first_training_seeds_of_the_manifest(tmp_path)
         sensitivity.training_seeds(tmp_path, "ball_transport", 4)
     with pytest.raises(ValueError, match="has no manifest.json"):
         sensitivity.training_seeds(tmp_path / "nowhere", "ball_transport", 1)
+
+
+def test_moving_a_prop_the_hand_view_does_not_see_leaves_the_gain_zero(probe_tools):
+    """lid_opening's hand view at the closing step looks down at lid A: the plate and lid B,
+    far from it, do not enter it, so a hand-view policy's gain for them is 0, for lid A not."""
+    views, index, envs = probe_tools
+    seed = TUNING.seeds("lid_opening", 1, skip=sensitivity.SEED_SKIP)[0]
+    row = sensitivity.probe_episode(HandViewPolicy(), views, index, "lid_opening", seed, envs, delta=0.01,
+                                    move=("plate", "lid_b"))
+    assert row["object_gain"] == 0
