@@ -81,7 +81,8 @@ def _render_copy(job: dict, views: ViewRenderer) -> tuple[str, str]:
     ranges = VisualRanges(**job["ranges"])
     protocol = job.get("protocol", 1)  # protocol 2's distractors keep clear of the episode's own layout
     layout = episode_layout(protocol, job["episode_seed"]) if protocol != 1 and ranges.distractors else None
-    perturbation = ranges.sample(copy_key(job["seed"], job["task"], job["episode_seed"], job["copy"]), layout=layout)
+    perturbation = ranges.sample(copy_key(job["seed"], job["task"], job["episode_seed"], job["copy"]), layout=layout,
+                                 task=job["task"])
     views.apply(perturbation)
     source = Path(job["source"])
     record = {"seed": job["seed"], "copy": job["copy"], "stream": RERENDER_STREAM, "source_file": job["source_file"],

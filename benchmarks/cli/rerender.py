@@ -20,7 +20,7 @@ def factor(name: str, unit: str) -> Callable[[str], float]:
 def add_rerender(sub: argparse._SubParsersAction) -> None:
     """Register `mgu rerender DATA --out DATA2 ...` on the `mgu` parser's subcommands."""
     s = sub.add_parser(
-        "rerender", help="randomised copies of a dataset: same actions, images rendered again (camera, light, colours)",
+        "rerender", help="randomised copies of a dataset: same actions, images rendered again (camera, light, colours, props)",
         description="Render every episode of DATA again from its stored simulator states under randomised visual "
                     "conditions, K copies each (same actions and labels, new images), into a new dataset OUT that "
                     "`mgu validate` and `mgu train` read. Every factor is off by default; with all off the copies "
@@ -45,6 +45,10 @@ def add_rerender(sub: argparse._SubParsersAction) -> None:
                         f"(colours in [0, 1]; S from 0 to {LIMITS['colours']:g}; default 0)")
     s.add_argument("--distractors", type=int_in(0, LIMITS["distractors"]), default=0, metavar="N",
                    help=f"stand N visual-only objects on the counter (0 to {LIMITS['distractors']}; default 0)")
+    s.add_argument("--props-cm", type=factor("props_cm", " cm"), default=0.0, metavar="P",
+                   help="draw the props the episode's task never touches nor aims at moved by up to P cm per "
+                        f"coordinate, per episode (visual only; 0 to {LIMITS['props_cm']:g}; default 0): their "
+                        "places stop telling the training episodes apart")
     s.add_argument("--copy-seed", type=seed_int, default=0,
                    help="seed of the copies' draws (default 0): the same seed, the same copies")
     add_old_option(s, "--seed", "--copy-seed", "copy_seed", type=seed_int)
@@ -60,7 +64,7 @@ def cmd_rerender(args: argparse.Namespace) -> int:
     from kitchen_sim.visual import VisualRanges
 
     ranges = VisualRanges(camera_deg=args.camera_deg, camera_cm=args.camera_cm, light=args.light,
-                          colours=args.colours, distractors=args.distractors)
+                          colours=args.colours, distractors=args.distractors, props_cm=args.props_cm)
     summary = rerender(args.data, args.out, ranges, copies=args.copies, seed=args.copy_seed,
                        keep_source=args.keep_source, workers=args.workers)
     write_config(Path(args.out) / "rerender_config.json", args)

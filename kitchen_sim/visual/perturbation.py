@@ -1,4 +1,4 @@
-"""What one randomised rendering changes: camera poses, light, colours, visual-only distractors.
+"""What one randomised rendering changes: camera poses, light, colours, visual-only distractors, props' places.
 
 A `VisualPerturbation` is a concrete draw (`kitchen_sim.visual.ranges` draws them); applying it
 changes only what the cameras see (`kitchen_sim.visual.views`), never the physics. It turns into
@@ -72,6 +72,7 @@ class VisualPerturbation:
     light: LightChange = LightChange()
     colours: dict[str, Vec] = field(default_factory=dict)  # COLOUR_GROUPS name -> RGB shift
     distractors: tuple[Distractor, ...] = ()
+    props: dict[str, tuple[float, float]] = field(default_factory=dict)  # free body -> (dx, dy) m, drawn only
 
     @property
     def nominal(self) -> bool:
@@ -79,12 +80,16 @@ class VisualPerturbation:
         return self == VisualPerturbation()
 
     def to_json(self) -> dict:
-        """Plain JSON (lists and numbers), as recorded in episode files."""
-        return {"cameras": {c: {"rotation": list(o.rotation), "shift": list(o.shift)} for c, o in self.cameras.items()},
+        """Plain JSON (lists and numbers), as recorded in episode files ("props" only when some move,
+        so that every record written before the factor existed reads the same)."""
+        body = {"cameras": {c: {"rotation": list(o.rotation), "shift": list(o.shift)} for c, o in self.cameras.items()},
                 "light": {"scale": self.light.scale, "tilt": list(self.light.tilt), "tint": list(self.light.tint)},
                 "colours": {g: list(v) for g, v in self.colours.items()},
                 "distractors": [{"shape": d.shape, "pos": list(d.pos), "size": list(d.size), "yaw": d.yaw,
                                  "rgb": list(d.rgb)} for d in self.distractors]}
+        if self.props:
+            body["props"] = {name: list(offset) for name, offset in self.props.items()}
+        return body
 
     @classmethod
     def from_json(cls, body: dict) -> VisualPerturbation:
@@ -96,4 +101,5 @@ class VisualPerturbation:
                               _vec(light.get("tint", (1, 1, 1)))),
             colours={g: _vec(v) for g, v in body.get("colours", {}).items()},
             distractors=tuple(Distractor(d["shape"], (float(d["pos"][0]), float(d["pos"][1])), _vec(d["size"]),
-                                         float(d["yaw"]), _vec(d["rgb"])) for d in body.get("distractors", [])))
+                                         float(d["yaw"]), _vec(d["rgb"])) for d in body.get("distractors", [])),
+            props={name: (float(o[0]), float(o[1])) for name, o in body.get("props", {}).items()})

@@ -18,11 +18,13 @@ from kitchen_sim import constants as C
 from kitchen_sim.layout import Layout
 from kitchen_sim.visual.distractors import MAX_DISTRACTORS, place_distractors
 from kitchen_sim.visual.perturbation import COLOUR_GROUPS, CameraOffset, LightChange, VisualPerturbation
+from kitchen_sim.visual.props import prop_offsets
 
-LIMITS = {"camera_deg": 20.0, "camera_cm": 10.0, "light": 0.9, "colours": 1.0, "distractors": MAX_DISTRACTORS}
+LIMITS = {"camera_deg": 20.0, "camera_cm": 10.0, "light": 0.9, "colours": 1.0, "distractors": MAX_DISTRACTORS,
+          "props_cm": 5.0}
 LIGHT_TILT_DEG = 60.0  # per unit of `light`: the ceiling light turns by up to light x 60 degrees
 LIGHT_TINT = 0.2  # per unit of `light`: each colour channel of the lights scaled by up to 1 +- light x 0.2
-STREAMS = {"camera_deg": 1, "camera_cm": 2, "light": 3, "colours": 4, "distractors": 5}
+STREAMS = {"camera_deg": 1, "camera_cm": 2, "light": 3, "colours": 4, "distractors": 5, "props_cm": 6}
 
 
 @dataclass(frozen=True)
@@ -38,6 +40,8 @@ class VisualRanges:
         colours: each colour group (counter, sink, each prop) shifted by up to this per RGB channel
             (colours are in [0, 1]).
         distractors: this many visual-only objects on the counter.
+        props_cm: the props the episode's task never touches nor aims at drawn moved by up to
+            this per coordinate (cm), each with what rests on it (`kitchen_sim.visual.props`).
     """
 
     camera_deg: float = 0.0
@@ -45,6 +49,7 @@ class VisualRanges:
     light: float = 0.0
     colours: float = 0.0
     distractors: int = 0
+    props_cm: float = 0.0
 
     def __post_init__(self):
         for name, limit in LIMITS.items():
@@ -60,9 +65,12 @@ class VisualRanges:
         return all(v == 0 for v in asdict(self).values())
 
     def to_json(self) -> dict:
-        return {k: (int(v) if k == "distractors" else float(v)) for k, v in asdict(self).items()}
+        """Plain JSON; `props_cm` only when on, so that every record written before it existed reads the same."""
+        return {k: (int(v) if k == "distractors" else float(v)) for k, v in asdict(self).items()
+                if k != "props_cm" or v}
 
-    def sample(self, key: Sequence[int], exact: bool = False, layout: Layout | None = None) -> VisualPerturbation:
+    def sample(self, key: Sequence[int], exact: bool = False, layout: Layout | None = None,
+               task: str | None = None) -> VisualPerturbation:
         """The perturbation of seed key `key` (e.g. `[seed, copy]`): a pure function of its arguments.
 
         Args:
@@ -70,7 +78,13 @@ class VisualRanges:
                 size drawn up to it.
             layout: the episode's layout, which the distractors keep clear of (protocol 2); None:
                 they keep clear of protocol 1's spawn areas, as every protocol 1 result was drawn.
+            task: the episode's task, whose free props `props_cm` moves (needed when it is on).
+
+        Raises:
+            ValueError: `props_cm` is on and no `task` is given.
         """
+        if self.props_cm and task is None:
+            raise ValueError("props_cm moves the props the episode's task never touches: pass the task")
         rng = {name: np.random.default_rng([*key, stream]) for name, stream in STREAMS.items()}
         cameras = {}
         if self.camera_deg or self.camera_cm:
@@ -93,7 +107,8 @@ class VisualRanges:
             r = rng["colours"]
             colours = {g: tuple(_signed(r, self.colours, exact) for _ in range(3)) for g in COLOUR_GROUPS}
         distractors = place_distractors(rng["distractors"], int(self.distractors), layout) if self.distractors else ()
-        return VisualPerturbation(cameras, light, colours, distractors)
+        props = prop_offsets(rng["props_cm"], task, self.props_cm, exact) if self.props_cm else {}
+        return VisualPerturbation(cameras, light, colours, distractors, props)
 
 
 def _direction(rng: np.random.Generator) -> np.ndarray:

@@ -2,7 +2,8 @@
 
 The renderer keeps its own model (`visual_model()`: the scene plus hidden distractor slots) and
 its own data: a perturbation edits that model's camera poses, lights, colours and distractor
-slots, and a state is copied in, so the physics that produced the state is never touched.
+slots, and a state is copied in (with the perturbation's prop offsets added to the copy), so the
+physics that produced the state is never touched.
 
 A state recorded after `mj_step` (an episode file's `/sim/qpos`, or a live env's data) has
 positions one integration step ahead of the kinematics its image was rendered from (`mj_step`
@@ -19,6 +20,7 @@ from kitchen_sim import constants as C
 from kitchen_sim.image_scale import camera_shapes
 from kitchen_sim.physics import OCCLUDER_HIDDEN
 from kitchen_sim.render import CameraRenderer
+from kitchen_sim.scene import OBJECTS
 from kitchen_sim.visual.distractors import MAX_DISTRACTORS, slot_name, visual_model
 from kitchen_sim.visual.perturbation import COLOUR_GROUPS, VisualPerturbation
 
@@ -60,6 +62,7 @@ class ViewRenderer:
         self._cameras = {cam: m.camera(cam).id for cam in C.CAMERAS}
         self._ceiling = m.light("ceiling").id
         self._groups = {g: self._group(g, what) for g, what in COLOUR_GROUPS.items()}
+        self._free = {n: int(m.joint(f"{n}_free").qposadr[0]) for n in OBJECTS}
         self.perturbation = VisualPerturbation()
 
     def _group(self, name: str, what) -> tuple[str, list[int]]:
@@ -102,6 +105,9 @@ class ViewRenderer:
             m.geom_pos[slot] = (*d.pos, d.height)
             m.geom_quat[slot] = _quat((0.0, 0.0, d.yaw))
             m.geom_rgba[slot] = (*d.rgb, 1.0)
+        unknown = sorted(set(perturbation.props) - set(self._free))
+        if unknown:
+            raise ValueError(f"props to move must be free bodies ({', '.join(OBJECTS)}), got {', '.join(unknown)}")
         self.perturbation = perturbation
 
     def render(self, qpos: np.ndarray, qvel: np.ndarray, mocap_pos: np.ndarray | None = None,
@@ -114,6 +120,8 @@ class ViewRenderer:
         m, d = self.model, self.data
         d.qpos[:] = qpos
         mujoco.mj_integratePos(m, d.qpos, np.asarray(qvel, float), -m.opt.timestep)
+        for body, (dx, dy) in self.perturbation.props.items():  # drawn elsewhere, the physics untouched
+            d.qpos[self._free[body]:self._free[body] + 2] += (dx, dy)
         if mocap_pos is None:
             d.mocap_pos[:] = OCCLUDER_HIDDEN
             d.mocap_quat[:] = (1.0, 0.0, 0.0, 0.0)

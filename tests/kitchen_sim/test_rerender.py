@@ -16,6 +16,7 @@ from kitchen_sim.dataset import read_manifest
 from kitchen_sim.generate import generate
 from kitchen_sim.validation import validate
 from kitchen_sim.visual import VisualPerturbation, VisualRanges
+from kitchen_sim.visual.props import free_groups
 
 RANGES = VisualRanges(camera_deg=3, camera_cm=1, light=0.3, colours=0.2, distractors=2)
 UNCHANGED = ("action", "observations/qpos", "sim/qpos", "sim/qvel", "sim/time")
@@ -132,3 +133,17 @@ def test_bad_input_is_refused_with_the_fix(source, tmp_path):
     with pytest.raises(ValueError, match=f"1 unsound episode file.*mgu validate {broken}"):
         rr.rerender(broken, tmp_path / "z", RANGES)
     assert not (tmp_path / "z").exists() and not (tmp_path / "z.partial").exists()
+
+
+def test_props_copies_move_the_tasks_free_props_only_and_record_them(source, tmp_path):
+    out = tmp_path / "props"
+    rr.rerender(source, out, VisualRanges(props_cm=2.5), copies=1, seed=0, workers=1, progress=False)
+    assert validate(out) == {}
+    for entry in read_manifest(out)["episodes"]:
+        images, arrays, attrs = _read(out / entry["file"])
+        src_images, src_arrays, _ = _read(source / entry["source_file"])
+        moved = VisualPerturbation.from_json(json.loads(attrs["rerender"])["perturbation"]).props
+        assert set(moved) == {b for g in free_groups(entry["task"]) for b in g}
+        assert np.abs(images["top"].astype(int) - src_images["top"]).max() > 1  # the props are drawn elsewhere
+        for key in UNCHANGED:
+            assert np.array_equal(arrays[key], src_arrays[key]), key  # the actions and states are the episode's
