@@ -81,7 +81,7 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # 160 training episodes (training action loss 0.0011, validation 0.0087): ten times the weight
   # decay, or four times the augmented copies of every frame in the feature cache
   [det_frozen_wd]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set weight_decay=0.1 --epochs 1800 --eval-every 300"
-  # added 06:47, before it ran: the same on copies with the props the task never needs drawn moved
+  # added 06:46, before it ran: the same on copies with the props the task never needs drawn moved
   # (mgu rerender --props-cm 2.5; data/noisy_corr_props, see results/encoders.md), at the same steps
   [det_frozen_props]="data/noisy_corr_props|proposed|--set sample_latents=false --set frozen_encoder_epoch=38 --set compile_recurrence=true --epochs 451 --eval-every 150"
   [det_frozen_copies]="data/noisy_corr|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set feature_copies=32 --epochs 1800 --eval-every 300"
