@@ -9,7 +9,10 @@ stay right, because the task neither touches them nor aims at them.
 A prop is *free* for a task when it is not the task's target, not the anchor its goal rides on,
 and not what the target rests on at the start; a prop and what rests on it move together
 (lid A on the pot, lid B on the plate). Offsets are visual only: the physics that recorded the
-episode is not run again, so a moved prop may be drawn overlapping another or the arm.
+episode is not run again, so a moved prop may be drawn overlapping another or the arm. One
+approximation: `lid_opening`'s expert sets lid A down clear of lid B and the ball when either
+stands near the goal (`LidOpening.goal_position`), so in those episodes a moved lid B or ball is
+drawn where the expert's spot did not avoid it.
 """
 
 from __future__ import annotations
