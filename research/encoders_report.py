@@ -7,7 +7,9 @@ Reads the cells `scripts/encoders_study.sh` committed under ``ROOT/<cell>/`` (``
 and applies the rule written in ``results/encoders.md`` before the runs: the winner is the
 highest tuning score among cells trained in at most ``--max-minutes`` (45); cells within
 ``--bar`` (10) points of it are tied, a tie goes to a cell without privileged labels
-(``layout_weight`` 0 and no ``pretrain_steps``), then to the shorter training. A second round
+(``layout_weight`` 0 and no ``pretrain_steps``, not trained on copies with props drawn moved:
+``data_rerender.json`` with ``props_cm`` on, which needs the simulator's stored states), then to
+the shorter training. A second round
 (written 02:41 of the fifth session) follows: cells scored on ``CHALLENGE_ROLLOUTS`` (200) tuning
 rollouts challenge that winner on the same 200 (its ``tuning200.json``) and replace it with at
 least ``--challenge-margin`` (10) more successes, trained in at most ``--max-minutes``; the best
@@ -36,6 +38,13 @@ def _read(path: Path) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+def sim_rerendered(folder: Path) -> bool:
+    """Whether the cell trained on copies drawn with props moved (``props_cm``): a use of the
+    simulator's stored states that a real-robot dataset does not allow, counted as privileged."""
+    record = _read(folder / "data_rerender.json") or {}
+    return record.get("ranges", {}).get("props_cm", 0) > 0
+
+
 def cell_row(folder: Path) -> dict | None:
     """One finished cell's numbers (None when its tuning score is not there yet)."""
     tuning = _read(folder / "tuning.json")
@@ -53,7 +62,9 @@ def cell_row(folder: Path) -> dict | None:
         "minutes": round(summary.get("train_seconds", 0.0) / 60, 1),
         "variant": summary.get("variant", "proposed"),
         "encoder": config.get("encoder", "paper"),
-        "privileged": config.get("layout_weight", 0.0) > 0 or config.get("pretrain_steps", 0) > 0,
+        "privileged": (config.get("layout_weight", 0.0) > 0 or config.get("pretrain_steps", 0) > 0
+                       or sim_rerendered(folder)),
+        "sim_rerendering": sim_rerendered(folder),
         "object_gain": sensitivity.get("object_gain"), "arm_gain": sensitivity.get("arm_gain"),
         **readout,
     }
@@ -118,7 +129,8 @@ def markdown(cells: dict[str, dict], winner: str | None) -> str:
         mark = " (winner)" if name == winner else ""
         if c.get("variant", "proposed") != "proposed":
             mark += f" ({c['variant']})"
-        lines.append(f"| `{name}`{mark} | {c['encoder']} | {'yes' if c['privileged'] else 'no'} | "
+        privileged = "sim re-rendering" if c.get("sim_rerendering") else ("yes" if c["privileged"] else "no")
+        lines.append(f"| `{name}`{mark} | {c['encoder']} | {privileged} | "
                      f"{c['k']}/{c['n']} | {per_task} | {gain} | {arm} | {readout} | {c['minutes']} |")
     return "\n".join(lines) + "\n"
 

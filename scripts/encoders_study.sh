@@ -109,6 +109,10 @@ for cell in "${@:-${ORDER[@]}}"; do
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,tuning.json,tuning_config.json} \
      "$run"/sensitivity.{json,md} "$RESULTS/$cell.tmp/"
   cp "$run"/perception.{json,md} "$run"/refit.json "$RESULTS/$cell.tmp/" 2>/dev/null || true
+  # a re-rendered dataset's record (its factors), so that the report can label sim re-rendering
+  .venv/bin/python -c 'import json, sys
+r = json.load(open(sys.argv[1])).get("rerender")
+if r: json.dump(r, open(sys.argv[2], "w"), indent=1)' "$data/manifest.json" "$RESULTS/$cell.tmp/data_rerender.json"
   rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
   echo "cell $cell: finished ($(date -u +%H:%M))"
 done

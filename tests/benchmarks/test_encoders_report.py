@@ -88,3 +88,19 @@ def test_second_round_cells_replace_the_winner_only_by_the_margin_on_the_same_20
     _cell(root, "slow", 199, 50, n=200)  # over the budget
     assert encoders_report.main([str(root), "--out", str(tmp_path / "o")]) == 0
     assert json.loads((tmp_path / "o.json").read_text())["winner"] == "shift"
+
+
+def test_a_cell_trained_on_props_copies_is_labelled_sim_rerendering_and_loses_ties(tmp_path):
+    root = tmp_path / "encoders"
+    _cell(root, "fast", 89, 34)
+    (root / "fast" / "tuning200.json").write_text(_tuning(169, 200))
+    props = _cell(root, "props", 185, 30, n=200)
+    (props / "data_rerender.json").write_text(json.dumps({"ranges": {"props_cm": 2.5}}))
+    plain = _cell(root, "copies", 180, 33, n=200)
+    (plain / "data_rerender.json").write_text(json.dumps({"ranges": {"light": 0.3}}))  # props not moved
+    assert encoders_report.main([str(root), "--out", str(tmp_path / "o")]) == 0
+    report = json.loads((tmp_path / "o.json").read_text())
+    assert report["cells"]["props"]["privileged"] and report["cells"]["props"]["sim_rerendering"]
+    assert not report["cells"]["copies"]["privileged"]
+    assert report["winner"] == "copies"  # 185 and 180 tie within the margin: the unprivileged one
+    assert "| `props` | paper | sim re-rendering |" in (tmp_path / "o_cells.md").read_text()
