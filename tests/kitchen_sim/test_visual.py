@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -15,6 +14,7 @@ from kitchen_sim.experts import ScriptedExpert
 from kitchen_sim.visual import CameraOffset, LightChange, ViewRenderer, VisualPerturbation, VisualRanges
 from kitchen_sim.visual.distractors import MAX_DISTRACTORS, keep_out, slot_name
 from kitchen_sim.visual.perturbation import COLOUR_GROUPS
+from tests.kitchen_sim.segmentation import geom_per_pixel
 
 GEOMETRY = ("geom_pos", "geom_quat", "geom_size", "geom_type", "cam_pos", "cam_quat", "body_pos", "body_quat")
 
@@ -48,19 +48,6 @@ def _render(views, perturbation, state):
     return views.render(state[0], state[1])
 
 
-def _segmentation(views, camera) -> np.ndarray:
-    """Geom id per pixel of the renderer's last state (-1: background)."""
-    h, w = C.CAMERA_SHAPES[camera]
-    r = mujoco.Renderer(views.model, h, w)
-    try:
-        r.enable_segmentation_rendering()
-        r.update_scene(views.data, camera=camera)
-        seg = r.render()
-    finally:
-        r.close()
-    return np.where(seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM), seg[..., 0], -1)
-
-
 def test_nothing_perturbed_renders_exactly_the_envs_images(views, states):
     for state in states:
         images = _render(views, VisualPerturbation(), state)
@@ -82,7 +69,7 @@ def test_a_camera_offset_changes_that_cameras_image_only(views, states, camera):
 def test_colours_change_colours_and_no_geometry(views, states):
     nominal = _render(views, VisualPerturbation(), states[1])
     nominal_model = {k: getattr(views.model, k).copy() for k in GEOMETRY}
-    seg = {cam: _segmentation(views, cam) for cam in C.CAMERAS}
+    seg = {cam: geom_per_pixel(views, cam) for cam in C.CAMERAS}
     p = VisualRanges(colours=0.3).sample([5])
     assert set(p.colours) == set(COLOUR_GROUPS) and not p.cameras and not p.distractors
     assert p.light == LightChange()
@@ -90,7 +77,7 @@ def test_colours_change_colours_and_no_geometry(views, states):
     for key, value in nominal_model.items():
         assert np.array_equal(getattr(views.model, key), value), key
     for cam in C.CAMERAS:
-        assert np.array_equal(_segmentation(views, cam), seg[cam]), cam  # every pixel shows the same geom
+        assert np.array_equal(geom_per_pixel(views, cam), seg[cam]), cam  # every pixel shows the same geom
         assert np.abs(shifted[cam].astype(int) - nominal[cam]).mean() > 3, cam
     robot = views.model.body(C.ROBOT_ROOT_BODY).id
     robot_geoms = np.flatnonzero(views.model.body_rootid[views.model.geom_bodyid] == robot)
@@ -99,9 +86,9 @@ def test_colours_change_colours_and_no_geometry(views, states):
 
 def test_light_changes_brightness_and_no_geometry_or_colour(views, states):
     nominal = _render(views, VisualPerturbation(), states[0])
-    seg = _segmentation(views, "side")
+    seg = geom_per_pixel(views, "side")
     dim = _render(views, VisualRanges(light=0.5).sample([1], exact=True), states[0])
-    assert np.array_equal(_segmentation(views, "side"), seg)
+    assert np.array_equal(geom_per_pixel(views, "side"), seg)
     assert np.array_equal(views.model.geom_rgba, views._nominal["geom_rgba"])
     assert np.array_equal(views.model.mat_rgba, views._nominal["mat_rgba"])
     for cam in C.CAMERAS:
@@ -139,7 +126,7 @@ def test_distractors_add_pixels_of_their_own_and_change_no_other_pixel(views, st
     slots = {views.model.geom(slot_name(i)).id for i in range(MAX_DISTRACTORS)}
     shown = 0
     for cam in ("top", "side"):
-        mask = np.isin(_segmentation(views, cam), list(slots))
+        mask = np.isin(geom_per_pixel(views, cam), list(slots))
         shown += mask.sum()
         assert np.array_equal(with_them[cam][~mask], nominal[cam][~mask]), cam
     assert shown > 10

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -12,6 +11,7 @@ from kitchen_sim.env import KitchenEnv
 from kitchen_sim.tasks import make_task
 from kitchen_sim.visual import ViewRenderer, VisualPerturbation, VisualRanges
 from kitchen_sim.visual.props import PROP_GROUPS, SUPPORTS, free_groups, prop_offsets
+from tests.kitchen_sim.segmentation import geom_per_pixel
 
 
 def test_free_groups_leave_out_the_target_its_support_and_the_goals_anchor():
@@ -51,15 +51,7 @@ def _geom_pixels(views: ViewRenderer, camera: str, bodies: tuple[str, ...]) -> n
     """Whether each pixel of the renderer's last state shows a geom of `bodies`."""
     m = views.model
     ids = [i for i in range(m.ngeom) if m.body(m.geom_bodyid[i]).name in bodies]
-    h, w = C.CAMERA_SHAPES[camera]
-    r = mujoco.Renderer(m, h, w)
-    try:
-        r.enable_segmentation_rendering()
-        r.update_scene(views.data, camera=camera)
-        seg = r.render()
-    finally:
-        r.close()
-    return (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(seg[..., 0], ids)
+    return np.isin(geom_per_pixel(views, camera), ids)
 
 
 def test_only_the_free_props_move_in_the_image_and_the_state_is_left_alone():
