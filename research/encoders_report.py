@@ -56,6 +56,7 @@ def cell_row(folder: Path) -> dict | None:
     perception = (_read(folder / "perception.json") or {}).get("cm", {})
     readout = {f"{moment}_{stage}_cm": table[stage]["median"]
                for moment, table in perception.items() for stage in ("hidden", "command") if stage in table}
+    rerendered = sim_rerendered(folder)
     return {
         "k": overall["k"], "n": overall["n"], "rate": overall["rate"],
         "per_task": {t: v["rate"] for t, v in tuning["summary"]["tasks"].items()},
@@ -63,8 +64,8 @@ def cell_row(folder: Path) -> dict | None:
         "variant": summary.get("variant", "proposed"),
         "encoder": config.get("encoder", "paper"),
         "privileged": (config.get("layout_weight", 0.0) > 0 or config.get("pretrain_steps", 0) > 0
-                       or sim_rerendered(folder)),
-        "sim_rerendering": sim_rerendered(folder),
+                       or rerendered),
+        "sim_rerendering": rerendered,
         "object_gain": sensitivity.get("object_gain"), "arm_gain": sensitivity.get("arm_gain"),
         **readout,
     }

@@ -144,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("run", type=Path, help="run folder written by `mgu train` (its best/ checkpoint)")
     p.add_argument("--tasks", nargs="+", choices=C.TASK_NAMES, default=list(C.TASK_NAMES))
-    p.add_argument("--seeds", type=int, default=4, help="tuning seeds per task")
+    p.add_argument("--seeds", type=int, default=4, help="episodes per task (tuning seeds, or training layouts)")
     p.add_argument("--training-layouts", type=Path, metavar="DATA",
                    help="probe the first seeds of each task's training split in DATA instead of tuning seeds")
     p.add_argument("--move", nargs="+", choices=OBJECTS, metavar="BODY",

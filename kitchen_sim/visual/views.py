@@ -20,7 +20,7 @@ from kitchen_sim import constants as C
 from kitchen_sim.image_scale import camera_shapes
 from kitchen_sim.physics import OCCLUDER_HIDDEN
 from kitchen_sim.render import CameraRenderer
-from kitchen_sim.scene import OBJECTS
+from kitchen_sim.scene import OBJECTS, SceneIndex
 from kitchen_sim.visual.distractors import MAX_DISTRACTORS, slot_name, visual_model
 from kitchen_sim.visual.perturbation import COLOUR_GROUPS, VisualPerturbation
 
@@ -62,7 +62,7 @@ class ViewRenderer:
         self._cameras = {cam: m.camera(cam).id for cam in C.CAMERAS}
         self._ceiling = m.light("ceiling").id
         self._groups = {g: self._group(g, what) for g, what in COLOUR_GROUPS.items()}
-        self._free = {n: int(m.joint(f"{n}_free").qposadr[0]) for n in OBJECTS}
+        self._free = SceneIndex.build(m).free_qpos  # free body -> qpos address: where props_cm offsets go
         self.perturbation = VisualPerturbation()
 
     def _group(self, name: str, what) -> tuple[str, list[int]]:

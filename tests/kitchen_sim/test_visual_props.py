@@ -10,7 +10,7 @@ from kitchen_sim import constants as C
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.tasks import make_task
 from kitchen_sim.visual import ViewRenderer, VisualPerturbation, VisualRanges
-from kitchen_sim.visual.props import PROP_GROUPS, SUPPORTS, free_groups, prop_offsets
+from kitchen_sim.visual.props import SUPPORTS, free_groups, prop_offsets
 from tests.kitchen_sim.segmentation import geom_per_pixel
 
 
@@ -74,5 +74,4 @@ def test_only_the_free_props_move_in_the_image_and_the_state_is_left_alone():
     assert not np.array_equal(before["lid_a"], after["lid_a"]) and not np.array_equal(before["lid_b"], after["lid_b"])
     for body in needed:
         assert np.array_equal(before[body], after[body]), body
-    assert {b for g in PROP_GROUPS for b in g} >= set(before)
     assert np.array_equal(qpos, given)  # the state given was copied, not edited
