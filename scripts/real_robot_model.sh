@@ -19,9 +19,7 @@ ROOT=${ROOT:-runs/real_robot}
 RESULTS=${RESULTS:-results/real_robot}
 NOMINAL=data/noisy_corr
 RANDOMISED=data/noisy_corr_randomised
-# The robustness study's randomisation (results/robustness.md): about the middle of the suite's sizes.
-RERENDER=(--copies 3 --keep-source --camera-deg 3 --camera-cm 2 --light 0.3 --colours 0.15 --distractors 2
-          --copy-seed 0 --workers 2)
+source scripts/randomisation.sh  # RERENDER: the robustness study's randomisation
 # The winner's recipe at its optimiser steps on 4x the episodes: 38 image epochs of 32 batches
 # (1,216 steps, det_frozen_fast's 1,200), then 413 cached-feature epochs (13,216 steps, its 13,200).
 RECIPE=(--set sample_latents=false --set frozen_encoder_epoch=38 --set compile_recurrence=true

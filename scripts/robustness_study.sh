@@ -25,10 +25,7 @@ KL=${KL:-keep_direction}
 NORM=${NORM:-global}
 NOMINAL=data/noisy_corr   # `mgu demos --noise 0.03 --noise-corr 8 --out data/noisy_corr` (36 per task, the recipe's data)
 RANDOMISED=data/noisy_corr_randomised
-# The randomisation of the training copies: about the middle of the suite's sizes, so the largest
-# test perturbations (4 deg, 4 cm, 50 % light, 30 % colours, 6 distractors) stay unseen.
-RERENDER=(--copies 3 --keep-source --camera-deg 3 --camera-cm 2 --light 0.3 --colours 0.15 --distractors 2
-          --copy-seed 0 --workers 2)
+source scripts/randomisation.sh  # RERENDER: the robustness study's randomisation
 declare -A ROW_ARGS=(
   [proposed]="proposed|--set kl_reading=$KL --set action_normalisation=$NORM"
   [mgu_only]="mgu_only|--set action_normalisation=$NORM"
