@@ -9,7 +9,10 @@ highest tuning score among cells trained in at most ``--max-minutes`` (45); cell
 ``--bar`` (10) points of it are tied, a tie goes to a cell without privileged labels
 (``layout_weight`` 0 and no ``pretrain_steps``, not trained on copies with props drawn moved:
 ``data_rerender.json`` with ``props_cm`` on, which needs the simulator's stored states), then to
-the shorter training. A second round
+the shorter training. Only cells at the paper's budget, ``PAPER_BUDGET`` (36) demonstrations per
+task, can win (the goal's budget; ``dataset.json`` in a cell says what it trained on, a cell
+without one is read as the study's default data at 36); cells at other budgets are reported beside
+them. A second round
 (written 02:41 of the fifth session) follows: cells scored on ``CHALLENGE_ROLLOUTS`` (200) tuning
 rollouts challenge that winner on the same 200 (its ``tuning200.json``) and replace it with at
 least ``--challenge-margin`` (10) more successes, trained in at most ``--max-minutes``; the best
@@ -36,6 +39,19 @@ from benchmarks.protocol.stats import wilson
 
 def _read(path: Path) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
+
+
+PAPER_BUDGET = 36  # demonstrations per task of the goal (and of data/noisy_corr)
+
+
+def dataset_record(data: Path) -> dict:
+    """What a cell trained on, from its dataset's manifest: the path and the demonstrations per
+    task (distinct recorded episodes, training and validation; re-rendered copies of one count once)."""
+    manifest = json.loads((data / "manifest.json").read_text())
+    seeds: dict[str, set] = {}
+    for episode in manifest["episodes"]:
+        seeds.setdefault(episode["task"], set()).add(episode["seed"])
+    return {"data": str(data), "demonstrations_per_task": min(len(s) for s in seeds.values())}
 
 
 def sim_rerendered(folder: Path) -> bool:
@@ -66,6 +82,7 @@ def cell_row(folder: Path) -> dict | None:
         "privileged": (config.get("layout_weight", 0.0) > 0 or config.get("pretrain_steps", 0) > 0
                        or rerendered),
         "sim_rerendering": rerendered,
+        "demos_per_task": (_read(folder / "dataset.json") or {}).get("demonstrations_per_task", PAPER_BUDGET),
         "object_gain": sensitivity.get("object_gain"), "arm_gain": sensitivity.get("arm_gain"),
         **readout,
     }
@@ -92,6 +109,7 @@ def challenge(cells: dict[str, dict], incumbent: str | None, incumbent_k: int | 
         return incumbent
     challengers = {name: c for name, c in cells.items() if c["n"] == CHALLENGE_ROLLOUTS
                    and c.get("variant", "proposed") == "proposed" and c["minutes"] <= max_minutes
+                   and c.get("demos_per_task", PAPER_BUDGET) == PAPER_BUDGET
                    and c["k"] >= incumbent_k + margin}
     if not challengers:
         return incumbent
@@ -120,8 +138,8 @@ def evaluation(root: Path, winner: str | None) -> tuple[dict | None, float | Non
 
 
 def markdown(cells: dict[str, dict], winner: str | None) -> str:
-    lines = ["| cell | encoder | privileged | tuning | per task (LO/PT/BT/LC/LT) | object gain | arm gain | "
-             "h_t start / approach (cm) | minutes |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| cell | encoder | privileged | demos/task | tuning | per task (LO/PT/BT/LC/LT) | object gain | "
+             "arm gain | h_t start / approach (cm) | minutes |", "|---|---|---|---|---|---|---|---|---|---|"]
     for name, c in cells.items():
         per_task = "/".join(f"{round(100 * r)}" for r in c["per_task"].values())
         readout = f"{c.get('start_hidden_cm', '-')} / {c.get('approach_hidden_cm', '-')}"
@@ -131,7 +149,7 @@ def markdown(cells: dict[str, dict], winner: str | None) -> str:
         if c.get("variant", "proposed") != "proposed":
             mark += f" ({c['variant']})"
         privileged = "sim re-rendering" if c.get("sim_rerendering") else ("yes" if c["privileged"] else "no")
-        lines.append(f"| `{name}`{mark} | {c['encoder']} | {privileged} | "
+        lines.append(f"| `{name}`{mark} | {c['encoder']} | {privileged} | {c.get('demos_per_task', PAPER_BUDGET)} | "
                      f"{c['k']}/{c['n']} | {per_task} | {gain} | {arm} | {readout} | {c['minutes']} |")
     return "\n".join(lines) + "\n"
 
@@ -147,11 +165,13 @@ def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float,
     for name, c in sorted(cells.items(), key=lambda kv: kv[1]["minutes"]):
         low, high = wilson(c["k"], c["n"])
         frozen = "frozen" in name
+        budget = c.get("demos_per_task", PAPER_BUDGET)
         ax.errorbar(c["minutes"], 100 * c["rate"], yerr=[[100 * (c["rate"] - low)], [100 * (high - c["rate"])]],
-                    fmt="o", color="C1" if frozen else ("C3" if c["privileged"] else "C0"), capsize=2,
+                    fmt="o" if budget == PAPER_BUDGET else "s", color="C1" if frozen else ("C3" if c["privileged"] else "C0"), capsize=2,
                     markersize=7 if name == winner else 5,
                     markeredgecolor="C3" if c["privileged"] else None, markeredgewidth=2 if c["privileged"] else None)
-        ax.annotate(name + (" (winner)" if name == winner else ""), (c["minutes"], 100 * c["rate"]),
+        label = name + (" (winner)" if name == winner else "") + ("" if budget == PAPER_BUDGET else f" ({budget}/task)")
+        ax.annotate(label, (c["minutes"], 100 * c["rate"]),
                     xytext=(4, 3), textcoords="offset points", fontsize=7)
     ax.axvline(max_minutes, color="grey", linestyle="--", linewidth=1)
     ax.text(max_minutes, 2, f" budget {max_minutes:g} min", fontsize=7, color="grey")
@@ -159,7 +179,8 @@ def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float,
     ax.set_ylabel("success on the tuning seeds (%)")
     ax.set_ylim(0, 100)
     ax.set_title("Aiming study: success against training minutes\n"
-                 "orange: cached-feature steps (frozen encoders); red (or red-edged): privileged labels", fontsize=9)
+                 "orange: cached-feature steps (frozen encoders); red (or red-edged): privileged labels; "
+                 f"squares: not {PAPER_BUDGET} demonstrations per task", fontsize=9)
     fig.text(0.01, 0.005, command, fontsize=6, color="grey")
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     fig.savefig(path, dpi=120)
@@ -191,7 +212,8 @@ def main(argv: list[str] | None = None) -> int:
     if not cells:
         p.error(f"{args.root} holds no finished cell (no <cell>/tuning.json)")
     first_round = {name: c for name, c in cells.items()
-                   if c["n"] != CHALLENGE_ROLLOUTS and c.get("variant", "proposed") == "proposed"}
+                   if c["n"] != CHALLENGE_ROLLOUTS and c.get("variant", "proposed") == "proposed"
+                   and c["demos_per_task"] == PAPER_BUDGET}
     winner = choose(first_round, args.max_minutes, args.bar)
     on_200 = _read(args.root / winner / "tuning200.json") if winner else None
     winner = challenge(cells, winner, on_200["summary"]["overall"]["k"] if on_200 else None,

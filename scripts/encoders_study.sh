@@ -113,6 +113,9 @@ for cell in "${@:-${ORDER[@]}}"; do
   .venv/bin/python -c 'import json, sys
 r = json.load(open(sys.argv[1])).get("rerender")
 if r: json.dump(r, open(sys.argv[2], "w"), indent=1)' "$data/manifest.json" "$RESULTS/$cell.tmp/data_rerender.json"
+  # what it trained on (demonstrations per task: the report lets only the paper's 36 win)
+  .venv/bin/python -c 'import json, sys; from pathlib import Path; from research.encoders_report import dataset_record
+json.dump(dataset_record(Path(sys.argv[1])), open(sys.argv[2], "w"), indent=1)' "$data" "$RESULTS/$cell.tmp/dataset.json"
   rm -rf "${RESULTS:?}/$cell" && mv "$RESULTS/$cell.tmp" "$RESULTS/$cell"
   echo "cell $cell: finished ($(date -u +%H:%M))"
 done

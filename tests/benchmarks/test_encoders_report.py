@@ -104,3 +104,26 @@ def test_a_cell_trained_on_props_copies_is_labelled_sim_rerendering_and_loses_ti
     assert not report["cells"]["copies"]["privileged"]
     assert report["winner"] == "copies"  # 185 and 180 tie within the margin: the unprivileged one
     assert "| `props` | paper | sim re-rendering |" in (tmp_path / "o_cells.md").read_text()
+
+
+def test_only_cells_at_the_paper_budget_can_win(tmp_path):
+    root = tmp_path / "encoders"
+    _cell(root, "fast", 89, 34)
+    (root / "fast" / "tuning200.json").write_text(_tuning(169, 200))
+    more = _cell(root, "more_data", 190, 36, n=200)  # 21 more successes, but at 144 per task
+    (more / "dataset.json").write_text(json.dumps({"data": "d144", "demonstrations_per_task": 144}))
+    first = _cell(root, "first_144", 99, 20)  # a first-round cell at 144 per task
+    (first / "dataset.json").write_text(json.dumps({"data": "d144", "demonstrations_per_task": 144}))
+    assert encoders_report.main([str(root), "--out", str(tmp_path / "o")]) == 0
+    report = json.loads((tmp_path / "o.json").read_text())
+    assert report["winner"] == "fast"
+    assert report["cells"]["more_data"]["demos_per_task"] == 144 and report["cells"]["fast"]["demos_per_task"] == 36
+    assert "| `more_data` | paper | no | 144 | 190/200 |" in (tmp_path / "o_cells.md").read_text()
+
+
+def test_dataset_record_counts_demonstrations_not_copies(tmp_path):
+    episodes = [{"task": t, "seed": s, "copy": c} for t in ("a", "b") for s in range(3) for c in range(4)]
+    episodes.append({"task": "b", "seed": 99})
+    (tmp_path / "manifest.json").write_text(json.dumps({"episodes": episodes}))
+    record = encoders_report.dataset_record(tmp_path)
+    assert record == {"data": str(tmp_path), "demonstrations_per_task": 3}
