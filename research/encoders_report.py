@@ -161,7 +161,7 @@ def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    fig, ax = plt.subplots(figsize=(7.5, 5.0))
     for name, c in sorted(cells.items(), key=lambda kv: kv[1]["minutes"]):
         low, high = wilson(c["k"], c["n"])
         frozen = "frozen" in name
@@ -179,7 +179,7 @@ def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float,
     ax.set_ylabel("success on the tuning seeds (%)")
     ax.set_ylim(0, 100)
     ax.set_title("Aiming study: success against training minutes\n"
-                 "orange: cached-feature steps (frozen encoders); red (or red-edged): privileged labels; "
+                 "orange: cached-feature steps (frozen encoders); red (or red-edged): privileged labels\n"
                  f"squares: not {PAPER_BUDGET} demonstrations per task", fontsize=9)
     fig.text(0.01, 0.005, command, fontsize=6, color="grey")
     fig.tight_layout(rect=(0, 0.03, 1, 1))
