@@ -103,14 +103,13 @@ CHALLENGE_ROLLOUTS = 200  # tuning rollouts of a second-round cell (40 per task)
 
 def challenge(cells: dict[str, dict], incumbent: str | None, incumbent_k: int | None,
               max_minutes: float = 45.0, margin: int = 10) -> str | None:
-    """The second round (module docstring): the cell that replaces ``incumbent``, whose score on
-    the same 200 rollouts is ``incumbent_k``, or ``incumbent`` itself when none does."""
+    """The second round (module docstring) among ``cells`` (the candidates: ``proposed`` at the
+    paper's budget): the cell that replaces ``incumbent``, whose score on the same 200 rollouts is
+    ``incumbent_k``, or ``incumbent`` itself when none does."""
     if incumbent is None or incumbent_k is None:
         return incumbent
     challengers = {name: c for name, c in cells.items() if c["n"] == CHALLENGE_ROLLOUTS
-                   and c.get("variant", "proposed") == "proposed" and c["minutes"] <= max_minutes
-                   and c.get("demos_per_task", PAPER_BUDGET) == PAPER_BUDGET
-                   and c["k"] >= incumbent_k + margin}
+                   and c["minutes"] <= max_minutes and c["k"] >= incumbent_k + margin}
     if not challengers:
         return incumbent
     best = max(c["k"] for c in challengers.values())
@@ -146,10 +145,10 @@ def markdown(cells: dict[str, dict], winner: str | None) -> str:
         gain = "-" if c["object_gain"] is None else f"{c['object_gain']:.2f}"
         arm = "-" if c["arm_gain"] is None else f"{c['arm_gain']:.2f}"
         mark = " (winner)" if name == winner else ""
-        if c.get("variant", "proposed") != "proposed":
+        if c["variant"] != "proposed":
             mark += f" ({c['variant']})"
         privileged = "sim re-rendering" if c.get("sim_rerendering") else ("yes" if c["privileged"] else "no")
-        lines.append(f"| `{name}`{mark} | {c['encoder']} | {privileged} | {c.get('demos_per_task', PAPER_BUDGET)} | "
+        lines.append(f"| `{name}`{mark} | {c['encoder']} | {privileged} | {c['demos_per_task']} | "
                      f"{c['k']}/{c['n']} | {per_task} | {gain} | {arm} | {readout} | {c['minutes']} |")
     return "\n".join(lines) + "\n"
 
@@ -165,9 +164,10 @@ def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float,
     for name, c in sorted(cells.items(), key=lambda kv: kv[1]["minutes"]):
         low, high = wilson(c["k"], c["n"])
         frozen = "frozen" in name
-        budget = c.get("demos_per_task", PAPER_BUDGET)
+        budget = c["demos_per_task"]
         ax.errorbar(c["minutes"], 100 * c["rate"], yerr=[[100 * (c["rate"] - low)], [100 * (high - c["rate"])]],
-                    fmt="o" if budget == PAPER_BUDGET else "s", color="C1" if frozen else ("C3" if c["privileged"] else "C0"), capsize=2,
+                    fmt="o" if budget == PAPER_BUDGET else "s",
+                    color="C1" if frozen else ("C3" if c["privileged"] else "C0"), capsize=2,
                     markersize=7 if name == winner else 5,
                     markeredgecolor="C3" if c["privileged"] else None, markeredgewidth=2 if c["privileged"] else None)
         label = name + (" (winner)" if name == winner else "") + ("" if budget == PAPER_BUDGET else f" ({budget}/task)")
@@ -211,12 +211,12 @@ def main(argv: list[str] | None = None) -> int:
         cells[name] = row
     if not cells:
         p.error(f"{args.root} holds no finished cell (no <cell>/tuning.json)")
-    first_round = {name: c for name, c in cells.items()
-                   if c["n"] != CHALLENGE_ROLLOUTS and c.get("variant", "proposed") == "proposed"
-                   and c["demos_per_task"] == PAPER_BUDGET}
+    candidates = {name: c for name, c in cells.items()  # another row or budget is reported, never chosen
+                  if c["variant"] == "proposed" and c["demos_per_task"] == PAPER_BUDGET}
+    first_round = {name: c for name, c in candidates.items() if c["n"] != CHALLENGE_ROLLOUTS}
     winner = choose(first_round, args.max_minutes, args.bar)
     on_200 = _read(args.root / winner / "tuning200.json") if winner else None
-    winner = challenge(cells, winner, on_200["summary"]["overall"]["k"] if on_200 else None,
+    winner = challenge(candidates, winner, on_200["summary"]["overall"]["k"] if on_200 else None,
                        args.max_minutes, args.challenge_margin)
     budget, gain = evaluation(args.root, winner)
     command = " ".join(["python -m research.encoders_report", *(sys.argv[1:] if argv is None else argv)])
