@@ -16,6 +16,8 @@ from kitchen_sim import constants as C
 from kitchen_sim.env import EnvPool
 from kitchen_sim.image_scale import camera_shapes
 from kitchen_sim.layout_targets import LAYOUT_DIM, layout_from_qpos
+from kitchen_sim.protocols import DEFAULT_PROTOCOL
+from kitchen_sim.recording_settings import RecordingSettings
 from kitchen_sim.scene import SceneIndex
 from kitchen_sim.seeds import DEMO
 from kitchen_sim.visual import ViewRenderer
@@ -24,7 +26,8 @@ SEED_SKIP = 50_000  # demonstration seeds from the 50,001st of each task: past e
 
 
 def render_layouts(n: int, *, skip: int = 0, arm_poses: np.ndarray | None = None,
-                   image_scale: float = 1.0, seed: int = 0) -> tuple[dict[str, np.ndarray], np.ndarray]:
+                   image_scale: float = 1.0, seed: int = 0, protocol: int = DEFAULT_PROTOCOL,
+                   layout_spread: float = 1.0) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """``n`` frames of ``n`` layouts: ``({camera: uint8 (n, H, W, 3)}, float32 (n, 14))``.
 
     Args:
@@ -34,9 +37,13 @@ def render_layouts(n: int, *, skip: int = 0, arm_poses: np.ndarray | None = None
             each frame takes one at random (``seed``); None keeps the home pose.
         image_scale: as `kitchen_sim.image_scale`.
         seed: the draw of the arm poses.
+        protocol: which starting layouts are drawn (`kitchen_sim.protocols`).
+        layout_spread: protocol 1's position range in units of the benchmark's (as `mgu demos
+            --layout-spread`).
 
     Raises:
-        ValueError: ``n`` < 1, or ``arm_poses`` not ``(P, 5)`` finite.
+        ValueError: ``n`` < 1, ``arm_poses`` not ``(P, 5)`` finite, or an unknown protocol or a
+            spread protocol 2 does not take (`RecordingSettings`' check).
     """
     if n < 1 or skip < 0:
         raise ValueError(f"render_layouts needs n >= 1 and skip >= 0, got n={n}, skip={skip}")
@@ -44,6 +51,8 @@ def render_layouts(n: int, *, skip: int = 0, arm_poses: np.ndarray | None = None
         arm_poses = np.asarray(arm_poses, dtype=np.float64)
         if arm_poses.ndim != 2 or arm_poses.shape[1] != 5 or not np.isfinite(arm_poses).all():
             raise ValueError(f"arm_poses must be finite (P, 5) joint positions, got shape {arm_poses.shape}")
+    settings = RecordingSettings(protocol=protocol, layout_spread=layout_spread)  # checks both
+    options = {"layout_spread": settings.layout_spread}
     shapes = camera_shapes(image_scale)
     images = {cam: np.zeros((n, *shapes[cam], 3), np.uint8) for cam in C.CAMERAS}
     targets = np.zeros((n, LAYOUT_DIM), np.float32)
@@ -56,8 +65,8 @@ def render_layouts(n: int, *, skip: int = 0, arm_poses: np.ndarray | None = None
             for i in range(n):
                 k = skip + i
                 task = C.TASK_NAMES[k % len(C.TASK_NAMES)]
-                env = envs.get(task)
-                env.reset(seed=DEMO.seeds(task, 1, skip=SEED_SKIP + k // len(C.TASK_NAMES))[0])
+                env = envs.get(task, protocol=settings.protocol)
+                env.reset(seed=DEMO.seeds(task, 1, skip=SEED_SKIP + k // len(C.TASK_NAMES))[0], options=options)
                 qpos = env.physics.data.qpos.copy()
                 if arm_poses is not None:
                     pose = arm_poses[rng.integers(len(arm_poses))]
@@ -98,12 +107,14 @@ def dataset_arm_poses(data_dir, split: str = "train") -> np.ndarray:
 
 def dataset_pretrain_fn(data_dir):
     """The ``pretrain_fn`` of `mgu_policy.training.loop.train` for a dataset: ``n`` -> ``render_layouts(n)``
-    at the dataset's image scale, the arm in poses drawn from its training episodes (read when
-    called: a run that does not pre-train never touches the simulator)."""
+    at the dataset's image scale, under its protocol and layout spread, the arm in poses drawn from
+    its training episodes (read when called: a run that does not pre-train never touches the
+    simulator)."""
     def render(n: int):
-        from kitchen_sim.dataset import read_manifest
+        from kitchen_sim.dataset import manifest_recording, read_manifest
 
-        scale = float(read_manifest(data_dir).get("image_scale", 1.0))
-        return render_layouts(n, arm_poses=dataset_arm_poses(data_dir), image_scale=scale)
+        recording = manifest_recording(read_manifest(data_dir))
+        return render_layouts(n, arm_poses=dataset_arm_poses(data_dir), image_scale=recording.image_scale,
+                              protocol=recording.protocol, layout_spread=recording.layout_spread)
 
     return render

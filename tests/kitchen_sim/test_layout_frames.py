@@ -27,3 +27,34 @@ def test_arm_poses_come_from_the_pool_and_change_the_image():
         render_layouts(2, arm_poses=np.zeros((3, 4)))
     with pytest.raises(ValueError, match="n >= 1"):
         render_layouts(0)
+
+
+def test_layouts_are_drawn_under_the_asked_protocol_and_spread():
+    from kitchen_sim.protocols import episode_layout
+    from kitchen_sim.seeds import DEMO
+    from kitchen_sim.layout_frames import SEED_SKIP
+
+    _, p2 = render_layouts(5, protocol=2)
+    for k, row in enumerate(p2):  # frame k is the reset of task k's first seed past SEED_SKIP
+        seed = DEMO.seeds(C.TASK_NAMES[k], 1, skip=SEED_SKIP)[0]
+        np.testing.assert_allclose(row[:2], episode_layout(2, seed).pot, atol=2e-3)
+    _, p1 = render_layouts(5)
+    assert not np.allclose(p1, p2)
+    _, still = render_layouts(3, layout_spread=0.0)  # no spread: every pot on its nominal spot
+    np.testing.assert_allclose(still[:, :2], np.repeat(still[:1, :2], 3, axis=0), atol=2e-3)
+    with pytest.raises(ValueError, match="protocol 1's layouts only"):
+        render_layouts(1, protocol=2, layout_spread=1.6)
+
+
+def test_dataset_pretraining_renders_the_datasets_protocol(monkeypatch, tmp_path):
+    import json
+
+    from kitchen_sim import layout_frames
+
+    seen = {}
+    monkeypatch.setattr(layout_frames, "dataset_arm_poses", lambda data: np.zeros((1, 5)))
+    monkeypatch.setattr(layout_frames, "render_layouts", lambda n, **kw: seen.update(n=n, **kw))
+    monkeypatch.setattr("kitchen_sim.dataset.read_manifest", lambda root: json.loads((root / "m.json").read_text()))
+    (tmp_path / "m.json").write_text(json.dumps({"protocol": 2, "image_scale": 1.5}))
+    layout_frames.dataset_pretrain_fn(tmp_path)(7)
+    assert seen["n"] == 7 and seen["protocol"] == 2 and seen["image_scale"] == 1.5 and seen["layout_spread"] == 1.0
