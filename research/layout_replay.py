@@ -4,7 +4,8 @@
 
 Per task and control step, a ridge regression from the episode's layout at reset (the 14 numbers
 of `kitchen_sim.layout_targets`, read from the simulator) to the expert's command, fitted on the
-dataset's training episodes; then, on tuning seeds, the env is reset, its true layout read (plus
+dataset's training episodes; then, on tuning seeds, the env is reset under the dataset's protocol
+(`kitchen_sim.protocols`), its true layout read (plus
 Gaussian error of ``--noise-cm`` on every object position, if asked) and the fitted commands
 replayed open loop for the 60 steps. It is a reference for the aiming study (results/encoders.md),
 not a policy: it reads the simulator's state, which a policy never sees. 100 % says the layout
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from kitchen_sim import constants as C
-from kitchen_sim.dataset import read_manifest
+from kitchen_sim.dataset import manifest_recording, read_manifest
 from kitchen_sim.env import EnvPool
 from kitchen_sim.layout_targets import LAYOUT_DIM, episode_layout_targets, layout_from_qpos
 from kitchen_sim.seeds import TUNING
@@ -35,6 +36,7 @@ class LayoutRidge:
 
     def __init__(self, data: Path, alpha: float = 1.0):
         manifest = read_manifest(Path(data))
+        self.protocol = manifest_recording(manifest).protocol  # replayed under the layouts it was fitted on
         layouts: dict[str, list[np.ndarray]] = {}
         actions: dict[str, list[np.ndarray]] = {}
         for e in manifest["episodes"]:
@@ -66,7 +68,7 @@ class LayoutRidge:
 
 def replay(model: LayoutRidge, task: str, seed: int, noise_cm: float, envs: EnvPool) -> dict:
     """One open-loop episode from the (noisy) true layout; its success and stages."""
-    env = envs.get(task)
+    env = envs.get(task, protocol=model.protocol)
     env.reset(seed=seed)
     layout = layout_from_qpos(env.physics.data.qpos[None].copy())[0]
     if noise_cm > 0:
@@ -104,9 +106,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"noise {noise:g} cm: {results[f'{noise:g}']['k']}/{len(rows)}", flush=True)
     command = " ".join(["python -m research.layout_replay", *(sys.argv[1:] if argv is None else argv)])
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    Path(f"{args.out}.json").write_text(json.dumps({"command": command, "layout_dim": LAYOUT_DIM,
+    Path(f"{args.out}.json").write_text(json.dumps({"command": command, "protocol": model.protocol,
+                                                    "layout_dim": LAYOUT_DIM,
                                                     "seeds_per_task": args.seeds, "by_noise_cm": results}) + "\n")
-    lines = [f"Layout -> command ridge replayed open loop ({args.seeds} tuning seeds per task from the "
+    lines = [f"Layout -> command ridge replayed open loop (protocol {model.protocol}; {args.seeds} tuning seeds per task from the "
              f"{SEED_SKIP + 1}st; fitted on `{args.data}`'s training episodes). `{command}`", "",
              "| error on every position (cm) | success | " + " | ".join(args.tasks) + " |",
              "|---|---|" + "---|" * len(args.tasks)]

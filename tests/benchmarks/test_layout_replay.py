@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from kitchen_sim.layout_targets import episode_layout_targets
 from research import layout_replay
@@ -27,3 +28,25 @@ def test_a_run_writes_one_result_per_noise_level(small_dataset, tmp_path):
     result = json.loads((tmp_path / "r.json").read_text())["by_noise_cm"]
     assert set(result) == {"0", "3"} and result["0"]["n"] == 2
     assert "| 0 |" in (tmp_path / "r.md").read_text()
+
+
+def test_the_replay_runs_under_the_datasets_protocol(small_dataset, tmp_path):
+    manifest = json.loads((small_dataset / "manifest.json").read_text())
+    assert layout_replay.LayoutRidge(small_dataset).protocol == manifest.get("protocol", 1) == 1
+    copy = tmp_path / "p2"
+    copy.mkdir()
+    for entry in manifest["episodes"]:
+        (copy / entry["file"]).parent.mkdir(parents=True, exist_ok=True)
+        (copy / entry["file"]).symlink_to(small_dataset / entry["file"])
+    (copy / "manifest.json").write_text(json.dumps({**manifest, "protocol": 2}))
+    model = layout_replay.LayoutRidge(copy)
+    asked = []
+
+    class Envs:
+        def get(self, task, protocol=1):
+            asked.append(protocol)
+            raise StopIteration
+
+    with pytest.raises(StopIteration):  # stopped at the env it asked for
+        layout_replay.replay(model, "pan_transport", 0, 0.0, Envs())
+    assert model.protocol == 2 and asked == [2]
