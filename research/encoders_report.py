@@ -51,6 +51,8 @@ def dataset_record(data: Path) -> dict:
     seeds: dict[str, set] = {}
     for episode in manifest["episodes"]:
         seeds.setdefault(episode["task"], set()).add(episode["seed"])
+    if not seeds:
+        raise ValueError(f"{data}/manifest.json lists no episodes: record the dataset again with `mgu demos`")
     return {"data": str(data), "demonstrations_per_task": min(len(s) for s in seeds.values())}
 
 

@@ -127,3 +127,6 @@ def test_dataset_record_counts_demonstrations_not_copies(tmp_path):
     (tmp_path / "manifest.json").write_text(json.dumps({"episodes": episodes}))
     record = encoders_report.dataset_record(tmp_path)
     assert record == {"data": str(tmp_path), "demonstrations_per_task": 3}
+    (tmp_path / "manifest.json").write_text(json.dumps({"episodes": []}))
+    with pytest.raises(ValueError, match="lists no episodes.*mgu demos"):
+        encoders_report.dataset_record(tmp_path)
