@@ -5,12 +5,13 @@
 Per task and control step, a ridge regression from the episode's layout at reset (the 14 numbers
 of `kitchen_sim.layout_targets`, read from the simulator) to the expert's command, fitted on the
 dataset's training episodes; then, on tuning seeds, the env is reset under the dataset's protocol
-(`kitchen_sim.protocols`), its true layout read (plus
-Gaussian error of ``--noise-cm`` on every object position, if asked) and the fitted commands
-replayed open loop for the 60 steps. It is a reference for the aiming study (results/encoders.md),
+(`kitchen_sim.protocols`), its true layout read (plus Gaussian error of ``--noise-cm`` on every
+object position, if asked) and the fitted commands replayed open loop for the 60 steps. It is a reference for the aiming study (results/encoders.md),
 not a policy: it reads the simulator's state, which a policy never sees. 100 % says the layout
 is all a grasp needs at this spread; the score against ``--noise-cm`` says how precisely a policy
-must read it.
+must read it. ``--model nearest`` replays instead the commands of the training episode whose
+layout is nearest: not linear in the layout, it says how far the training layouts cover the
+layouts met (under protocol 2, where the command bends with the layout, the ridge map cannot).
 """
 
 from __future__ import annotations
@@ -31,30 +32,41 @@ from kitchen_sim.seeds import TUNING
 SEED_SKIP = 4000  # tuning seeds from the 4,001st of each task: apart from `mgu eval`'s and the probes'
 
 
+def training_layouts(data: Path) -> tuple[int, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """A dataset's protocol and, per task, its training episodes' layouts at reset ``(N, 14)`` and
+    commands ``(N, T, 5)``."""
+    import h5py
+
+    manifest = read_manifest(Path(data))
+    layouts: dict[str, list[np.ndarray]] = {}
+    actions: dict[str, list[np.ndarray]] = {}
+    for e in manifest["episodes"]:
+        if e.get("split") != "train":
+            continue
+        path = Path(data) / e["file"]
+        with h5py.File(path, "r") as f:
+            actions.setdefault(e["task"], []).append(f["action"][()])
+        layouts.setdefault(e["task"], []).append(episode_layout_targets(path)[0])
+    if not actions:
+        raise ValueError(f"{data} has no training episodes; record some with `mgu demos`")
+    per_task = {t: (np.array(layouts[t], float), np.array(actions[t], float)) for t in actions}
+    return manifest_recording(manifest).protocol, per_task
+
+
+def _standardiser(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    mean, std = x.mean(axis=0), x.std(axis=0)
+    std[std < 1e-9] = 1.0
+    return mean, std
+
+
 class LayoutRidge:
     """Per task and step, commands = layout @ W_t + b_t (ridge on standardised layouts)."""
 
     def __init__(self, data: Path, alpha: float = 1.0):
-        manifest = read_manifest(Path(data))
-        self.protocol = manifest_recording(manifest).protocol  # replayed under the layouts it was fitted on
-        layouts: dict[str, list[np.ndarray]] = {}
-        actions: dict[str, list[np.ndarray]] = {}
-        for e in manifest["episodes"]:
-            if e.get("split") != "train":
-                continue
-            import h5py
-
-            path = Path(data) / e["file"]
-            with h5py.File(path, "r") as f:
-                actions.setdefault(e["task"], []).append(f["action"][()])
-            layouts.setdefault(e["task"], []).append(episode_layout_targets(path)[0])
-        if not actions:
-            raise ValueError(f"{data} has no training episodes; record some with `mgu demos`")
+        self.protocol, per_task = training_layouts(data)  # replayed under the layouts it was fitted on
         self.models = {}
-        for task, xs in layouts.items():
-            x, y = np.array(xs, float), np.array(actions[task], float)  # (N, 14), (N, T, 5)
-            mean, std = x.mean(axis=0), x.std(axis=0)
-            std[std < 1e-9] = 1.0
+        for task, (x, y) in per_task.items():  # (N, 14), (N, T, 5)
+            mean, std = _standardiser(x)
             z = (x - mean) / std
             flat = y.reshape(len(y), -1)
             coef = np.linalg.solve(z.T @ z + alpha * np.eye(z.shape[1]), z.T @ (flat - flat.mean(axis=0)))
@@ -66,7 +78,26 @@ class LayoutRidge:
         return (bias + ((layout - mean) / std) @ coef).reshape(shape).astype(np.float32)
 
 
-def replay(model: LayoutRidge, task: str, seed: int, noise_cm: float, envs: EnvPool) -> dict:
+class LayoutNearest:
+    """Per task, the commands of the training episode whose layout is nearest (standardised
+    Euclidean distance over the 14 numbers): a reference that bends with the layout as far as the
+    training layouts cover it, where the ridge map is linear."""
+
+    def __init__(self, data: Path):
+        self.protocol, self.episodes = training_layouts(data)
+        self.scales = {task: _standardiser(x) for task, (x, _) in self.episodes.items()}
+
+    def commands(self, task: str, layout: np.ndarray) -> np.ndarray:
+        """``(T, 5)`` commands for one layout ``(14,)``."""
+        (x, y), (mean, std) = self.episodes[task], self.scales[task]
+        nearest = int(np.argmin((((x - layout) / std) ** 2).sum(axis=1)))
+        return y[nearest].astype(np.float32)
+
+
+MODELS = {"ridge": LayoutRidge, "nearest": LayoutNearest}
+
+
+def replay(model: LayoutRidge | LayoutNearest, task: str, seed: int, noise_cm: float, envs: EnvPool) -> dict:
     """One open-loop episode from the (noisy) true layout; its success and stages."""
     env = envs.get(task, protocol=model.protocol)
     env.reset(seed=seed)
@@ -89,13 +120,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--noise-cm", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0],
                    help="Gaussian error (cm) on every object position, one run each (default 0 0.5 1 2)")
     p.add_argument("--tasks", nargs="+", choices=C.TASK_NAMES, default=list(C.TASK_NAMES))
+    p.add_argument("--model", choices=sorted(MODELS), default="ridge",
+                   help="ridge: a per-step linear map from the layout (default); nearest: the nearest "
+                        "training episode's commands")
     p.add_argument("--out", type=Path, required=True, help="output prefix: writes .json and .md")
     args = p.parse_args(argv)
     if not (args.data / "manifest.json").is_file():
         p.error(f"{args.data} holds no manifest.json; record a dataset with `mgu demos`")
     if any(not np.isfinite(n) or n < 0 for n in args.noise_cm):
         p.error(f"--noise-cm must be finite and >= 0, got {args.noise_cm}")
-    model = LayoutRidge(args.data)
+    model = MODELS[args.model](args.data)
     results = {}
     with EnvPool() as envs:
         for noise in args.noise_cm:
@@ -106,10 +140,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"noise {noise:g} cm: {results[f'{noise:g}']['k']}/{len(rows)}", flush=True)
     command = " ".join(["python -m research.layout_replay", *(sys.argv[1:] if argv is None else argv)])
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    Path(f"{args.out}.json").write_text(json.dumps({"command": command, "protocol": model.protocol,
+    Path(f"{args.out}.json").write_text(json.dumps({"command": command, "protocol": model.protocol, "model": args.model,
                                                     "layout_dim": LAYOUT_DIM,
                                                     "seeds_per_task": args.seeds, "by_noise_cm": results}) + "\n")
-    lines = [f"Layout -> command ridge replayed open loop (protocol {model.protocol}; {args.seeds} tuning seeds per task from the "
+    name = "ridge" if args.model == "ridge" else "nearest training episode"
+    lines = [f"Layout -> command {name} replayed open loop (protocol {model.protocol}; {args.seeds} tuning seeds per task from the "
              f"{SEED_SKIP + 1}st; fitted on `{args.data}`'s training episodes). `{command}`", "",
              "| error on every position (cm) | success | " + " | ".join(args.tasks) + " |",
              "|---|---|" + "---|" * len(args.tasks)]

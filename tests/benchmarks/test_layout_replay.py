@@ -50,3 +50,28 @@ def test_the_replay_runs_under_the_datasets_protocol(small_dataset, tmp_path):
     with pytest.raises(StopIteration):  # stopped at the env it asked for
         layout_replay.replay(model, "pan_transport", 0, 0.0, Envs())
     assert model.protocol == 2 and asked == [2]
+
+
+def test_nearest_replays_the_nearest_training_episodes_commands(small_dataset, tmp_path):
+    model = layout_replay.LayoutNearest(small_dataset)
+    x, y = model.episodes["lid_opening"]
+    assert len(x) == 1  # one training episode per task: any layout gets its commands
+    np.testing.assert_array_equal(model.commands("lid_opening", x[0] + 0.05), y[0].astype(np.float32))
+    assert layout_replay.main(["--data", str(small_dataset), "--seeds", "1", "--tasks", "lid_opening",
+                               "--noise-cm", "0", "--model", "nearest", "--out", str(tmp_path / "n")]) == 0
+    assert json.loads((tmp_path / "n.json").read_text())["model"] == "nearest"
+
+
+def test_nearest_picks_by_standardised_distance():
+    model = object.__new__(layout_replay.LayoutNearest)
+    x = np.zeros((3, 14))
+    x[:, 0] = [0.0, 1.0, 2.0]  # pot_x far apart; ...
+    x[:, 1] = [0.0, 0.001, -0.001]  # ... pot_y nearly equal, but it counts in units of its own spread
+    y = np.arange(3, dtype=float)[:, None, None] * np.ones((3, 4, 5))
+    model.episodes = {"t": (x, y)}
+    model.scales = {"t": layout_replay._standardiser(x)}
+    query = np.zeros(14)
+    query[0], query[1] = 0.9, 0.001
+    assert model.commands("t", query)[0, 0] == 1.0
+    query[0], query[1] = 1.45, -0.001  # nearer episode 1 in metres, nearer 2 in units of each spread
+    assert model.commands("t", query)[0, 0] == 2.0
