@@ -112,8 +112,9 @@ def loo_rmse_cm(x: np.ndarray, y: np.ndarray, alphas=ALPHAS) -> float:
     return best
 
 
-def collect(policy, tasks: list[str], seeds: int) -> list[dict]:
-    """One row per (task, seed): the object's (x, y) and every stage at each moment."""
+def collect(policy, tasks: list[str], seeds: int, protocol: int = 1) -> list[dict]:
+    """One row per (task, seed): the object's (x, y) and every stage at each moment, the expert's
+    episodes drawn under `protocol` (the run's own)."""
     views = ViewRenderer(image_scale=image_scale_of(policy.config.image_shapes))
     index = SceneIndex.build(views.model)
     rows = []
@@ -123,7 +124,7 @@ def collect(policy, tasks: list[str], seeds: int) -> list[dict]:
             task_index = C.TASK_NAMES.index(task)
             address = index.free_qpos[TASK_OBJECT[task]]
             for seed in TUNING.seeds(task, seeds, skip=SEED_SKIP):
-                ep = record_episode(task, seed, render=False, envs=envs)
+                ep = record_episode(task, seed, render=False, envs=envs, protocol=protocol)
                 steps = moment_steps(ep.phases)
                 last = max(steps.values())
                 frames = [views.render(ep.sim_qpos[t], ep.sim_qvel[t]) for t in range(last + 1)]
@@ -177,13 +178,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.seeds < 3:
         p.error(f"--seeds must be at least 3 (a leave-one-out fit per task), got {args.seeds}")
     from benchmarks.protocol.agents import mgu_run_policy
+    from benchmarks.protocol.labels import agent_protocol
 
-    policy = mgu_run_policy(p, args.run)
-    rows = collect(policy, args.tasks, args.seeds)
+    policy, protocol = mgu_run_policy(p, args.run), agent_protocol(f"run:{args.run}")
+    rows = collect(policy, args.tasks, args.seeds, protocol)
     result = readouts(rows)
     command = " ".join(["python -m research.perception", *(sys.argv[1:] if argv is None else argv)])
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    Path(f"{args.out}.json").write_text(json.dumps({"run": str(args.run), "command": command,
+    Path(f"{args.out}.json").write_text(json.dumps({"run": str(args.run), "command": command, "protocol": protocol,
                                                     "seeds_per_task": args.seeds, "cm": result}, indent=1) + "\n")
     text = markdown(args.run, result, args.seeds)
     Path(f"{args.out}.md").write_text(text)

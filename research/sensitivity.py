@@ -64,11 +64,12 @@ def waist_command(policy, views: ViewRenderer, qpos: np.ndarray, qvel: np.ndarra
 
 
 def probe_episode(policy, views: ViewRenderer, index: SceneIndex, task: str, seed: int, envs: EnvPool,
-                  delta: float, move: tuple[str, ...] | None = None) -> dict:
+                  delta: float, move: tuple[str, ...] | None = None, protocol: int = 1) -> dict:
     """The two gains of one expert episode (see the module docstring); with `move`, the object
     gain is that of moving those bodies (e.g. ``("pot", "lid_a")``, a prop the task never
-    touches, with what rests on it) instead of the task's object: an aiming policy ignores them."""
-    ep = record_episode(task, seed, render=False, envs=envs)
+    touches, with what rests on it) instead of the task's object: an aiming policy ignores them.
+    The episode is the expert's under `protocol` (the run's own)."""
+    ep = record_episode(task, seed, render=False, envs=envs, protocol=protocol)
     k = close_step(ep.phases)
     qpos, qvel = ep.sim_qpos[:k + 1].copy(), ep.sim_qvel[:k + 1]
     radius, azimuth = waist_geometry(views, qpos[k])
@@ -114,8 +115,9 @@ def training_seeds(data_dir: Path, task: str, n: int) -> list[int]:
 def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float,
           training_layouts: Path | None = None, move: tuple[str, ...] | None = None) -> list[dict]:
     from benchmarks.protocol.agents import PolicyAgent
+    from benchmarks.protocol.labels import agent_protocol
 
-    agent = PolicyAgent(run / "best")
+    agent, protocol = PolicyAgent(run / "best"), agent_protocol(f"run:{run}")  # probed on its own layouts
     policy, views = agent.policy, ViewRenderer(image_scale=agent.image_scale)
     index = SceneIndex.build(views.model)
     rows = []
@@ -124,7 +126,7 @@ def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float,
             seeds = (TUNING.seeds(task, seeds_per_task, skip=SEED_SKIP) if training_layouts is None
                      else training_seeds(training_layouts, task, seeds_per_task))
             for seed in seeds:
-                rows.append(probe_episode(policy, views, index, task, seed, envs, delta, move))
+                rows.append(probe_episode(policy, views, index, task, seed, envs, delta, move, protocol))
                 print(f"{task} {seed}: object gain {rows[-1]['object_gain']:+.2f}, arm gain {rows[-1]['arm_gain']:+.2f}",
                       flush=True)
     views.close()
@@ -163,10 +165,13 @@ def main(argv: list[str] | None = None) -> int:
                      tuple(args.move) if args.move else None)
     except ValueError as err:
         p.error(str(err))
+    from benchmarks.protocol.labels import agent_protocol
+
     summary = summarise(rows)
     command = " ".join(["python -m research.sensitivity", *(sys.argv[1:] if argv is None else argv)])
     args.out.parent.mkdir(parents=True, exist_ok=True)
     Path(f"{args.out}.json").write_text(json.dumps({"run": str(args.run), "delta_m": args.delta, "command": command,
+                                                    "protocol": agent_protocol(f"run:{args.run}"),
                                                     "summary": summary, "episodes": rows}, indent=1) + "\n")
     moved = ", ".join(args.move) if args.move else "the task's object"
     lines = [f"Waist command's response at the expert's closing step, `{args.run}`, {seeds_told}, "

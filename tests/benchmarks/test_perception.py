@@ -56,3 +56,15 @@ def test_a_small_run_writes_every_stage_for_both_moments(tmp_path):
     assert {"none", "top features", "top mean", "top sample", "fused", "hidden", "command"} <= stages
     assert all(v["median"] >= 0 for v in result["approach"].values())
     assert "| hidden |" in (tmp_path / "p.md").read_text()
+
+
+def test_the_episodes_are_drawn_under_the_runs_protocol(tmp_path):
+    torch.manual_seed(0)
+    policy = build_policy(make_config("proposed"))
+    balls = {p: [r["object"] for r in perception.collect(policy, ["ball_transport"], 3, protocol=p)] for p in (1, 2)}
+    assert not np.allclose(balls[1], balls[2])
+    checkpoint.save(policy, tmp_path / "run" / "best")
+    (tmp_path / "run" / "summary.json").write_text(json.dumps({"protocol": 2}))
+    assert perception.main([str(tmp_path / "run"), "--tasks", "lid_closing", "--seeds", "3",
+                            "--out", str(tmp_path / "p")]) == 0
+    assert json.loads((tmp_path / "p.json").read_text())["protocol"] == 2

@@ -105,3 +105,11 @@ def test_moving_a_prop_the_hand_view_does_not_see_leaves_the_gain_zero(probe_too
     row = sensitivity.probe_episode(HandViewPolicy(), views, index, "lid_opening", seed, envs, delta=0.01,
                                     move=("plate", "lid_b"))
     assert row["object_gain"] == 0
+
+
+def test_the_probe_replays_the_expert_under_the_runs_protocol(probe_tools):
+    views, index, envs = probe_tools
+    seed = TUNING.seeds("ball_transport", 1, skip=sensitivity.SEED_SKIP)[0]
+    rows = {p: sensitivity.probe_episode(ConstantPolicy(), views, index, "ball_transport", seed, envs,
+                                         delta=0.01, protocol=p) for p in (1, 2)}
+    assert rows[1]["radius_m"] != rows[2]["radius_m"]  # another layout: the ball lies elsewhere
