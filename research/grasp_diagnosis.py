@@ -46,14 +46,16 @@ def probe_episode(agent, env, seed: int) -> dict:
 def compare(run: Path, tasks: list[str], rollouts: int) -> list[dict]:
     """Policy and expert episodes, paired by tuning seed: one record per (task, seed)."""
     from benchmarks.protocol.agents import ExpertAgent, make_agent
+    from benchmarks.protocol.labels import agent_protocol
     from kitchen_sim.env import EnvPool
 
     policy, expert, envs = make_agent(f"run:{run}"), ExpertAgent(), EnvPool()
+    protocol = agent_protocol(f"run:{run}")  # both on the run's own layouts
     records = []
     try:
         for task in tasks:
             for seed in seeds.TUNING.seeds(task, rollouts):
-                env = envs.get(task, policy.image_scale)
+                env = envs.get(task, policy.image_scale, protocol)
                 records.append({"policy": probe_episode(policy, env, seed),
                                 "expert": probe_episode(expert, env, seed)})
     finally:

@@ -49,9 +49,11 @@ ALPHAS = (0.1, 1.0, 10.0, 100.0, 1000.0, 1e4, 1e5)
 TARGETS = ("expert_waist", "object_x", "object_y")
 
 
-def episode_features(policy, views: ViewRenderer, index: SceneIndex, task: str, seed: int, envs: EnvPool) -> dict:
-    """The policy's internal quantities on one expert episode, and the targets of the read-outs."""
-    ep = record_episode(task, seed, render=False, envs=envs)
+def episode_features(policy, views: ViewRenderer, index: SceneIndex, task: str, seed: int, envs: EnvPool,
+                     protocol: int = 1) -> dict:
+    """The policy's internal quantities on one expert episode (drawn under `protocol`), and the
+    targets of the read-outs."""
+    ep = record_episode(task, seed, render=False, envs=envs, protocol=protocol)
     k = ep.phases.index("close")
     task_index = C.TASK_NAMES.index(task)
     policy.reset()
@@ -140,14 +142,14 @@ def readouts(rows: list[dict], key: str = "features") -> dict[str, dict[str, flo
             for name in rows[0][key]}
 
 
-def collect(policy, tasks: list[str], seeds_per_task: int) -> list[dict]:
+def collect(policy, tasks: list[str], seeds_per_task: int, protocol: int = 1) -> list[dict]:
     views = ViewRenderer(image_scale=image_scale_of(policy.config.image_shapes))
     index = SceneIndex.build(views.model)
     rows = []
     with EnvPool() as envs:
         for task in tasks:
             for seed in TUNING.seeds(task, seeds_per_task, skip=SEED_SKIP):
-                rows.append(episode_features(policy, views, index, task, seed, envs))
+                rows.append(episode_features(policy, views, index, task, seed, envs, protocol))
             print(f"{task}: {seeds_per_task} episodes", flush=True)
     views.close()
     return rows
@@ -188,10 +190,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.seeds < 3:
         p.error(f"--seeds must be at least 3 (a leave-one-out fit per task needs episodes), got {args.seeds}")
     from benchmarks.protocol.agents import mgu_run_policy
+    from benchmarks.protocol.labels import agent_protocol
 
-    policy = mgu_run_policy(p, args.run)
+    policy, protocol = mgu_run_policy(p, args.run), agent_protocol(f"run:{args.run}")  # its own layouts
     policies = {"trained": policy, **({"untrained (control)": untrained_twin(policy)} if args.control else {})}
-    episodes = {label: collect(pol, args.tasks, args.seeds) for label, pol in policies.items()}
+    episodes = {label: collect(pol, args.tasks, args.seeds, protocol) for label, pol in policies.items()}
     results = {label: readouts(rows) for label, rows in episodes.items()}
     results["pixels (what the images hold)"] = readouts(episodes["trained"], key="pixels")
     for rows in episodes.values():  # the JSON keeps the latents, not the images

@@ -6,12 +6,13 @@ Per task and control step, a ridge regression from the episode's layout at reset
 of `kitchen_sim.layout_targets`, read from the simulator) to the expert's command, fitted on the
 dataset's training episodes; then, on tuning seeds, the env is reset under the dataset's protocol
 (`kitchen_sim.protocols`), its true layout read (plus Gaussian error of ``--noise-cm`` on every
-object position, if asked) and the fitted commands replayed open loop for the 60 steps. It is a reference for the aiming study (results/encoders.md),
-not a policy: it reads the simulator's state, which a policy never sees. 100 % says the layout
-is all a grasp needs at this spread; the score against ``--noise-cm`` says how precisely a policy
-must read it. ``--model nearest`` replays instead the commands of the training episode whose
-layout is nearest: not linear in the layout, it says how far the training layouts cover the
-layouts met (under protocol 2, where the command bends with the layout, the ridge map cannot).
+object position, if asked) and the fitted commands replayed open loop for the 60 steps. It is a
+reference for the aiming study (results/encoders.md), not a policy: it reads the simulator's
+state, which a policy never sees. 100 % says the layout is all a grasp needs at this spread; the
+score against ``--noise-cm`` says how precisely a policy must read it. ``--model nearest``
+replays instead the commands of the training episode whose layout is nearest: not linear in the
+layout, it says how far the training layouts cover the layouts met (under protocol 2, where the
+command bends with the layout, the ridge map cannot).
 """
 
 from __future__ import annotations
@@ -89,7 +90,7 @@ class LayoutNearest:
 
     def commands(self, task: str, layout: np.ndarray) -> np.ndarray:
         """``(T, 5)`` commands for one layout ``(14,)``."""
-        (x, y), (mean, std) = self.episodes[task], self.scales[task]
+        (x, y), (_, std) = self.episodes[task], self.scales[task]
         nearest = int(np.argmin((((x - layout) / std) ** 2).sum(axis=1)))
         return y[nearest].astype(np.float32)
 
@@ -144,8 +145,8 @@ def main(argv: list[str] | None = None) -> int:
                                                     "layout_dim": LAYOUT_DIM,
                                                     "seeds_per_task": args.seeds, "by_noise_cm": results}) + "\n")
     name = "ridge" if args.model == "ridge" else "nearest training episode"
-    lines = [f"Layout -> command {name} replayed open loop (protocol {model.protocol}; {args.seeds} tuning seeds per task from the "
-             f"{SEED_SKIP + 1}st; fitted on `{args.data}`'s training episodes). `{command}`", "",
+    lines = [f"Layout -> command {name} replayed open loop (protocol {model.protocol}; {args.seeds} tuning seeds "
+             f"per task from the {SEED_SKIP + 1}st; fitted on `{args.data}`'s training episodes). `{command}`", "",
              "| error on every position (cm) | success | " + " | ".join(args.tasks) + " |",
              "|---|---|" + "---|" * len(args.tasks)]
     for noise, r in results.items():

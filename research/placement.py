@@ -79,12 +79,13 @@ def fit(rows: list[dict]) -> dict:
 def probe(spec: str, tasks: list[str], rollouts: int) -> list[dict]:
     """`placement_episode` of agent `spec` (`benchmarks.protocol.agents.make_agent`) on each task's seeds."""
     from benchmarks.protocol.agents import make_agent
+    from benchmarks.protocol.labels import agent_protocol
 
-    agent = make_agent(spec)
+    agent, protocol = make_agent(spec), agent_protocol(spec) or 1  # a trained policy on its own layouts
     rows = []
     with EnvPool() as envs:
         for task in tasks:
-            env = envs.get(task, agent.image_scale)
+            env = envs.get(task, agent.image_scale, protocol)
             for seed in TUNING.seeds(task, rollouts, skip=SEED_SKIP):
                 rows.append(placement_episode(agent, env, seed))
             print(f"{task}: {rollouts} rollouts", flush=True)

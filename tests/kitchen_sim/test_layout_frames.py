@@ -30,9 +30,9 @@ def test_arm_poses_come_from_the_pool_and_change_the_image():
 
 
 def test_layouts_are_drawn_under_the_asked_protocol_and_spread():
+    from kitchen_sim.layout_frames import SEED_SKIP
     from kitchen_sim.protocols import episode_layout
     from kitchen_sim.seeds import DEMO
-    from kitchen_sim.layout_frames import SEED_SKIP
 
     _, p2 = render_layouts(5, protocol=2)
     for k, row in enumerate(p2):  # frame k is the reset of task k's first seed past SEED_SKIP
