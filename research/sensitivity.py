@@ -113,11 +113,13 @@ def training_seeds(data_dir: Path, task: str, n: int) -> list[int]:
 
 
 def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float,
-          training_layouts: Path | None = None, move: tuple[str, ...] | None = None) -> list[dict]:
+          training_layouts: Path | None = None, move: tuple[str, ...] | None = None,
+          protocol: int = 1) -> list[dict]:
+    """`probe_episode` of the run's policy on each task's seeds, the expert's episodes drawn under
+    `protocol` (give the run's own)."""
     from benchmarks.protocol.agents import PolicyAgent
-    from benchmarks.protocol.labels import agent_protocol
 
-    agent, protocol = PolicyAgent(run / "best"), agent_protocol(f"run:{run}")  # probed on its own layouts
+    agent = PolicyAgent(run / "best")
     policy, views = agent.policy, ViewRenderer(image_scale=agent.image_scale)
     index = SceneIndex.build(views.model)
     rows = []
@@ -158,20 +160,21 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"{args.run} holds no trained checkpoint (no best/); train one with `mgu train`")
     if not 0 < args.delta <= 0.05:
         p.error(f"--delta must be in (0, 0.05] metres, got {args.delta}")
+    from benchmarks.protocol.labels import agent_protocol
+
+    protocol = agent_protocol(f"run:{args.run}")  # probed on the layouts it was trained on
     try:
         seeds_told = (f"{args.seeds} tuning seeds per task from the {SEED_SKIP + 1}st" if args.training_layouts is None
                       else f"the first {args.seeds} training layouts per task of `{args.training_layouts}`")
         rows = probe(args.run, args.tasks, args.seeds, args.delta, args.training_layouts,
-                     tuple(args.move) if args.move else None)
+                     tuple(args.move) if args.move else None, protocol)
     except ValueError as err:
         p.error(str(err))
-    from benchmarks.protocol.labels import agent_protocol
-
     summary = summarise(rows)
     command = " ".join(["python -m research.sensitivity", *(sys.argv[1:] if argv is None else argv)])
     args.out.parent.mkdir(parents=True, exist_ok=True)
     Path(f"{args.out}.json").write_text(json.dumps({"run": str(args.run), "delta_m": args.delta, "command": command,
-                                                    "protocol": agent_protocol(f"run:{args.run}"),
+                                                    "protocol": protocol,
                                                     "summary": summary, "episodes": rows}, indent=1) + "\n")
     moved = ", ".join(args.move) if args.move else "the task's object"
     lines = [f"Waist command's response at the expert's closing step, `{args.run}`, {seeds_told}, "
