@@ -94,7 +94,7 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # (privileged: pre-training on rendered wide layouts and a layout read-out on every view's latent)
   [kp_det_frozen_wide]="data/noisy_corr_wide|proposed|--set encoder=keypoints --set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --epochs 1800 --eval-every 300"
   [det_frozen_wide_pre_views]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set pretrain_steps=1500 --set layout_weight=1000 --set layout_stage=views --epochs 1800 --eval-every 300"
-  # added in the ninth session (16:15), before it ran: det_frozen_wide without the trim-and-resize
+  # added in the ninth session (16:09), before it ran: det_frozen_wide without the trim-and-resize
   # crop, whose zoom moves a ball near the top view's edge by up to ~3 px, twice its layout's +-1.5 px
   [det_frozen_wide_nocrop]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set crop_max_px=0 --epochs 1800 --eval-every 300"
 )
