@@ -5,7 +5,8 @@
 Reads `mgu eval` result files from RESULTS: `expert.json`, `blind.json` and every `row_<name>.json`
 (a learned row; its dataset's size per task is read through the run's `train_command.json`); and
 every `mgu table` result `table<name>.json` there, whose learned rows become `<table>/<row>` (their
-dataset's size per task read through the table's `--data`).
+dataset's size per task read from the committed cells `table<name>_cells/<row>_seed*/cell.json`,
+so that a machine without the datasets writes the same file; else through the table's `--data`).
 Rates are fractions of the evaluation seeds' rollouts; a file of another protocol or seed range is
 refused.
 """
@@ -17,6 +18,8 @@ import json
 import shlex
 import sys
 from pathlib import Path
+
+from kitchen_sim.dataset import atomic_write_text
 
 
 def _rates(result: dict) -> dict:
@@ -54,6 +57,17 @@ def _episodes_per_task(data: Path) -> int | None:
     return max(counts.values()) if counts else None
 
 
+def _cells_demos_per_task(cells: Path, row: str) -> int | None:
+    """The episodes per task (training + validation) recorded in a table row's committed cells, or None."""
+    for cell in sorted(cells.glob(f"{row}_seed*/cell.json")):
+        try:
+            per_task = json.loads(cell.read_text())["key"]["dataset"]["episodes_per_task"]
+            return max(split["train"] + split["val"] for split in per_task.values())
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            continue
+    return None
+
+
 def report(results: Path) -> dict:
     """The `results/protocol2.json` body from the result files in `results`."""
     out = {"blind_floor": _rates(_read(results / "blind.json")), "expert": _rates(_read(results / "expert.json")),
@@ -75,9 +89,11 @@ def report(results: Path) -> dict:
         for name, row in table["rows"].items():
             if name in ("blind", "expert"):
                 continue
+            demos = _cells_demos_per_task(results / f"{path.stem}_cells", name)
+            if demos is None and data:
+                demos = _episodes_per_task(data)
             out["rows"][f"{path.stem}/{name}"] = {"overall": row["overall"]["rate"], "rollouts": row["overall"]["n"],
-                                                  "train_seeds": row["train_seeds"],
-                                                  "demos_per_task": _episodes_per_task(data) if data else None}
+                                                  "train_seeds": row["train_seeds"], "demos_per_task": demos}
             out["commands"][f"{path.stem}/{name}"] = table["command"]
     return out
 
@@ -91,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         body = report(args.results)
     except (OSError, ValueError, KeyError) as err:
         parser.error(str(err))
-    args.out.write_text(json.dumps(body, indent=1) + "\n")
+    atomic_write_text(args.out, json.dumps(body, indent=1) + "\n")
     print(json.dumps({k: body[k]["overall"] for k in ("blind_floor", "expert")}))
     return 0
 
