@@ -95,7 +95,7 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [kp_det_frozen_wide]="data/noisy_corr_wide|proposed|--set encoder=keypoints --set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --epochs 1800 --eval-every 300"
   [det_frozen_wide_pre_views]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set pretrain_steps=1500 --set layout_weight=1000 --set layout_stage=views --epochs 1800 --eval-every 300"
   # added in the ninth session (16:09), before it ran: det_frozen_wide without the trim-and-resize
-  # crop, whose zoom moves a ball near the top view's edge by up to ~3 px, twice its layout's +-1.5 px
+  # crop, whose zoom moves the ball (~16 px from the top view's centre) by up to ~2 px, its whole layout spread
   [det_frozen_wide_nocrop]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set crop_max_px=0 --epochs 1800 --eval-every 300"
   # added 16:30, after det_frozen_wide_pre_views (the ball found, lid_closing's pan lost), before
   # it ran: the same with a tenth of the layout read-out's weight, so that it crowds the latents less
