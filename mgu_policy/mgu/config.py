@@ -21,7 +21,7 @@ Fusion = Literal["mgu", "uniform", "concat"]
 MissingView = Literal["blank", "renormalise"]
 KLReduction = Literal["sum", "mean"]
 KLReading = Literal["literal", "keep_direction", "per_entry", "free_bits"]
-LayoutStage = Literal["hidden", "fused", "views"]
+LayoutStage = Literal["hidden", "fused", "views", "views_shared"]
 StepWeighting = Literal["none", "per_step", "keyframe"]
 ActionBaseline = Literal["none", "task_step_mean"]
 
@@ -119,8 +119,10 @@ class MGUConfig(PolicyConfig):
       on the means too (deterministic latents; the KL term still compares the Gaussians).
     - ``layout_weight`` (0: off) x the MSE of a linear read-out of the scene's layout from
       ``layout_stage`` (``hidden``: h_t; ``fused``: the fused latent mean; ``views``: every
-      view's latent mean, one read-out each), at every real step. The ``layout_dim`` targets are
-      object positions computed from the stored simulator state at training time only
+      view's latent mean, one read-out each; ``views_shared``: every view's latent mean through
+      one read-out for all views, so that a latent dimension means the same in every view and
+      keeps that meaning when the gate mixes it across views), at every real step. The
+      ``layout_dim`` targets are object positions computed from the stored simulator state at training time only
       (privileged labels, standardised over the training split); the read-out is not used at
       inference and is not exported, unless ``layout_to_head``: then both action heads read
       [h_t, the read-out's layout estimate] (``layout_stage`` must be ``hidden``), so the layout

@@ -46,17 +46,20 @@ def _layout_readout(c: MGUConfig, num_views: int) -> nn.Module | None:
         return None
     if c.layout_stage == "hidden":
         return nn.Linear(c.gru_hidden, c.layout_dim)
-    if c.layout_stage == "fused":
+    if c.layout_stage in ("fused", "views_shared"):
         return nn.Linear(c.latent_dim, c.layout_dim)
     return nn.ModuleList([nn.Linear(c.latent_dim, c.layout_dim) for _ in range(num_views)])
 
 
 def layout_prediction(readout: nn.Module, stage: str, seq: Step) -> torch.Tensor:
-    """The read-out's layout prediction ``(B, T, L)``, or ``(B, T, V, L)`` for ``views``."""
+    """The read-out's layout prediction ``(B, T, L)``, or ``(B, T, V, L)`` for ``views`` and
+    ``views_shared`` (one read-out per view, or one for all of them)."""
     if stage == "hidden":
         return readout(seq.hidden)
     if stage == "fused":
         return readout(seq.fused_mean)
+    if stage == "views_shared":
+        return readout(seq.view_means)
     return torch.stack([head(seq.view_means[:, :, i]) for i, head in enumerate(readout)], dim=2)
 
 

@@ -87,7 +87,7 @@ def test_deterministic_latents_make_training_passes_repeatable(sample):
     assert torch.equal(first, second) is (not sample)
 
 
-@pytest.mark.parametrize("stage", ["hidden", "fused", "views"])
+@pytest.mark.parametrize("stage", ["hidden", "fused", "views", "views_shared"])
 def test_layout_read_out_adds_a_weighted_term_at_its_stage(stage):
     torch.manual_seed(0)
     policy = build_policy(make_config("proposed", layout_weight=100.0, layout_stage=stage)).train()
@@ -100,6 +100,27 @@ def test_layout_read_out_adds_a_weighted_term_at_its_stage(stage):
     with pytest.raises(ValueError, match="layout targets"):
         policy.objective(random_batch(layout=False))
     assert "layout_readout" not in {n.split(".")[0] for n, _ in build_policy(make_config("proposed")).named_parameters()}
+
+
+def test_shared_view_read_out_is_one_map_applied_to_every_view():
+    torch.manual_seed(0)
+    settings = {"layout_weight": 1.0, "sample_latents": False}
+    shared = build_policy(make_config("proposed", layout_stage="views_shared", **settings)).train()
+    per_view = build_policy(make_config("proposed", layout_stage="views", **settings)).train()
+    assert isinstance(shared.layout_readout, torch.nn.Linear)
+    assert len(per_view.layout_readout) == len(shared.config.camera_names)
+    batch = random_batch()
+    objective = shared.objective(batch)
+    # every view's prediction through the same map: the term equals the one of per-view
+    # read-outs that are all copies of the shared one
+    with torch.no_grad():
+        for head in per_view.layout_readout:
+            head.load_state_dict(shared.layout_readout.state_dict())
+    per_view.load_state_dict({k: v for k, v in shared.state_dict().items() if not k.startswith("layout_readout")},
+                             strict=False)
+    assert per_view.objective(batch).metrics["layout"] == pytest.approx(objective.metrics["layout"], rel=1e-5)
+    with pytest.raises(ValueError, match="layout_stage"):
+        make_config("proposed", layout_weight=1.0, layout_stage="shared")
 
 
 def test_random_shift_translates_whole_pixels_and_repeats_the_edges():
