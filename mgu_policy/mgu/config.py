@@ -123,8 +123,9 @@ class MGUConfig(PolicyConfig):
       one read-out for all views, so that a latent dimension means the same in every view and
       keeps that meaning when the gate mixes it across views), at every real step. The
       ``layout_dim`` targets are object positions computed from the stored simulator state at
-      training time only (privileged labels, standardised over the training split); the read-out is not used at
-      inference and is not exported, unless ``layout_to_head``: then both action heads read
+      training time only (privileged labels, standardised over the training split); the
+      read-out is not used at inference and is not exported, unless ``layout_to_head``: then
+      both action heads read
       [h_t, the read-out's layout estimate] (``layout_stage`` must be ``hidden``), so the layout
       the GRU state holds reaches the command as a ready feature; the read-out then is part of
       the policy at inference and in the export. A run trained with it says so in its name.
