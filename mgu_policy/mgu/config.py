@@ -127,7 +127,8 @@ class MGUConfig(PolicyConfig):
       read-out is not used at inference and is not exported, unless ``layout_to_head``: then
       both action heads read [h_t, the read-out's layout estimate] (``layout_stage`` must be
       ``hidden``), so the layout the GRU state holds reaches the command as a ready feature; the
-      read-out then is part of the policy at inference and in the export. A run trained with it says so in its name.
+      read-out then is part of the policy at inference and in the export. A run trained with it
+      says so in its name.
     - ``step_weighting`` (``none``, the paper's: every step and joint counts the same in the
       action terms); ``per_step`` weights each (task, step, joint) by the inverse of its
       variance across the task's training episodes (normalised units, floored at
