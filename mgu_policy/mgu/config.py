@@ -23,7 +23,7 @@ KLReduction = Literal["sum", "mean"]
 KLReading = Literal["literal", "keep_direction", "per_entry", "free_bits"]
 LayoutStage = Literal["hidden", "fused", "views", "views_shared"]
 StepWeighting = Literal["none", "per_step", "keyframe"]
-ActionBaseline = Literal["none", "task_step_mean"]
+ActionBaseline = Literal["none", "task_step_mean", "task_step_layout"]
 
 
 @dataclass
@@ -159,6 +159,13 @@ class MGUConfig(PolicyConfig):
       counting its own steps from ``reset``: the mean motion comes from the table, the network
       learns only how an episode departs from it. The table is as long as the training
       split's longest episode (steps past it repeat its last row) and lives in the checkpoint.
+      ``task_step_layout`` (**privileged labels**; needs ``layout_weight`` > 0) adds to that a
+      per-(task, step) linear map of the layout, fitted by ridge on the training split
+      (:func:`mgu_policy.mgu.baseline.task_step_layout_fit`), applied to a read-out of h_t of its
+      own (``baseline_readout``, trained by the layout term at ``layout_weight``, whatever
+      ``layout_stage`` says, and detached in the baseline): the privileged open-loop reference's
+      map (``research/layout_replay.py``), fed with what the policy reads from its images. The
+      read-out and the map are part of the policy at inference and export.
     - ``frozen_encoder_epoch`` (0: never): from that epoch on the view encoders' image part
       (convolutions, keypoints, the image part of the first FC layer) is frozen and its outputs
       for ``feature_copies`` (8) augmented copies of every frame are computed once; every later
@@ -255,6 +262,8 @@ class MGUConfig(PolicyConfig):
                f"step_weighting must be one of {get_args(StepWeighting)}, got {self.step_weighting!r}")
         check(self.action_baseline in get_args(ActionBaseline),
                f"action_baseline must be one of {get_args(ActionBaseline)}, got {self.action_baseline!r}")
+        check(self.action_baseline != "task_step_layout" or self.layout_weight > 0,
+              "action_baseline='task_step_layout' reads the layout from h_t: set layout_weight > 0 as well")
         check(self.frozen_encoder_epoch >= 0, f"frozen_encoder_epoch must be >= 0, got {self.frozen_encoder_epoch}")
         check(self.feature_copies >= 1, f"feature_copies must be >= 1, got {self.feature_copies}")
         if self.compile_recurrence:

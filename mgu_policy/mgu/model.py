@@ -113,10 +113,14 @@ class MGUPolicy(Policy):
             for cam in c.camera_names
         }) if c.recon else None
         self.layout_readout = _layout_readout(c, num_views)
+        if c.action_baseline == "task_step_layout":  # the baseline's own read-out of h_t
+            self.baseline_readout = nn.Linear(c.gru_hidden, c.layout_dim)
         self.register_buffer("action_mean", torch.zeros(c.action_dim))
         self.register_buffer("action_std", torch.ones(c.action_dim))
         if c.action_baseline != "none":  # filled by the training loop or a checkpoint, any length
             self.register_buffer("baseline_table", torch.zeros(c.num_tasks, 1, c.action_dim))
+        if c.action_baseline == "task_step_layout":
+            self.register_buffer("baseline_gain", torch.zeros(c.num_tasks, 1, c.layout_dim, c.action_dim))
         self._hidden: torch.Tensor | None = None
         self._steps = 0
         self._telemetry: dict[str, np.ndarray] = {}
@@ -160,9 +164,10 @@ class MGUPolicy(Policy):
             return hidden
         return torch.cat([hidden, self.layout_readout(hidden)], dim=-1)
 
-    def set_action_baseline(self, table: torch.Tensor) -> None:
-        """Store the (task, step) mean action table ``(num_tasks, T, A)``, any T >= 1 (normalised
-        units, :func:`mgu_policy.mgu.baseline.task_step_means`)."""
+    def set_action_baseline(self, table: torch.Tensor, gain: torch.Tensor | None = None) -> None:
+        """Store the (task, step) baseline table ``(num_tasks, T, A)``, any T >= 1 (normalised
+        units: :func:`mgu_policy.mgu.baseline.task_step_means`), and with ``task_step_layout`` its
+        layout gain ``(num_tasks, T, layout_dim, A)`` (:func:`mgu_policy.mgu.baseline.task_step_layout_fit`)."""
         buffer = getattr(self, "baseline_table", None)
         if buffer is None:
             raise ValueError("this policy has no action baseline (action_baseline='none')")
@@ -170,20 +175,39 @@ class MGUPolicy(Policy):
         if table.dim() != 3 or table.shape[0] != c.num_tasks or table.shape[2] != c.action_dim or table.shape[1] < 1:
             raise ValueError(f"baseline table must have shape ({c.num_tasks}, T, {c.action_dim}), "
                              f"got {tuple(table.shape)}")
+        wants_gain = c.action_baseline == "task_step_layout"
+        if wants_gain != (gain is not None):
+            raise ValueError(f"action_baseline={c.action_baseline!r} takes "
+                             + ("a layout gain beside the table" if wants_gain else "no layout gain"))
+        if gain is not None and tuple(gain.shape) != (c.num_tasks, table.shape[1], c.layout_dim, c.action_dim):
+            raise ValueError(f"baseline gain must have shape ({c.num_tasks}, {table.shape[1]}, {c.layout_dim}, "
+                             f"{c.action_dim}), got {tuple(gain.shape)}")
         self.baseline_table = table.detach().to(buffer).clone()
+        if gain is not None:
+            self.baseline_gain = gain.detach().to(buffer).clone()
 
     def fit_buffers(self, state: dict[str, torch.Tensor]) -> None:
-        """The baseline table takes the length of a checkpoint's (its data's longest episode)."""
-        table = state.get("baseline_table")
-        if table is not None and getattr(self, "baseline_table", None) is not None and table.dim() == 3:
-            self.baseline_table = torch.zeros_like(table, device=self.baseline_table.device)
+        """The baseline table (and gain) take the length of a checkpoint's (its data's longest episode)."""
+        for name, dims in (("baseline_table", 3), ("baseline_gain", 4)):
+            saved, mine = state.get(name), getattr(self, name, None)
+            if saved is not None and mine is not None and saved.dim() == dims:
+                setattr(self, name, torch.zeros_like(saved, device=mine.device))
 
-    def baseline(self, task: torch.Tensor, time: torch.Tensor) -> torch.Tensor | float:
+    def baseline(self, task: torch.Tensor, time: torch.Tensor,
+                 hidden: torch.Tensor | None = None) -> torch.Tensor | float:
         """The heads' baseline at ``time`` (step index ``(B,)`` or ``(B, S)``), normalised units;
-        0 without ``action_baseline``."""
-        if self.config.action_baseline == "none":
+        0 without ``action_baseline``. ``task_step_layout`` needs ``hidden`` (h_t, ``(B, H)`` or
+        ``(B, S, H)``) for its layout read-out, which enters detached."""
+        c = self.config
+        if c.action_baseline == "none":
             return 0.0
-        return lookup(self.baseline_table, task, time)
+        out = lookup(self.baseline_table, task, time)
+        if c.action_baseline == "task_step_layout":
+            if hidden is None:
+                raise ValueError("action_baseline='task_step_layout' needs h_t for its layout read-out")
+            layout = self.baseline_readout(hidden).detach().unsqueeze(-2)  # (..., 1, L)
+            out = out + (layout @ lookup(self.baseline_gain, task, time)).squeeze(-2)
+        return out
 
     def command(self, hidden: torch.Tensor, task: torch.Tensor | None = None,
                 step: torch.Tensor | None = None) -> torch.Tensor:
@@ -193,7 +217,7 @@ class MGUPolicy(Policy):
         if self.config.action_baseline != "none":
             if task is None or step is None:
                 raise ValueError("a policy with action_baseline needs the task and step index")
-            out = out + self.baseline(task, step)
+            out = out + self.baseline(task, step, hidden)
         return out * self.action_std + self.action_mean
 
     def stacked_view_weights(self) -> ViewWeights:
@@ -254,8 +278,8 @@ class MGUPolicy(Policy):
             time = batch.get("time")
             if time is None:  # whole episodes from their first step
                 time = torch.arange(mask.shape[1], device=mask.device).expand(mask.shape)
-            pred_now = pred_now + self.baseline(batch["task"], time)
-            pred_future = pred_future + self.baseline(batch["task"], time + c.future_offset)
+            pred_now = pred_now + self.baseline(batch["task"], time, hiddens)
+            pred_future = pred_future + self.baseline(batch["task"], time + c.future_offset, hiddens)
         loss, terms = policy_loss(
             pred_now, pred_future, action, mask,
             kl if c.use_kl else None,
@@ -284,6 +308,11 @@ class MGUPolicy(Policy):
             terms["layout"] = masked_mean((pred - target).square().flatten(2).mean(dim=-1), mask)
             parts["layout"] = c.layout_weight * terms["layout"]
             loss = loss + parts["layout"]
+        if c.action_baseline == "task_step_layout":
+            pred = self.baseline_readout(hiddens)
+            terms["layout_baseline"] = masked_mean((pred - batch["layout"]).square().mean(dim=-1), mask)
+            parts["layout_baseline"] = c.layout_weight * terms["layout_baseline"]
+            loss = loss + parts["layout_baseline"]
         if self.decoders is not None and frames:  # no frames: cached features, the image phase is over
             every = c.recon_every
             latents = seq.view_latents[:, ::every]  # (B, T', V, D), T' = ceil(T / every)

@@ -32,7 +32,7 @@ def head_features(policy, data: EpisodeData, batch_size: int = 20) -> tuple[torc
         _, seq = policy.sequence(batch, sample=False)
         hidden_layer = policy.head_now[1](policy.head_now[0](policy.head_input(seq.hidden)))
         time = torch.arange(batch["mask"].shape[1], device=device).expand(batch["mask"].shape)
-        target = batch["action"] - policy.baseline(batch["task"], time)  # the head's own part
+        target = batch["action"] - policy.baseline(batch["task"], time, seq.hidden)  # the head's own part
         feats.append(hidden_layer[batch["mask"]].double().cpu())
         targets.append(target[batch["mask"]].double().cpu())
     policy.train(was_training)

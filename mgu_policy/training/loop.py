@@ -16,7 +16,7 @@ from tqdm.auto import tqdm
 
 from mgu_policy import checkpoint
 from mgu_policy.files import atomic_write
-from mgu_policy.mgu.baseline import task_step_means
+from mgu_policy.mgu.baseline import task_step_layout_fit, task_step_means
 from mgu_policy.mgu.config import config_to_dict, save_config
 from mgu_policy.policy import Policy
 from mgu_policy.rows import KEEP_RULES
@@ -245,8 +245,11 @@ def _start_run(config: Any, train_data, mean, std, seed: int, dev: torch.device,
     seed_everything(seed)
     policy = build_policy(config)
     policy.set_action_stats(mean, std)
-    if getattr(config, "action_baseline", "none") != "none":
+    baseline = getattr(config, "action_baseline", "none")
+    if baseline == "task_step_mean":
         policy.set_action_baseline(task_step_means(train_data, config.num_tasks))
+    elif baseline == "task_step_layout":
+        policy.set_action_baseline(*task_step_layout_fit(train_data, config.num_tasks))
     policy.to(dev)
     optimizer = make_optimizer(policy, config)
     steps_per_epoch = math.ceil(len(train_data) / config.batch_size)
