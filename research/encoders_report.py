@@ -86,6 +86,7 @@ def cell_row(folder: Path) -> dict | None:
         "sim_rerendering": rerendered,
         "demos_per_task": (_read(folder / "dataset.json") or {}).get("demonstrations_per_task", PAPER_BUDGET),
         "object_gain": sensitivity.get("object_gain"), "arm_gain": sensitivity.get("arm_gain"),
+        "reach_gain": sensitivity.get("reach_gain"),
         **readout,
     }
 
@@ -140,18 +141,19 @@ def evaluation(root: Path, winner: str | None) -> tuple[dict | None, float | Non
 
 def markdown(cells: dict[str, dict], winner: str | None) -> str:
     lines = ["| cell | encoder | privileged | demos/task | tuning | per task (LO/PT/BT/LC/LT) | object gain | "
-             "arm gain | h_t start / approach (cm) | minutes |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "arm gain | reach gain | h_t start / approach (cm) | minutes |", "|---" * 11 + "|"]
     for name, c in cells.items():
         per_task = "/".join(f"{round(100 * r)}" for r in c["per_task"].values())
         readout = f"{c.get('start_hidden_cm', '-')} / {c.get('approach_hidden_cm', '-')}"
         gain = "-" if c["object_gain"] is None else f"{c['object_gain']:.2f}"
         arm = "-" if c["arm_gain"] is None else f"{c['arm_gain']:.2f}"
+        reach = "-" if c.get("reach_gain") is None else f"{c['reach_gain']:.2f}"
         mark = " (winner)" if name == winner else ""
         if c["variant"] != "proposed":
             mark += f" ({c['variant']})"
         privileged = "sim re-rendering" if c.get("sim_rerendering") else ("yes" if c["privileged"] else "no")
         lines.append(f"| `{name}`{mark} | {c['encoder']} | {privileged} | {c['demos_per_task']} | "
-                     f"{c['k']}/{c['n']} | {per_task} | {gain} | {arm} | {readout} | {c['minutes']} |")
+                     f"{c['k']}/{c['n']} | {per_task} | {gain} | {arm} | {reach} | {readout} | {c['minutes']} |")
     return "\n".join(lines) + "\n"
 
 

@@ -1,4 +1,4 @@
-"""Does a policy look at the object or at its own arm? Its waist command's response to each, moved in the images.
+"""Does a policy look at the object or at its own arm? Its command's response to each, moved in the images.
 
     python -m research.sensitivity runs/recipe/proposed_corrnoise --out results/recipe/proposed_corrnoise/sensitivity
 
@@ -10,12 +10,17 @@ grasp point's distance from the waist axis), the object left where it is. Only t
 the physics is not run again. With `--training-layouts DATA` the probe uses the first seeds of each
 task's training split in DATA's manifest instead: the layouts the policy was trained on, where a
 policy that memorised its episodes through other cues (the other objects' places) still shows a
-low object gain. Two gains of the waist command at the closing step:
+low object gain. Three gains of the command at the closing step:
 
-- object gain: its change over the change the object needs (delta / r). 1 = it follows the
-  object exactly; 0 = it ignores where the object is.
-- arm gain: its change over the arm's turn. 0 = it aims at the object wherever it sees its arm;
-  1 = it continues its own arm's motion (the "copycat" shortcut of a policy without joint angles).
+- object gain: the waist command's change over the change the object needs (delta / r). 1 = it
+  follows the object exactly; 0 = it ignores where the object is.
+- arm gain: the waist command's change over the arm's turn. 0 = it aims at the object wherever it
+  sees its arm; 1 = it continues its own arm's motion (the "copycat" shortcut of a policy without
+  joint angles).
+- reach gain: with the object moved radially (away from and towards the waist axis) by
+  +-`delta`, the change of the shoulder, elbow and wrist commands projected on the change the
+  arm's inverse kinematics needs to reach it (same height and tool pitch as the expert's command).
+  1 = it reaches as far as the object moved; 0 = its reach ignores the object's distance.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from kitchen_sim import constants as C
+from kitchen_sim import kinematics
 from kitchen_sim.env import EnvPool
 from kitchen_sim.recording import record_episode
 from kitchen_sim.scene import OBJECTS, SceneIndex
@@ -55,12 +61,23 @@ def waist_geometry(views: ViewRenderer, qpos: np.ndarray) -> tuple[float, float]
     return float(np.hypot(*tool)), float(np.arctan2(tool[1], tool[0]))
 
 
-def waist_command(policy, views: ViewRenderer, qpos: np.ndarray, qvel: np.ndarray, task_index: int) -> float:
-    """The policy's waist command at the last of the states `qpos`, fed every one in order."""
+def command_at(policy, views: ViewRenderer, qpos: np.ndarray, qvel: np.ndarray, task_index: int) -> np.ndarray:
+    """The policy's command at the last of the states `qpos`, fed every one in order."""
     policy.reset()
     for q, v in zip(qpos, qvel, strict=True):
         action = policy.act(views.render(q, v), task_index)
-    return float(action[0])
+    return np.asarray(action, dtype=float)
+
+
+def reach_change(joints: np.ndarray, delta: float) -> np.ndarray:
+    """The change of (shoulder, elbow, wrist_angle) that moves the tool point of the joint angles
+    `joints` (waist, shoulder, elbow, wrist_angle) from `delta` nearer to `delta` farther from the
+    waist axis, at the same height and tool pitch (:mod:`kitchen_sim.kinematics`)."""
+    tool, pitch = kinematics.forward(joints)
+    radius = float(np.hypot(tool[0], tool[1]))
+    far = kinematics.inverse(np.array([radius + delta, 0.0, tool[2]]), pitch)
+    near = kinematics.inverse(np.array([radius - delta, 0.0, tool[2]]), pitch)
+    return (far - near)[1:4]
 
 
 def probe_episode(policy, views: ViewRenderer, index: SceneIndex, task: str, seed: int, envs: EnvPool,
@@ -79,21 +96,31 @@ def probe_episode(policy, views: ViewRenderer, index: SceneIndex, task: str, see
     moved_bodies = move or (make_task(task).target,)
     waist = index.arm_qpos[0]
 
-    def moved(what: str, sign: float) -> float:
-        q = qpos.copy()
-        if what == "object":
-            for body in moved_bodies:
-                q[:, index.free_qpos[body]:index.free_qpos[body] + 2] += sign * delta * sideways
-        else:
-            q[:, waist] += sign * turn
-        return waist_command(policy, views, q, qvel, task_index)
+    outward = np.array([np.cos(azimuth), np.sin(azimuth)])  # +delta: the object farther from the waist
 
-    nominal = waist_command(policy, views, qpos, qvel, task_index)
-    obj = (moved("object", 1) - moved("object", -1)) / (2 * turn)
-    arm = (moved("arm", 1) - moved("arm", -1)) / (2 * turn)
+    def moved(what: str, sign: float) -> np.ndarray:
+        q = qpos.copy()
+        if what == "arm":
+            q[:, waist] += sign * turn
+        else:
+            step = sign * delta * (sideways if what == "object" else outward)
+            for body in moved_bodies:
+                q[:, index.free_qpos[body]:index.free_qpos[body] + 2] += step
+        return command_at(policy, views, q, qvel, task_index)
+
+    nominal = command_at(policy, views, qpos, qvel, task_index)
+    obj = (moved("object", 1)[0] - moved("object", -1)[0]) / (2 * turn)
+    arm = (moved("arm", 1)[0] - moved("arm", -1)[0]) / (2 * turn)
+    try:
+        needed = reach_change(ep.action[k, :4].astype(float), delta)
+    except kinematics.UnreachableError:  # the grasp is at the edge of the arm's reach: no reach gain
+        reach = None
+    else:
+        got = (moved("reach", 1) - moved("reach", -1))[1:4]
+        reach = round(float(got @ needed / (needed @ needed)), 3)
     return {"task": task, "seed": seed, "close_step": k, "radius_m": round(radius, 4),
-            "expert_waist": float(ep.action[k, 0]), "policy_waist": nominal,
-            "object_gain": round(obj, 3), "arm_gain": round(arm, 3)}
+            "expert_waist": float(ep.action[k, 0]), "policy_waist": float(nominal[0]),
+            "object_gain": round(obj, 3), "arm_gain": round(arm, 3), "reach_gain": reach}
 
 
 def training_seeds(data_dir: Path, task: str, n: int) -> list[int]:
@@ -136,12 +163,22 @@ def probe(run: Path, tasks: list[str], seeds_per_task: int, delta: float,
 
 
 def summarise(rows: list[dict]) -> dict[str, dict[str, float]]:
-    """Median gains per task and over all episodes."""
+    """Median gains per task and over all episodes; the reach gain's over the episodes that have
+    one (None where none has)."""
     groups = {t: [r for r in rows if r["task"] == t] for t in dict.fromkeys(r["task"] for r in rows)}
     groups["all"] = rows
-    return {name: {"episodes": len(rs), "object_gain": round(float(np.median([r["object_gain"] for r in rs])), 3),
-                   "arm_gain": round(float(np.median([r["arm_gain"] for r in rs])), 3)}
+
+    def median(values: list) -> float | None:
+        values = [v for v in values if v is not None]
+        return round(float(np.median(values)), 3) if values else None
+
+    return {name: {"episodes": len(rs), **{g: median([r.get(g) for r in rs])
+                                           for g in ("object_gain", "arm_gain", "reach_gain")}}
             for name, rs in groups.items()}
+
+
+def _cell(gain: float | None) -> str:
+    return "-" if gain is None else f"{gain:.2f}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -177,10 +214,13 @@ def main(argv: list[str] | None = None) -> int:
                                                     "protocol": protocol,
                                                     "summary": summary, "episodes": rows}, indent=1) + "\n")
     moved = ", ".join(args.move) if args.move else "the task's object"
-    lines = [f"Waist command's response at the expert's closing step, `{args.run}`, {seeds_told}, "
-             f"{moved} moved by +-{args.delta * 100:g} cm (medians; object gain 1 and arm gain 0 "
-             "= it aims at the object).", "", "| task | episodes | object gain | arm gain |", "|---|---|---|---|"]
-    lines += [f"| {name} | {s['episodes']} | {s['object_gain']:.2f} | {s['arm_gain']:.2f} |" for name, s in summary.items()]
+    lines = [f"The command's response at the expert's closing step, `{args.run}`, {seeds_told}, "
+             f"{moved} moved by +-{args.delta * 100:g} cm sideways (waist: object and arm gain) and radially "
+             "(shoulder, elbow, wrist: reach gain) (medians; object and reach gain 1 and arm gain 0 "
+             "= it aims at the object).", "", "| task | episodes | object gain | arm gain | reach gain |",
+             "|---|---|---|---|---|"]
+    lines += [f"| {name} | {s['episodes']} | {s['object_gain']:.2f} | {s['arm_gain']:.2f} | {_cell(s['reach_gain'])} |"
+              for name, s in summary.items()]
     Path(f"{args.out}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

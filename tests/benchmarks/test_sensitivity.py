@@ -50,7 +50,7 @@ def test_a_policy_blind_to_its_images_has_zero_gains(probe_tools):
     views, index, envs = probe_tools
     seed = TUNING.seeds("lid_opening", 1, skip=sensitivity.SEED_SKIP)[0]
     row = sensitivity.probe_episode(ConstantPolicy(), views, index, "lid_opening", seed, envs, delta=0.01)
-    assert row["object_gain"] == 0 and row["arm_gain"] == 0
+    assert row["object_gain"] == 0 and row["arm_gain"] == 0 and row["reach_gain"] == 0
     assert 0.15 < row["radius_m"] < 0.5 and row["close_step"] > 0
 
 
@@ -63,11 +63,29 @@ def test_the_probe_moves_the_object_and_the_arm_in_the_hand_view(probe_tools):
 
 
 def test_summary_takes_medians_per_task_and_over_all():
-    rows = [{"task": "a", "object_gain": g, "arm_gain": 1 - g} for g in (0.0, 0.2, 1.0)]
-    rows.append({"task": "b", "object_gain": 0.5, "arm_gain": 0.5})
+    rows = [{"task": "a", "object_gain": g, "arm_gain": 1 - g, "reach_gain": r}
+            for g, r in ((0.0, 0.1), (0.2, None), (1.0, 0.5))]
+    rows.append({"task": "b", "object_gain": 0.5, "arm_gain": 0.5, "reach_gain": None})
     summary = sensitivity.summarise(rows)
-    assert summary["a"] == {"episodes": 3, "object_gain": 0.2, "arm_gain": 0.8}
+    assert summary["a"] == {"episodes": 3, "object_gain": 0.2, "arm_gain": 0.8, "reach_gain": 0.3}
+    assert summary["b"]["reach_gain"] is None  # no episode of b had a reach gain
     assert summary["all"]["episodes"] == 4 and summary["all"]["object_gain"] == pytest.approx(0.35)
+
+
+def test_the_reach_change_moves_the_tool_point_radially_at_the_same_height_and_pitch():
+    from kitchen_sim import kinematics
+
+    joints = np.array([0.4, 0.3, 0.2, 1.2])
+    tool, pitch = kinematics.forward(joints)
+    radius = np.hypot(tool[0], tool[1])
+    near = kinematics.inverse(np.array([radius - 0.01, 0.0, tool[2]]), pitch)
+    change = sensitivity.reach_change(joints, 0.01)
+    far_tool, far_pitch = kinematics.forward(np.concatenate([near[:1], near[1:4] + change]))
+    assert np.hypot(far_tool[0], far_tool[1]) == pytest.approx(radius + 0.01, abs=1e-9)
+    assert far_tool[2] == pytest.approx(tool[2], abs=1e-9) and far_pitch == pytest.approx(pitch, abs=1e-9)
+    assert change[0] > 0  # reaching farther lowers the upper arm (shoulder forward)
+    with pytest.raises(kinematics.UnreachableError):
+        sensitivity.reach_change(np.array([0.0, 1.9, -1.5, 0.5]), 0.05)
 
 
 @pytest.mark.parametrize("args, message", [
