@@ -117,8 +117,10 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   # added 21:40 (eleventh session), before it ran: the open-loop reference's per-step map of the
   # layout as the heads' baseline, fed by a read-out of h_t (privileged labels)
   [det_frozen_wide_pre_prior]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set pretrain_steps=1500 --set layout_weight=1000 --set layout_stage=views_shared --set action_baseline=task_step_layout --epochs 1800 --eval-every 300"
+  # added 22:10, before it ran: the wide data with re-grasp demonstrations (not privileged)
+  [det_frozen_wide_miss]="data/noisy_corr_wide_miss0.5|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --epochs 1800 --eval-every 300"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600 det_frozen_fast det_frozen144_fast det_frozen_pre det_frozen_shift det_frozen_nokl det_frozen_wd det_frozen_props det_frozen_copies det_frozen_wide kp_det_frozen_wide det_frozen_wide_pre_views det_frozen_wide_nocrop det_frozen_wide_pre_views100 det_frozen_wide_pre_views100_nocrop det_frozen_wide_x15 det_frozen_wide_pre_shared det_frozen_wide_pre_views_lat32 det_frozen_wide_pre_shared300 det_frozen_wide_s1 det_frozen_wide_pre_prior)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600 det_frozen_fast det_frozen144_fast det_frozen_pre det_frozen_shift det_frozen_nokl det_frozen_wd det_frozen_props det_frozen_copies det_frozen_wide kp_det_frozen_wide det_frozen_wide_pre_views det_frozen_wide_nocrop det_frozen_wide_pre_views100 det_frozen_wide_pre_views100_nocrop det_frozen_wide_x15 det_frozen_wide_pre_shared det_frozen_wide_pre_views_lat32 det_frozen_wide_pre_shared300 det_frozen_wide_s1 det_frozen_wide_pre_prior det_frozen_wide_miss)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
