@@ -18,6 +18,12 @@ held-out episode. The stages, in the order the information flows:
 - ``fused``: the fused latent mean; ``hidden``: the GRU state h_t;
 - ``command``: the policy's own 5-D command at that step.
 
+With ``--place`` a third moment, ``place`` (the step before the expert starts to lower what it
+carries onto the goal), reads the goal instead of the object, for the tasks whose goal moves with
+the layout (:data:`GOAL_BODY`: the pan for ``ball_transport`` and ``lid_closing``, the pot for
+``lid_opening``; the sink of the other two is fixed): whether the policy still knows where to put
+the object once it holds it.
+
 The error is the root mean square over held-out episodes and both axes, in cm, per task; the
 table gives its median over tasks. ``none`` (each task's mean position, held out the same way) is
 what knowing nothing gives: about 1.4 cm on the benchmark's +-2.5 cm layouts. A stage at or above
@@ -45,17 +51,25 @@ from kitchen_sim.visual import ViewRenderer
 
 SEED_SKIP = 3000  # tuning seeds from the 3,001st of each task: neither `mgu eval`'s nor the other probes'
 ALPHAS = (0.1, 1.0, 10.0, 100.0, 1000.0, 1e4)
-MOMENTS = ("start", "approach")
+MOMENTS = ("start", "approach", "place")
+# The body each task's goal rides on (kitchen_sim.tasks: the pan's `anchor`; lid_opening's spot is
+# the pot's plus a constant offset); pan_transport's and lid_transport's goal, the sink, is fixed.
+GOAL_BODY = {"lid_opening": "pot", "ball_transport": "pan", "lid_closing": "pan"}
 
 
-def moment_steps(phases: list[str]) -> dict[str, int]:
-    """The step of each moment in an expert episode's phase list."""
-    return {"start": 0, "approach": max(phases.index("descend") - 1, 0)}
+def moment_steps(phases: list[str], place: bool = False) -> dict[str, int]:
+    """The step of each moment in an expert episode's phase list (``place`` only when asked and
+    the expert lowered something onto a goal)."""
+    steps = {"start": 0, "approach": max(phases.index("descend") - 1, 0)}
+    if place and "lower" in phases:
+        steps["place"] = max(phases.index("lower") - 1, 0)
+    return steps
 
 
-def policy_stages(policy, frames: list[dict[str, np.ndarray]], task_index: int, rng: np.random.Generator,
-                  keep: set[int]) -> dict[int, dict[str, np.ndarray]]:
-    """Every stage of an MGU-family policy at the steps in ``keep``, fed ``frames`` in order."""
+def policy_stages(policy, frames: list[dict[str, np.ndarray]], task_index: int,
+                  keep: dict[int, np.random.Generator]) -> dict[int, dict[str, np.ndarray]]:
+    """Every stage of an MGU-family policy at the steps in ``keep``, fed ``frames`` in order; each
+    kept step's latent sample draws its noise from the generator ``keep`` gives it."""
     import torch
     import torch.nn.functional as F
 
@@ -72,7 +86,7 @@ def policy_stages(policy, frames: list[dict[str, np.ndarray]], task_index: int, 
             s = policy.step(features, hidden, onehot, sample=False)
             command = policy.command(s.hidden, torch.tensor([task_index]), torch.tensor([t]))[0]
             if t in keep:
-                noise = torch.from_numpy(rng.standard_normal(s.view_means.shape).astype(np.float32))
+                noise = torch.from_numpy(keep[t].standard_normal(s.view_means.shape).astype(np.float32))
                 sample = s.view_means + s.view_vars.sqrt() * noise
                 stages = {}
                 for i, cam in enumerate(c.camera_names):
@@ -112,42 +126,54 @@ def loo_rmse_cm(x: np.ndarray, y: np.ndarray, alphas=ALPHAS) -> float:
     return best
 
 
-def collect(policy, tasks: list[str], seeds: int, protocol: int = 1) -> list[dict]:
-    """One row per (task, seed): the object's (x, y) and every stage at each moment, the expert's
-    episodes drawn under `protocol` (the run's own)."""
+def collect(policy, tasks: list[str], seeds: int, protocol: int = 1, place: bool = False) -> list[dict]:
+    """One row per (task, seed): the object's (x, y), every stage at each moment and, with
+    `place` for the tasks of :data:`GOAL_BODY`, the goal body's (x, y) at the ``place`` moment; the
+    expert's episodes drawn under `protocol` (the run's own)."""
     views = ViewRenderer(image_scale=image_scale_of(policy.config.image_shapes))
     index = SceneIndex.build(views.model)
     rows = []
     rng = np.random.default_rng(0)
+    place_rng = np.random.default_rng(1)  # apart, so that the two first moments draw as without --place
     with EnvPool() as envs:
         for task in tasks:
             task_index = C.TASK_NAMES.index(task)
             address = index.free_qpos[TASK_OBJECT[task]]
             for seed in TUNING.seeds(task, seeds, skip=SEED_SKIP):
                 ep = record_episode(task, seed, render=False, envs=envs, protocol=protocol)
-                steps = moment_steps(ep.phases)
+                steps = moment_steps(ep.phases, place and task in GOAL_BODY)
                 last = max(steps.values())
                 frames = [views.render(ep.sim_qpos[t], ep.sim_qvel[t]) for t in range(last + 1)]
-                stages = policy_stages(policy, frames, task_index, rng, set(steps.values()))
-                rows.append({"task": task, "seed": seed, "object": ep.sim_qpos[0, address:address + 2].tolist(),
-                             "stages": {m: stages[t] for m, t in steps.items()}})
+                keep = {t: (place_rng if m == "place" else rng) for m, t in steps.items()}
+                stages = policy_stages(policy, frames, task_index, keep)
+                row = {"task": task, "seed": seed, "object": ep.sim_qpos[0, address:address + 2].tolist(),
+                       "stages": {m: stages[t] for m, t in steps.items()}}
+                if "place" in steps:
+                    goal = index.free_qpos[GOAL_BODY[task]]
+                    row["goal"] = ep.sim_qpos[steps["place"], goal:goal + 2].tolist()
+                rows.append(row)
             print(f"{task}: {seeds} episodes", flush=True)
     views.close()
     return rows
 
 
 def readouts(rows: list[dict]) -> dict[str, dict[str, dict[str, float]]]:
-    """``{moment: {stage: {task: cm, ..., "median": cm}}}``, with ``none`` the held-out task mean."""
+    """``{moment: {stage: {task: cm, ..., "median": cm}}}``, with ``none`` the held-out task mean;
+    ``place`` (the goal, not the object) over the tasks whose every row has it, when any has."""
     result: dict[str, dict[str, dict[str, float]]] = {}
-    tasks = list(dict.fromkeys(r["task"] for r in rows))
     for moment in MOMENTS:
-        names = ["none", *rows[0]["stages"][moment]]
+        target = "goal" if moment == "place" else "object"
+        tasks = [t for t in dict.fromkeys(r["task"] for r in rows)
+                 if all(moment in r["stages"] for r in rows if r["task"] == t)]
+        if not tasks:
+            continue
+        names = ["none", *next(r for r in rows if r["task"] == tasks[0])["stages"][moment]]
         table: dict[str, dict[str, float]] = {}
         for name in names:
             per_task = {}
             for task in tasks:
                 mine = [r for r in rows if r["task"] == task]
-                y = np.array([r["object"] for r in mine])
+                y = np.array([r[target] for r in mine])
                 x = np.zeros((len(mine), 0)) if name == "none" else np.array([r["stages"][moment][name] for r in mine])
                 per_task[task] = round(loo_rmse_cm(x, y), 3)
             table[name] = {**per_task, "median": round(statistics.median(per_task.values()), 3)}
@@ -156,10 +182,11 @@ def readouts(rows: list[dict]) -> dict[str, dict[str, dict[str, float]]]:
 
 
 def markdown(run: Path, result: dict, seeds: int) -> str:
-    tasks = [k for k in next(iter(result["start"].values())) if k != "median"]
     lines = [f"The task's object read out from every stage of `{run}` (leave-one-episode-out ridge, cm; "
-             f"{seeds} tuning seeds per task from the {SEED_SKIP + 1}st; `none` = knowing nothing).", ""]
+             f"{seeds} tuning seeds per task from the {SEED_SKIP + 1}st; `none` = knowing nothing"
+             + ("; at `place` the goal's body instead, the pan or the pot" if "place" in result else "") + ").", ""]
     for moment, table in result.items():
+        tasks = [k for k in next(iter(table.values())) if k != "median"]
         lines += [f"**{moment}**", "", "| stage | median | " + " | ".join(tasks) + " |",
                   "|---|---|" + "---|" * len(tasks)]
         lines += [f"| {name} | {cm['median']:.2f} | " + " | ".join(f"{cm[t]:.2f}" for t in tasks) + " |"
@@ -173,6 +200,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("run", type=Path, help="run folder of an MGU-family row written by `mgu train` (its best/)")
     p.add_argument("--tasks", nargs="+", choices=C.TASK_NAMES, default=list(C.TASK_NAMES))
     p.add_argument("--seeds", type=int, default=30, help="tuning seeds per task (default 30)")
+    p.add_argument("--place", action="store_true",
+                   help="also read the goal (the pan or the pot) at the step before the expert lowers what it carries")
     p.add_argument("--out", type=Path, required=True, help="output prefix: writes .json and .md")
     args = p.parse_args(argv)
     if args.seeds < 3:
@@ -181,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     from benchmarks.protocol.labels import agent_protocol
 
     policy, protocol = mgu_run_policy(p, args.run), agent_protocol(f"run:{args.run}")
-    rows = collect(policy, args.tasks, args.seeds, protocol)
+    rows = collect(policy, args.tasks, args.seeds, protocol, args.place)
     result = readouts(rows)
     command = " ".join(["python -m research.perception", *(sys.argv[1:] if argv is None else argv)])
     args.out.parent.mkdir(parents=True, exist_ok=True)

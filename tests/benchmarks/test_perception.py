@@ -51,7 +51,7 @@ def test_a_small_run_writes_every_stage_for_both_moments(tmp_path):
                             "--seeds", "3", "--out", str(tmp_path / "p")])
     assert code == 0
     result = json.loads((tmp_path / "p.json").read_text())["cm"]
-    assert set(result) == set(perception.MOMENTS)
+    assert set(result) == {"start", "approach"}  # the place moment only when asked
     stages = set(result["start"])
     assert {"none", "top features", "top mean", "top sample", "fused", "hidden", "command"} <= stages
     assert all(v["median"] >= 0 for v in result["approach"].values())
@@ -68,3 +68,20 @@ def test_the_episodes_are_drawn_under_the_runs_protocol(tmp_path):
     assert perception.main([str(tmp_path / "run"), "--tasks", "lid_closing", "--seeds", "3",
                             "--out", str(tmp_path / "p")]) == 0
     assert json.loads((tmp_path / "p.json").read_text())["protocol"] == 2
+
+
+def test_the_place_moment_reads_the_goal_of_the_tasks_whose_goal_moves():
+    assert perception.moment_steps(["start", "descend", "close", "lift", "carry", "lower"], place=True) == \
+        {"start": 0, "approach": 0, "place": 4}
+    assert "place" not in perception.moment_steps(["start", "above", "descend", "close"], place=True)
+    torch.manual_seed(0)
+    policy = build_policy(make_config("proposed"))
+    rows = perception.collect(policy, ["lid_closing", "pan_transport"], 3, place=True)
+    closing = [r for r in rows if r["task"] == "lid_closing"]
+    assert all("place" in r["stages"] and len(r["goal"]) == 2 for r in closing)
+    assert all("place" not in r["stages"] and "goal" not in r for r in rows if r["task"] == "pan_transport")
+    pans = np.array([r["goal"] for r in closing])
+    assert not np.allclose(pans, pans[0])  # the pan's place changes with the layout
+    result = perception.readouts(rows)
+    assert set(result["place"]["none"]) == {"lid_closing", "median"}
+    assert set(result["start"]["none"]) == {"lid_closing", "pan_transport", "median"}
