@@ -121,7 +121,9 @@ class MGUConfig(PolicyConfig):
       ``layout_stage`` (``hidden``: h_t; ``fused``: the fused latent mean; ``views``: every
       view's latent mean, one read-out each; ``views_shared``: every view's latent mean through
       one read-out for all views, so that a latent dimension means the same in every view and
-      keeps that meaning when the gate mixes it across views), at every real step. The
+      keeps that meaning when the gate mixes it across views), at every real step (with
+      ``layout_steps`` > 0 only at the episode's steps before that one: the layout asked for
+      while the policy aims, the latents left to the action after the grasp). The
       ``layout_dim`` targets are object positions computed from the stored simulator state at
       training time only (privileged labels, standardised over the training split); the
       read-out is not used at inference and is not exported, unless ``layout_to_head``: then
@@ -212,6 +214,7 @@ class MGUConfig(PolicyConfig):
     layout_stage: LayoutStage = "hidden"
     layout_dim: int = 14
     layout_to_head: bool = False
+    layout_steps: int = 0
     step_weighting: StepWeighting = "none"
     step_weight_floor: float = 0.01
     action_baseline: ActionBaseline = "none"
@@ -283,7 +286,8 @@ class MGUConfig(PolicyConfig):
         check(len(self.encoder_fc) == 2 and min(self.encoder_fc) >= 1,
                f"encoder_fc must be 2 positive ints, got {self.encoder_fc}")
         for name in ("lambda1", "lambda2", "lambda3", "recon_weight", "weight_decay",
-                     "latent_mean_bound", "layout_weight", "train_window", "window_warmup", "pretrain_steps"):
+                     "latent_mean_bound", "layout_weight", "layout_steps", "train_window", "window_warmup",
+                     "pretrain_steps"):
             check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
         check(self.kl_clip > 0, f"kl_clip (alpha) must be > 0, got {self.kl_clip}")
         check(self.min_variance > 0, f"min_variance must be > 0, got {self.min_variance}")

@@ -303,14 +303,16 @@ class MGUPolicy(Policy):
             if "layout" not in batch:
                 raise ValueError("layout_weight > 0 needs layout targets in the batch (train with "
                                  "`mgu train`, which computes them from the episodes' simulator state)")
+            layout_mask = self.layout_mask(batch)
             pred = layout_prediction(self.layout_readout, c.layout_stage, seq)
             target = batch["layout"] if pred.dim() == 3 else batch["layout"].unsqueeze(2)
-            terms["layout"] = masked_mean((pred - target).square().flatten(2).mean(dim=-1), mask)
+            terms["layout"] = masked_mean((pred - target).square().flatten(2).mean(dim=-1), layout_mask)
             parts["layout"] = c.layout_weight * terms["layout"]
             loss = loss + parts["layout"]
         if c.action_baseline == "task_step_layout":
             pred = self.baseline_readout(hiddens)
-            terms["layout_baseline"] = masked_mean((pred - batch["layout"]).square().mean(dim=-1), mask)
+            terms["layout_baseline"] = masked_mean((pred - batch["layout"]).square().mean(dim=-1),
+                                                   self.layout_mask(batch))
             parts["layout_baseline"] = c.layout_weight * terms["layout_baseline"]
             loss = loss + parts["layout_baseline"]
         if self.decoders is not None and frames:  # no frames: cached features, the image phase is over
@@ -329,6 +331,17 @@ class MGUPolicy(Policy):
         metrics = {name: float(value.detach()) for name, value in terms.items()}
         metrics["loss"] = float(loss.detach())
         return Objective(loss, metrics, parts, samples)
+
+    def layout_mask(self, batch: Batch) -> torch.Tensor:
+        """The steps the layout terms count: the real ones, and with ``layout_steps`` > 0 only those
+        before that step of the episode (``batch["time"]`` for windows, else the position)."""
+        mask, steps = batch["mask"], self.config.layout_steps
+        if steps <= 0:
+            return mask
+        time = batch.get("time")
+        if time is None:
+            time = torch.arange(mask.shape[1], device=mask.device).expand(mask.shape)
+        return mask & (time < steps)
 
     def sequence(self, batch: Batch, sample: bool) -> tuple[dict[str, torch.Tensor], Step]:
         """The recurrence over a batch of demonstration sequences (teacher-forced: every step

@@ -183,7 +183,7 @@ def crash_then_resume(monkeypatch, run) -> None:
     run()
 
 
-AIMING = {"encoder": "keypoints", "num_keypoints": 3, "sample_latents": False, "layout_weight": 50.0,
+AIMING = {"encoder": "keypoints", "num_keypoints": 3, "sample_latents": False, "layout_weight": 50.0, "layout_steps": 4,
           "layout_dim": 7, "shift_max_px": 1, "step_weighting": "per_step", "train_window": 6, "window_warmup": 2}
 
 
@@ -349,3 +349,27 @@ def test_layout_to_head_feeds_the_read_out_to_both_heads_and_exports_with_parity
     assert export_module.verify_parity(checkpoint.load(ckpt), out / "policy.onnx") <= export_module.PARITY_TOL
     worst, _ = rollout_parity(ckpt, out)
     assert worst <= TOL
+
+
+def test_layout_steps_counts_the_layout_terms_on_the_first_steps_only():
+    torch.manual_seed(0)
+    batch = random_batch(t=8)
+    for extra in ({}, {"action_baseline": "task_step_layout"}):
+        config = {"layout_weight": 10.0, "sample_latents": False, **extra}
+        policy = build_policy(make_config("proposed", **config)).eval()
+        if extra:
+            policy.set_action_baseline(torch.zeros(5, 8, 5), torch.zeros(5, 8, 14, 5))
+        every = policy.objective(batch).metrics
+        early = {**batch, "mask": batch["mask"] & (torch.arange(8) < 3)}
+        first = policy.objective(early).metrics  # the terms on the first 3 steps alone
+        policy.config = make_config("proposed", **config, layout_steps=3)
+        limited = policy.objective(batch).metrics
+        assert limited["layout"] == pytest.approx(first["layout"], rel=1e-6)
+        assert limited["layout"] != pytest.approx(every["layout"], rel=1e-3)
+        assert limited["action"] == pytest.approx(every["action"], rel=1e-6)  # the action still on every step
+        if extra:
+            assert limited["layout_baseline"] == pytest.approx(first["layout_baseline"], rel=1e-6)
+        policy.config = make_config("proposed", **config, layout_steps=8)
+        assert policy.objective(batch).metrics["layout"] == pytest.approx(every["layout"], rel=1e-6)
+    with pytest.raises(ValueError, match="layout_steps must be >= 0"):
+        make_config("proposed", layout_steps=-1)

@@ -130,3 +130,4 @@ def test_training_with_a_layout_baseline_stores_the_map_and_resumes_bit_identica
     policy = checkpoint.load(tmp_path / "straight/last")  # the map's length comes from the checkpoint
     assert torch.equal(policy.baseline_gain, straight["baseline_gain"])
     assert np.isfinite(policy.baseline_gain.numpy()).all()
+
