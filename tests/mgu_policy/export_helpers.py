@@ -41,3 +41,20 @@ SMALL_ACT = {"image_shapes": {"top": (32, 32), "side": (32, 48), "hand": (32, 48
              "backbone_channels": (8, 8, 8, 8), "dim_model": 32, "n_heads": 4,
              "dim_feedforward": 64, "n_encoder_layers": 1, "n_decoder_layers": 1,
              "n_vae_encoder_layers": 1, "chunk_size": 5, "crop_max_px": 1}
+
+
+def assert_step_clock_export_parity(policy, root: Path) -> None:
+    """Export ``policy`` (one with an ``action_baseline``): its graph takes the step index, matches
+    PyTorch over 15 steps, and the torch-free runtime matches it over a 60-step rollout."""
+    import json
+
+    from mgu_policy.export.writer import PARITY_TOL, verify_parity
+    from tests.mgu_policy.test_runtime import TOL, rollout_parity
+
+    ckpt = checkpoint.save(policy, root / "ckpt")
+    out = export(ckpt, root / "export")
+    inputs = json.loads((out / "deploy.json").read_text())["onnx"]["inputs"]
+    assert {"name": "step", "dtype": "int64", "shape": []} in inputs
+    assert verify_parity(checkpoint.load(ckpt), out / "policy.onnx", steps=15) <= PARITY_TOL
+    worst, worst_telemetry = rollout_parity(ckpt, out)
+    assert worst <= TOL and worst_telemetry <= TOL

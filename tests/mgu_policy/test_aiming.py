@@ -183,23 +183,28 @@ def crash_then_resume(monkeypatch, run) -> None:
     run()
 
 
+def straight_and_resumed(tiny_dataset, tmp_path, monkeypatch, overrides: dict, layout_fn=None) -> tuple[dict, dict]:
+    """The last weights of a 3-epoch run trained straight through and of the same run killed in its
+    second epoch and resumed (``crash_then_resume``); their metrics are in ``tmp_path/straight``."""
+    from safetensors.torch import load_file
+
+    def run(out):
+        return train(tiny_dataset, "proposed", out, epochs=3, overrides=overrides, progress=False,
+                     layout_fn=layout_fn)
+
+    run(tmp_path / "straight")
+    crash_then_resume(monkeypatch, lambda: run(tmp_path / "crashed"))
+    return (load_file(tmp_path / "straight/last/model.safetensors"),
+            load_file(tmp_path / "crashed/last/model.safetensors"))
+
+
 AIMING = {"encoder": "keypoints", "num_keypoints": 3, "sample_latents": False, "layout_weight": 50.0, "layout_steps": 4,
           "layout_dim": 7, "shift_max_px": 1, "step_weighting": "per_step", "train_window": 6, "window_warmup": 2}
 
 
 def test_training_with_every_option_resumes_bit_identical(tiny_dataset, tmp_path, monkeypatch):
-    overrides = {**SMALL_ARCH, **AIMING}
-
-    def run(out, epochs):
-        return train(tiny_dataset, "proposed", out, epochs=epochs, overrides=overrides, progress=False,
-                     layout_fn=_layout_of_file)
-
-    run(tmp_path / "straight", 3)
-    crash_then_resume(monkeypatch, lambda: run(tmp_path / "crashed", 3))
-    from safetensors.torch import load_file
-
-    straight = load_file(tmp_path / "straight/last/model.safetensors")
-    resumed = load_file(tmp_path / "crashed/last/model.safetensors")
+    straight, resumed = straight_and_resumed(tiny_dataset, tmp_path, monkeypatch, {**SMALL_ARCH, **AIMING},
+                                             _layout_of_file)
     assert straight.keys() == resumed.keys() and any("keypoints" in k for k in straight)
     assert all(torch.equal(straight[k], resumed[k]) for k in straight)
     lines = [json.loads(x) for x in (tmp_path / "straight/metrics.jsonl").read_text().splitlines()]

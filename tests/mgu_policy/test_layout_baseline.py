@@ -11,15 +11,12 @@ import pytest
 import torch
 
 from mgu_policy import checkpoint
-from mgu_policy.export.writer import PARITY_TOL, export, verify_parity
 from mgu_policy.mgu.baseline import lookup, task_step_layout_fit
 from mgu_policy.training.data import EpisodeData
-from mgu_policy.training.loop import train
 from mgu_policy.variants import build_policy, make_config
-from tests.mgu_policy.export_helpers import SMALL_MGU, STATS_MEAN, STATS_STD
+from tests.mgu_policy.export_helpers import SMALL_MGU, STATS_MEAN, STATS_STD, assert_step_clock_export_parity
 from tests.mgu_policy.synthetic import SMALL_ARCH, random_batch
-from tests.mgu_policy.test_aiming import _layout_of_file, crash_then_resume
-from tests.mgu_policy.test_runtime import TOL, rollout_parity
+from tests.mgu_policy.test_aiming import _layout_of_file, straight_and_resumed
 
 LAYOUT_BASELINE = {"action_baseline": "task_step_layout", "layout_weight": 10.0, "sample_latents": False}
 
@@ -100,28 +97,12 @@ def test_a_policy_with_a_layout_baseline_exports_with_parity(tmp_path):
     policy.set_action_stats(STATS_MEAN, STATS_STD)
     policy.set_action_baseline(0.3 * torch.randn(config.num_tasks, 12, config.action_dim),
                                0.1 * torch.randn(config.num_tasks, 12, config.layout_dim, config.action_dim))
-    ckpt = checkpoint.save(policy, tmp_path / "ckpt")
-    out = export(ckpt, tmp_path / "export")
-    inputs = json.loads((out / "deploy.json").read_text())["onnx"]["inputs"]
-    assert {"name": "step", "dtype": "int64", "shape": []} in inputs
-    assert verify_parity(checkpoint.load(ckpt), out / "policy.onnx", steps=15) <= PARITY_TOL
-    worst, worst_telemetry = rollout_parity(ckpt, out)  # 60 steps: past the 12-step table
-    assert worst <= TOL and worst_telemetry <= TOL
+    assert_step_clock_export_parity(policy, tmp_path)  # the rollout's 60 steps run past the 12-step table
 
 
 def test_training_with_a_layout_baseline_stores_the_map_and_resumes_bit_identical(tiny_dataset, tmp_path, monkeypatch):
     overrides = {**SMALL_ARCH, **LAYOUT_BASELINE, "layout_dim": 7}
-
-    def run(out, epochs):
-        return train(tiny_dataset, "proposed", out, epochs=epochs, overrides=overrides, progress=False,
-                     layout_fn=_layout_of_file)
-
-    run(tmp_path / "straight", 3)
-    crash_then_resume(monkeypatch, lambda: run(tmp_path / "crashed", 3))
-    from safetensors.torch import load_file
-
-    straight = load_file(tmp_path / "straight/last/model.safetensors")
-    resumed = load_file(tmp_path / "crashed/last/model.safetensors")
+    straight, resumed = straight_and_resumed(tiny_dataset, tmp_path, monkeypatch, overrides, _layout_of_file)
     assert straight.keys() == resumed.keys() and {"baseline_table", "baseline_gain"} <= set(straight)
     assert all(torch.equal(straight[k], resumed[k]) for k in straight)
     assert straight["baseline_gain"].abs().sum() > 0 and straight["baseline_gain"].shape[1] > 1
