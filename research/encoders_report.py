@@ -157,6 +157,19 @@ def markdown(cells: dict[str, dict], winner: str | None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def labelled_cells(cells: dict[str, dict], winner: str | None, minutes: float = 7.0, points: float = 3.5) -> set[str]:
+    """The cells the plot names: the winner, then the others by success, each unless it lies within
+    ``minutes`` and ``points`` (percentage points) of one already named (so labels do not overlap)."""
+    order = sorted(cells, key=lambda n: (n != winner, -cells[n]["rate"], cells[n]["minutes"]))
+    named: list[str] = []
+    for name in order:
+        c = cells[name]
+        if all(abs(c["minutes"] - cells[o]["minutes"]) > minutes or abs(100 * (c["rate"] - cells[o]["rate"])) > points
+               for o in named):
+            named.append(name)
+    return set(named)
+
+
 def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float, path: Path, command: str) -> None:
     """Every cell's tuning success (with its Wilson interval) against its minutes of training."""
     import matplotlib
@@ -165,6 +178,7 @@ def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float,
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    labelled = labelled_cells(cells, winner)
     for name, c in sorted(cells.items(), key=lambda kv: kv[1]["minutes"]):
         low, high = wilson(c["k"], c["n"])
         frozen = "frozen" in name
@@ -174,6 +188,8 @@ def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float,
                     color="C1" if frozen else ("C3" if c["privileged"] else "C0"), capsize=2,
                     markersize=7 if name == winner else 5,
                     markeredgecolor="C3" if c["privileged"] else None, markeredgewidth=2 if c["privileged"] else None)
+        if name not in labelled:
+            continue
         label = name + (" (winner)" if name == winner else "") + ("" if budget == PAPER_BUDGET else f" ({budget}/task)")
         ax.annotate(label, (c["minutes"], 100 * c["rate"]),
                     xytext=(4, 3), textcoords="offset points", fontsize=7)
@@ -184,7 +200,8 @@ def plot_minutes(cells: dict[str, dict], winner: str | None, max_minutes: float,
     ax.set_ylim(0, 100)
     ax.set_title("Aiming study: success against training minutes\n"
                  "orange: cached-feature steps (frozen encoders); red (or red-edged): privileged labels\n"
-                 f"squares: not {PAPER_BUDGET} demonstrations per task", fontsize=9)
+                 f"squares: not {PAPER_BUDGET} demonstrations per task; unnamed points crowd a named one "
+                 "(every cell: encoders_cells.md)", fontsize=9)
     fig.text(0.01, 0.005, command, fontsize=6, color="grey")
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     fig.savefig(path, dpi=120)

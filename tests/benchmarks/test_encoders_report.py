@@ -130,3 +130,11 @@ def test_dataset_record_counts_demonstrations_not_copies(tmp_path):
     (tmp_path / "manifest.json").write_text(json.dumps({"episodes": []}))
     with pytest.raises(ValueError, match="lists no episodes.*mgu demos"):
         encoders_report.dataset_record(tmp_path)
+
+
+def test_the_plot_names_the_winner_and_no_two_crowded_cells():
+    cells = {"a": {"rate": 0.80, "minutes": 30.0}, "b": {"rate": 0.81, "minutes": 31.0},
+             "c": {"rate": 0.50, "minutes": 31.0}, "w": {"rate": 0.79, "minutes": 30.5}}
+    named = encoders_report.labelled_cells(cells, winner="w")
+    assert named == {"w", "c"}  # a and b crowd the winner; c lies 29 points below
+    assert encoders_report.labelled_cells(cells, winner=None) == {"b", "c"}
