@@ -259,7 +259,8 @@ class MGUPolicy(Policy):
 
     def objective(self, batch: Batch) -> Objective:
         """:meth:`forward`, with the weighted loss terms (``action``, ``future``, ``kl`` when
-        ``use_kl``, ``recon`` when ``recon``, ``layout`` when ``layout_weight`` > 0) and, over the real steps, the samples
+        ``use_kl``, ``recon`` when ``recon``, ``layout`` when ``layout_weight`` > 0, ``layout_baseline``
+        with ``action_baseline='task_step_layout'``) and, over the real steps, the samples
         ``kl_raw`` (the summed KL before the bound, ``(N,)``), ``kl_below_alpha`` (1.0
         where it is below ``kl_clip``), ``view_var`` (every view variance, ``(N * V * D,)``),
         ``view_gap`` (the mean over views of the distance between a view's latent mean and the
