@@ -13,6 +13,7 @@ from mgu_policy.mgu.baseline import lookup
 from mgu_policy.mgu.config import MGUConfig
 from mgu_policy.mgu.encoders import ViewDecoder, ViewEncoder, images_to_float, view_gaussian
 from mgu_policy.mgu.gating import fuse, make_gate, renormalise
+from mgu_policy.mgu.layout_terms import layout_readout, layout_terms
 from mgu_policy.mgu.losses import (
     bounded_kl,
     kl_entries,
@@ -38,29 +39,6 @@ class Step(NamedTuple):
 
 def _mlp(in_dim: int, hidden: int, out_dim: int) -> nn.Sequential:
     return nn.Sequential(nn.Linear(in_dim, hidden), nn.ReLU(), nn.Linear(hidden, out_dim))
-
-
-def _layout_readout(c: MGUConfig, num_views: int) -> nn.Module | None:
-    """The linear read-out of the layout from ``c.layout_stage`` (None when the loss is off)."""
-    if c.layout_weight <= 0:
-        return None
-    if c.layout_stage == "hidden":
-        return nn.Linear(c.gru_hidden, c.layout_dim)
-    if c.layout_stage in ("fused", "views_shared"):
-        return nn.Linear(c.latent_dim, c.layout_dim)
-    return nn.ModuleList([nn.Linear(c.latent_dim, c.layout_dim) for _ in range(num_views)])
-
-
-def layout_prediction(readout: nn.Module, stage: str, seq: Step) -> torch.Tensor:
-    """The read-out's layout prediction ``(B, T, L)``, or ``(B, T, V, L)`` for ``views`` and
-    ``views_shared`` (one read-out per view, or one for all of them)."""
-    if stage == "hidden":
-        return readout(seq.hidden)
-    if stage == "fused":
-        return readout(seq.fused_mean)
-    if stage == "views_shared":
-        return readout(seq.view_means)
-    return torch.stack([head(seq.view_means[:, :, i]) for i, head in enumerate(readout)], dim=2)
 
 
 def _sample(mean: torch.Tensor, var: torch.Tensor, sample: bool) -> torch.Tensor:
@@ -112,7 +90,7 @@ class MGUPolicy(Policy):
             cam: ViewDecoder(c.image_shapes[cam], c.encoder_channels, c.latent_dim)
             for cam in c.camera_names
         }) if c.recon else None
-        self.layout_readout = _layout_readout(c, num_views)
+        self.layout_readout = layout_readout(c, num_views)
         if c.action_baseline == "task_step_layout":  # the baseline's own read-out of h_t
             self.baseline_readout = nn.Linear(c.gru_hidden, c.layout_dim)
         self.register_buffer("action_mean", torch.zeros(c.action_dim))
@@ -300,22 +278,11 @@ class MGUPolicy(Policy):
                    "view_gap": gap,
                    "view_gap_relative": gap / view_means.norm(dim=-1).mean(dim=1).clamp_min(1e-8),
                    "action_sq_err": (pred_now.detach() - action)[mask].square()}
-        if self.layout_readout is not None:
-            if "layout" not in batch:
-                raise ValueError("layout_weight > 0 needs layout targets in the batch (train with "
-                                 "`mgu train`, which computes them from the episodes' simulator state)")
-            layout_mask = self.layout_mask(batch)
-            pred = layout_prediction(self.layout_readout, c.layout_stage, seq)
-            target = batch["layout"] if pred.dim() == 3 else batch["layout"].unsqueeze(2)
-            terms["layout"] = masked_mean((pred - target).square().flatten(2).mean(dim=-1), layout_mask)
-            parts["layout"] = c.layout_weight * terms["layout"]
-            loss = loss + parts["layout"]
-        if c.action_baseline == "task_step_layout":
-            pred = self.baseline_readout(hiddens)
-            terms["layout_baseline"] = masked_mean((pred - batch["layout"]).square().mean(dim=-1),
-                                                   self.layout_mask(batch))
-            parts["layout_baseline"] = c.layout_weight * terms["layout_baseline"]
-            loss = loss + parts["layout_baseline"]
+        for name, term in layout_terms(c, self.layout_readout, getattr(self, "baseline_readout", None),
+                                       seq, batch).items():
+            terms[name] = term
+            parts[name] = c.layout_weight * term
+            loss = loss + parts[name]
         if self.decoders is not None and frames:  # no frames: cached features, the image phase is over
             every = c.recon_every
             latents = seq.view_latents[:, ::every]  # (B, T', V, D), T' = ceil(T / every)
@@ -332,17 +299,6 @@ class MGUPolicy(Policy):
         metrics = {name: float(value.detach()) for name, value in terms.items()}
         metrics["loss"] = float(loss.detach())
         return Objective(loss, metrics, parts, samples)
-
-    def layout_mask(self, batch: Batch) -> torch.Tensor:
-        """The steps the layout terms count: the real ones, and with ``layout_steps`` > 0 only those
-        before that step of the episode (``batch["time"]`` for windows, else the position)."""
-        mask, steps = batch["mask"], self.config.layout_steps
-        if steps <= 0:
-            return mask
-        time = batch.get("time")
-        if time is None:
-            time = torch.arange(mask.shape[1], device=mask.device).expand(mask.shape)
-        return mask & (time < steps)
 
     def sequence(self, batch: Batch, sample: bool) -> tuple[dict[str, torch.Tensor], Step]:
         """The recurrence over a batch of demonstration sequences (teacher-forced: every step
