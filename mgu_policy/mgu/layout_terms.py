@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import torch
 from torch import nn
 
 from mgu_policy.mgu.config import MGUConfig
 from mgu_policy.mgu.losses import masked_mean
+from mgu_policy.policy import Batch
 
-if TYPE_CHECKING:  # the model's types; it imports this module
-    from mgu_policy.mgu.model import Step
-    from mgu_policy.policy import Batch
+Step = Any  # mgu_policy.mgu.model.Step (stacked per step); that module imports this one
 
 
 def layout_readout(c: MGUConfig, num_views: int) -> nn.Module | None:
