@@ -24,6 +24,9 @@ LAYOUT_DIM = len(LAYOUT_NAMES)
 # Which target columns are each task's own object (what its grasp must aim at).
 TASK_OBJECT = {"lid_opening": "lid_a", "pan_transport": "pan", "ball_transport": "ball",
                "lid_closing": "lid_b", "lid_transport": "lid_b"}
+# The object each task's goal rides on, where it moves with the layout (lid_opening's spot is the
+# pot's plus a constant offset; the sink of the other two is fixed).
+TASK_GOAL = {"lid_opening": "pot", "ball_transport": "pan", "lid_closing": "pan"}
 
 
 @functools.lru_cache(maxsize=1)
@@ -65,3 +68,18 @@ def episode_layout_targets(path: str | os.PathLike) -> np.ndarray:
             raise ValueError(f"{path} has no /sim/qpos, so no layout targets; record it with `mgu demos`")
         qpos = f["sim/qpos"][()]
     return layout_from_qpos(qpos)
+
+
+def task_own_columns() -> dict[str, tuple[int, ...]]:
+    """Each task's own target columns: its object's (x, y) (:data:`TASK_OBJECT`), the moving goal's
+    (x, y) where the task has one (:data:`TASK_GOAL`), and the pan's yaw for ``pan_transport``,
+    whose grasp is on the handle (a config's ``layout_columns``)."""
+    own = {}
+    for task, obj in TASK_OBJECT.items():
+        names = [f"{obj}_x", f"{obj}_y"]
+        if task in TASK_GOAL:
+            names += [f"{TASK_GOAL[task]}_x", f"{TASK_GOAL[task]}_y"]
+        if obj == "pan":
+            names += ["pan_yaw_cos", "pan_yaw_sin"]
+        own[task] = tuple(LAYOUT_NAMES.index(n) for n in names)
+    return own

@@ -20,8 +20,8 @@ held-out episode. The stages, in the order the information flows:
 
 With ``--place`` a third moment, ``place`` (the step before the expert starts to lower what it
 carries onto the goal), reads the goal instead of the object, for the tasks whose goal moves with
-the layout (:data:`GOAL_BODY`: the pan for ``ball_transport`` and ``lid_closing``, the pot for
-``lid_opening``; the sink of the other two is fixed): whether the policy still knows where to put
+the layout (:data:`kitchen_sim.layout_targets.TASK_GOAL`: the pan for ``ball_transport`` and
+``lid_closing``, the pot for ``lid_opening``; the sink of the other two is fixed): whether the policy still knows where to put
 the object once it holds it.
 
 The error is the root mean square over held-out episodes and both axes, in cm, per task; the
@@ -43,7 +43,7 @@ import numpy as np
 from kitchen_sim import constants as C
 from kitchen_sim.env import EnvPool
 from kitchen_sim.image_scale import image_scale_of
-from kitchen_sim.layout_targets import TASK_OBJECT
+from kitchen_sim.layout_targets import TASK_GOAL, TASK_OBJECT
 from kitchen_sim.recording import record_episode
 from kitchen_sim.scene import SceneIndex
 from kitchen_sim.seeds import TUNING
@@ -52,9 +52,6 @@ from kitchen_sim.visual import ViewRenderer
 SEED_SKIP = 3000  # tuning seeds from the 3,001st of each task: neither `mgu eval`'s nor the other probes'
 ALPHAS = (0.1, 1.0, 10.0, 100.0, 1000.0, 1e4)
 MOMENTS = ("start", "approach", "place")
-# The body each task's goal rides on (kitchen_sim.tasks: the pan's `anchor`; lid_opening's spot is
-# the pot's plus a constant offset); pan_transport's and lid_transport's goal, the sink, is fixed.
-GOAL_BODY = {"lid_opening": "pot", "ball_transport": "pan", "lid_closing": "pan"}
 
 
 def moment_steps(phases: list[str], place: bool = False) -> dict[str, int]:
@@ -128,8 +125,8 @@ def loo_rmse_cm(x: np.ndarray, y: np.ndarray, alphas=ALPHAS) -> float:
 
 def collect(policy, tasks: list[str], seeds: int, protocol: int = 1, place: bool = False) -> list[dict]:
     """One row per (task, seed): the object's (x, y), every stage at each moment and, with
-    `place` for the tasks of :data:`GOAL_BODY`, the goal body's (x, y) at the ``place`` moment; the
-    expert's episodes drawn under `protocol` (the run's own)."""
+    `place` for the tasks of :data:`kitchen_sim.layout_targets.TASK_GOAL`, the goal body's (x, y)
+    at the ``place`` moment; the expert's episodes drawn under `protocol` (the run's own)."""
     views = ViewRenderer(image_scale=image_scale_of(policy.config.image_shapes))
     index = SceneIndex.build(views.model)
     rows = []
@@ -141,7 +138,7 @@ def collect(policy, tasks: list[str], seeds: int, protocol: int = 1, place: bool
             address = index.free_qpos[TASK_OBJECT[task]]
             for seed in TUNING.seeds(task, seeds, skip=SEED_SKIP):
                 ep = record_episode(task, seed, render=False, envs=envs, protocol=protocol)
-                steps = moment_steps(ep.phases, place and task in GOAL_BODY)
+                steps = moment_steps(ep.phases, place and task in TASK_GOAL)
                 last = max(steps.values())
                 frames = [views.render(ep.sim_qpos[t], ep.sim_qvel[t]) for t in range(last + 1)]
                 keep = {t: (place_rng if m == "place" else rng) for m, t in steps.items()}
@@ -149,7 +146,7 @@ def collect(policy, tasks: list[str], seeds: int, protocol: int = 1, place: bool
                 row = {"task": task, "seed": seed, "object": ep.sim_qpos[0, address:address + 2].tolist(),
                        "stages": {m: stages[t] for m, t in steps.items()}}
                 if "place" in steps:
-                    goal = index.free_qpos[GOAL_BODY[task]]
+                    goal = index.free_qpos[TASK_GOAL[task]]
                     row["goal"] = ep.sim_qpos[steps["place"], goal:goal + 2].tolist()
                 rows.append(row)
             print(f"{task}: {seeds} episodes", flush=True)

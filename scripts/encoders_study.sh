@@ -123,8 +123,11 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [det_frozen_wide_keyframe]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set step_weighting=keyframe --epochs 1800 --eval-every 300"
   # added 22:39, before it ran: the layout labels on the first 20 steps only (aim and grasp, not the place)
   [det_frozen_wide_pre_shared_early]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set pretrain_steps=1500 --set layout_weight=1000 --set layout_stage=views_shared --set layout_steps=20 --epochs 1800 --eval-every 300"
+  # added 00:50 (twelfth session), before they ran: the layout term on each task's own object and goal only
+  [det_frozen_wide_pre_views_own]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set pretrain_steps=1500 --set layout_weight=1000 --set layout_stage=views --set layout_columns=task_own --epochs 1800 --eval-every 300"
+  [det_frozen_wide_pre_shared_own]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set pretrain_steps=1500 --set layout_weight=1000 --set layout_stage=views_shared --set layout_columns=task_own --epochs 1800 --eval-every 300"
 )
-ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600 det_frozen_fast det_frozen144_fast det_frozen_pre det_frozen_shift det_frozen_nokl det_frozen_wd det_frozen_props det_frozen_copies det_frozen_wide kp_det_frozen_wide det_frozen_wide_pre_views det_frozen_wide_nocrop det_frozen_wide_pre_views100 det_frozen_wide_pre_views100_nocrop det_frozen_wide_x15 det_frozen_wide_pre_shared det_frozen_wide_pre_views_lat32 det_frozen_wide_pre_shared300 det_frozen_wide_s1 det_frozen_wide_pre_prior det_frozen_wide_miss det_frozen_wide_pre_shared_early det_frozen_wide_keyframe)
+ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600 det_frozen_fast det_frozen144_fast det_frozen_pre det_frozen_shift det_frozen_nokl det_frozen_wd det_frozen_props det_frozen_copies det_frozen_wide kp_det_frozen_wide det_frozen_wide_pre_views det_frozen_wide_nocrop det_frozen_wide_pre_views100 det_frozen_wide_pre_views100_nocrop det_frozen_wide_x15 det_frozen_wide_pre_shared det_frozen_wide_pre_views_lat32 det_frozen_wide_pre_shared300 det_frozen_wide_s1 det_frozen_wide_pre_prior det_frozen_wide_miss det_frozen_wide_pre_shared_early det_frozen_wide_keyframe det_frozen_wide_pre_views_own det_frozen_wide_pre_shared_own)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
   IFS='|' read -r data variant extra <<<"$spec"
@@ -141,7 +144,7 @@ for cell in "${@:-${ORDER[@]}}"; do
   $mgu eval --run "$run" --seed-range tuning --rollouts "$ROLLOUTS" --workers 2 --out "$run/tuning.json"
   .venv/bin/python -m research.sensitivity "$run" --seeds 4 --out "$run/sensitivity" > /dev/null
   if .venv/bin/python -c "import research.perception" 2>/dev/null; then
-    .venv/bin/python -m research.perception "$run" --out "$run/perception" > /dev/null
+    .venv/bin/python -m research.perception "$run" --place --out "$run/perception" > /dev/null
   fi
   mkdir -p "$RESULTS/$cell.tmp"
   cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json,tuning.json,tuning_config.json} \

@@ -103,6 +103,24 @@ def image_scale(text: str) -> float:
     return value
 
 
+def named_values(fields: dict) -> dict:
+    """`--set` fields with their named values spelled out: ``layout_columns=task_own`` -> each
+    task's own target columns (`kitchen_sim.layout_targets.task_own_columns`).
+
+    Raises:
+        ValueError: ``layout_columns`` given as text other than ``task_own``.
+    """
+    value = fields.get("layout_columns")
+    if not isinstance(value, str):
+        return fields
+    if value != "task_own":
+        raise ValueError(f'--set layout_columns={value}: the named value is "task_own"; or give a '
+                         'mapping of task names to column lists, e.g. {"ball_transport": [10, 11]}')
+    from kitchen_sim.layout_targets import task_own_columns
+
+    return dict(fields, layout_columns={task: list(c) for task, c in task_own_columns().items()})
+
+
 def check_overrides(variant: str, fields: dict) -> None:
     """`--set` values have the kinds of their config fields, list items included."""
     from mgu_policy.config_types import check_field_types

@@ -29,6 +29,7 @@ from benchmarks.cli.args import (  # noqa: F401  (int_in: for the tests too)
     int_in,
     key_values,
     layout_spread,
+    named_values,
     noise_corr,
     noise_std,
     nonneg_int,
@@ -59,8 +60,9 @@ def _tasks(value: list[str] | None) -> list[str]:
 
 
 def _overrides(pairs: list[str] | None) -> dict:
-    """`["chunk_size=20", "lr=3e-4"]` -> {"chunk_size": 20, "lr": 0.0003} (JSON values, else text)."""
-    return key_values(pairs, "--set", "FIELD=VALUE", "chunk_size=20")
+    """`["chunk_size=20", "lr=3e-4"]` -> {"chunk_size": 20, "lr": 0.0003} (JSON values, else text;
+    named values spelled out by `named_values`)."""
+    return named_values(key_values(pairs, "--set", "FIELD=VALUE", "chunk_size=20"))
 
 
 # ---------------------------------------------------------------------------- subcommands

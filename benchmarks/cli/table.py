@@ -116,12 +116,12 @@ def table_overrides(pairs: list[str] | None, variants: list[str]) -> dict:
     """
     import dataclasses
 
-    from benchmarks.cli.args import key_values
+    from benchmarks.cli.args import key_values, named_values
     from mgu_policy.config_types import check_field_types
     from mgu_policy.registry import config_class
     from mgu_policy.rows import get_variant
 
-    fields = key_values(pairs, "--set", "FIELD=VALUE", "lr_schedule=cosine")
+    fields = named_values(key_values(pairs, "--set", "FIELD=VALUE", "lr_schedule=cosine"))
     for key, value in fields.items():
         classes = {config_class(get_variant(v).model) for v in variants}
         having = [c for c in classes if key in {f.name for f in dataclasses.fields(c)}]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal, get_args
 
 from mgu_policy.config_base import (  # noqa: F401  (config_to_dict, save_config: re-exported for callers)
@@ -123,7 +123,11 @@ class MGUConfig(PolicyConfig):
       one read-out for all views, so that a latent dimension means the same in every view and
       keeps that meaning when the gate mixes it across views), at every real step (with
       ``layout_steps`` > 0 only at the episode's steps before that one: the layout asked for
-      while the policy aims, the latents left to the action after the grasp). The
+      while the policy aims, the latents left to the action after the grasp), and with
+      ``layout_columns`` (task name -> the target columns that task's episodes count; a task not
+      named counts all ``layout_dim``) only the columns listed for the episode's task: its own
+      object and goal, say, instead of all six objects (`mgu train --set layout_columns=task_own`
+      fills it from ``kitchen_sim.layout_targets.task_own_columns``). The
       ``layout_dim`` targets are object positions computed from the stored simulator state at
       training time only (privileged labels, standardised over the training split); the
       read-out is not used at inference and is not exported, unless ``layout_to_head``: then
@@ -215,6 +219,7 @@ class MGUConfig(PolicyConfig):
     layout_dim: int = 14
     layout_to_head: bool = False
     layout_steps: int = 0
+    layout_columns: dict[str, tuple[int, ...]] = field(default_factory=dict)
     step_weighting: StepWeighting = "none"
     step_weight_floor: float = 0.01
     action_baseline: ActionBaseline = "none"
@@ -277,6 +282,8 @@ class MGUConfig(PolicyConfig):
             check(self.train_window == 0, "compile_recurrence compiles one graph per sequence length: windows "
                   "(train_window) of varying length would recompile; train whole sequences")
         check(self.step_weight_floor > 0, f"step_weight_floor must be > 0, got {self.step_weight_floor}")
+        self.layout_columns = {task: tuple(columns) for task, columns in self.layout_columns.items()}
+        check_layout_columns(self)
         check(self.layout_stage in get_args(LayoutStage),
                f"layout_stage must be one of {get_args(LayoutStage)}, got {self.layout_stage!r}")
         check(not (self.missing_view == "renormalise" and self.fusion == "concat"),
@@ -294,3 +301,20 @@ class MGUConfig(PolicyConfig):
         check(self.lr > 0, f"lr must be > 0, got {self.lr}")
 
 
+
+
+def check_layout_columns(c: MGUConfig) -> None:
+    """``layout_columns`` names tasks of ``task_names`` and, for each, distinct columns of the
+    ``layout_dim`` targets, at least one.
+
+    Raises:
+        ValueError: naming the task or the column and what is allowed.
+    """
+    for task, columns in c.layout_columns.items():
+        check(task in c.task_names, f"layout_columns names the task {task!r}, which is not one of "
+              f"task_names {list(c.task_names)}")
+        check(len(columns) >= 1 and len(set(columns)) == len(columns),
+              f"layout_columns[{task!r}] must list distinct target columns, at least one, got {list(columns)}")
+        check(all(isinstance(i, int) and 0 <= i < c.layout_dim for i in columns),
+              f"layout_columns[{task!r}] must be columns 0..{c.layout_dim - 1} of the layout targets, "
+              f"got {list(columns)}")

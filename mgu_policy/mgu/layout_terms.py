@@ -49,12 +49,27 @@ def layout_mask(batch: Batch, steps: int) -> torch.Tensor:
     return mask & (time < steps)
 
 
+def column_weights(c: MGUConfig, task: torch.Tensor) -> torch.Tensor | None:
+    """Each episode's weights ``(B, L)`` over the layout targets' columns: 1 on the columns
+    ``c.layout_columns`` lists for its task (all of them for a task it does not name), 0 elsewhere;
+    None when ``layout_columns`` is empty (every column counts for every task)."""
+    if not c.layout_columns:
+        return None
+    table = torch.ones(c.num_tasks, c.layout_dim, device=task.device)
+    for name, columns in c.layout_columns.items():
+        row = c.task_names.index(name)
+        table[row] = 0.0
+        table[row, list(columns)] = 1.0
+    return table[task]
+
+
 def layout_terms(c: MGUConfig, readout: nn.Module | None, baseline_readout: nn.Module | None,
                  seq: Step, batch: Batch) -> dict[str, torch.Tensor]:
     """The unweighted layout terms of a batch: ``layout`` (``readout`` at ``c.layout_stage``) and
     ``layout_baseline`` (``baseline_readout`` on h_t, with ``action_baseline='task_step_layout'``),
-    each the MSE to the standardised targets over :func:`layout_mask`'s steps; none without
-    ``readout``.
+    each the MSE to the standardised targets over :func:`layout_mask`'s steps (``layout`` over
+    :func:`column_weights`' columns, the baseline's over all of them: its map reads every one);
+    none without ``readout``.
 
     Raises:
         ValueError: the batch has no layout targets.
@@ -67,7 +82,15 @@ def layout_terms(c: MGUConfig, readout: nn.Module | None, baseline_readout: nn.M
     mask = layout_mask(batch, c.layout_steps)
     pred = layout_prediction(readout, c.layout_stage, seq)
     target = batch["layout"] if pred.dim() == 3 else batch["layout"].unsqueeze(2)
-    terms = {"layout": masked_mean((pred - target).square().flatten(2).mean(dim=-1), mask)}
+    error = (pred - target).square()  # (B, T, L) or (B, T, V, L)
+    weights = column_weights(c, batch["task"])
+    if weights is None:
+        per_step = error.flatten(2).mean(dim=-1)
+    else:
+        weights = weights.view(weights.shape[0], *([1] * (error.dim() - 2)), weights.shape[1])
+        per_column = (error * weights).sum(dim=-1) / weights.sum(dim=-1)  # (B, T) or (B, T, V)
+        per_step = per_column if per_column.dim() == 2 else per_column.mean(dim=-1)
+    terms = {"layout": masked_mean(per_step, mask)}
     if baseline_readout is not None:
         pred = baseline_readout(seq.hidden)
         terms["layout_baseline"] = masked_mean((pred - batch["layout"]).square().mean(dim=-1), mask)
