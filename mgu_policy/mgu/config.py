@@ -183,6 +183,10 @@ class MGUConfig(PolicyConfig):
       compile on a machine takes minutes and is cached on disk after; each batch shape and the
       validation pass compile once). Its values equal the uncompiled recurrence's to float
       rounding, not bit for bit. Needs deterministic latents and whole sequences.
+    - ``ema_decay`` (0: off): keep an exponential moving average of the weights, decay d per
+      optimiser step (:class:`mgu_policy.training.weight_average.WeightAverage`); training steps
+      on the live weights, and validation, the closed-loop checks and the saved ``best`` and
+      ``last`` checkpoints use the average (as Diffusion Policy and LeRobot do).
     """
 
     model: str = "mgu"
@@ -236,6 +240,7 @@ class MGUConfig(PolicyConfig):
     batch_size: int = 20
     epochs: int = 150
     weight_decay: float = 0.01
+    ema_decay: float = 0.0
     train_window: int = 0
     window_warmup: int = 8
     pretrain_steps: int = 0
@@ -296,6 +301,7 @@ class MGUConfig(PolicyConfig):
                      "latent_mean_bound", "layout_weight", "layout_steps", "train_window", "window_warmup",
                      "pretrain_steps"):
             check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
+        check(0.0 <= self.ema_decay < 1.0, f"ema_decay must be in [0, 1) (0: no weight average), got {self.ema_decay}")
         check(self.kl_clip > 0, f"kl_clip (alpha) must be > 0, got {self.kl_clip}")
         check(self.min_variance > 0, f"min_variance must be > 0, got {self.min_variance}")
         check(self.lr > 0, f"lr must be > 0, got {self.lr}")

@@ -50,6 +50,7 @@ from mgu_policy.training.state import (
     save_state,
     seed_everything,
 )
+from mgu_policy.training.weight_average import WeightAverage, averaged
 from mgu_policy.variants import build_policy, make_config
 
 EvalFn = Callable[[Policy], float]
@@ -177,8 +178,8 @@ def train(
 
     if getattr(config, "compile_recurrence", False):
         check_compiler()  # now, not epochs later when the encoders freeze
-    policy, optimizer, scheduler, generators, run = _start_run(config, train_data, mean, std, seed, dev, out,
-                                                               data_dir, pretrain_fn)
+    policy, optimizer, scheduler, generators, run, average = _start_run(config, train_data, mean, std, seed, dev,
+                                                                        out, data_dir, pretrain_fn)
     steps_per_epoch = math.ceil(len(train_data) / config.batch_size)
     save_config(config, out / "config.json")
     aug = AugmentParams.from_config(config)
@@ -193,6 +194,8 @@ def train(
         started = time.perf_counter()
         if cache is None and 0 < getattr(config, "frozen_encoder_epoch", 0) <= epoch:
             freeze_image_encoders(policy)
+            if average is not None:
+                average.adopt_frozen(policy)
             cache = build_cache(policy, train_data, val_data, aug, config.feature_copies, seed, config.batch_size)
             if getattr(config, "compile_recurrence", False):
                 compile_recurrence(policy)
@@ -205,29 +208,34 @@ def train(
 
         sums, pool, grad_norms, lr = _epoch_steps(policy, optimizer, scheduler, source, config, aug, generators,
                                                   frozen=cache is not None, bar=bar, diverged=diverged,
-                                                  steps_per_epoch=steps_per_epoch)
+                                                  steps_per_epoch=steps_per_epoch, average=average)
         run["seconds"] += time.perf_counter() - started
 
         record = {"epoch": epoch + 1, "lr": lr, **{f"train_{k}": v for k, v in sums.items()},
                   **pool.statistics(), **grad_norms}
-        record.update({f"val_{k}": v for k, v in validate(policy, val_data, config.batch_size, dev, meta.action_names,
-                                                          None if cache is None else cache.val).items()})
-        if eval_fn is not None and ((epoch + 1) % eval_every == 0 or epoch + 1 == config.epochs):
-            record["success_rate"] = _evaluate(eval_fn, policy)
         bad = [name for name, p in policy.named_parameters() if not bool(torch.isfinite(p).all())]
         if bad:
             _diverged(out, run, epoch, steps_per_epoch - 1, {"non-finite weights": bad[:5]}, what="the weights are")
-        _append_jsonl(out / "metrics.jsonl", record)
-        _update_best(out, run, record, policy, selecting=None if keep == "final" else
-                     ("success" if eval_fn is not None else "val_loss"))
+        saving = cache is None or (epoch + 1) % FEATURE_SAVE_EVERY == 0 or epoch + 1 == config.epochs
+        with averaged(average, policy):  # with ema_decay, what is validated, scored and saved is the average
+            record.update({f"val_{k}": v for k, v in validate(policy, val_data, config.batch_size, dev,
+                                                              meta.action_names,
+                                                              None if cache is None else cache.val).items()})
+            if eval_fn is not None and ((epoch + 1) % eval_every == 0 or epoch + 1 == config.epochs):
+                record["success_rate"] = _evaluate(eval_fn, policy)
+            _append_jsonl(out / "metrics.jsonl", record)
+            _update_best(out, run, record, policy, selecting=None if keep == "final" else
+                         ("success" if eval_fn is not None else "val_loss"))
+            if saving:
+                checkpoint.save(policy, out / "last")
         run["epoch"] = epoch + 1
-        if cache is None or (epoch + 1) % FEATURE_SAVE_EVERY == 0 or epoch + 1 == config.epochs:
-            checkpoint.save(policy, out / "last")
-            save_state(out, policy, optimizer, scheduler, generators, run)
+        if saving:
+            save_state(out, policy, optimizer, scheduler, generators, run, average)
         bar.set_description(f"train {variant} epoch {epoch + 1}/{config.epochs}", refresh=False)
     bar.close()
     if keep == "final":
-        checkpoint.save(policy, out / "best")
+        with averaged(average, policy):
+            checkpoint.save(policy, out / "best")
 
     selected_by = "final" if keep == "final" else ("success_rate" if eval_fn is not None else "val_loss")
     summary = _summary(run, config, variant, seed, dev, selected_by, len(train_data))
@@ -240,8 +248,9 @@ def train(
 
 def _start_run(config: Any, train_data, mean, std, seed: int, dev: torch.device, out: Path, data_dir,
                pretrain_fn: PretrainFn | None):
-    """A new run's policy, optimiser, schedule, generators and record, or a saved run's, resumed
-    exactly (the policy seeded and built first either way, so a resume replays the same draws)."""
+    """A new run's policy, optimiser, schedule, generators, record and weight average (None without
+    ``ema_decay``), or a saved run's, resumed exactly (the policy seeded and built first either
+    way, so a resume replays the same draws)."""
     seed_everything(seed)
     policy = build_policy(config)
     policy.set_action_stats(mean, std)
@@ -258,8 +267,11 @@ def _start_run(config: Any, train_data, mean, std, seed: int, dev: torch.device,
                   "augment": torch.Generator().manual_seed(seed + 1)}
     data_print = dataset_fingerprint(data_dir)
     run = {"epoch": 0, "best_val": None, "best_success": None, "seconds": 0.0, "dataset": data_print}
+    decay = getattr(config, "ema_decay", 0.0)
+    average = None
     if (out / STATE_FILE).is_file():
-        run = resume(out, config, policy, optimizer, scheduler, generators)
+        average = WeightAverage(policy, decay) if decay > 0 else None
+        run = resume(out, config, policy, optimizer, scheduler, generators, average)
         if run.setdefault("dataset", data_print) != data_print:
             raise ValueError(f"{out} holds a run trained on another dataset (fingerprint {run['dataset']}, "
                              f"{data_dir} is {data_print}); resume on the same data, or use a new --out")
@@ -268,14 +280,16 @@ def _start_run(config: Any, train_data, mean, std, seed: int, dev: torch.device,
         (out / "metrics.jsonl").write_text("")
         if getattr(config, "pretrain_steps", 0) > 0:
             run["seconds"] += pretrain_run(policy, config, pretrain_fn, seed, out, dev)
-    return policy, optimizer, scheduler, generators, run
+        average = WeightAverage(policy, decay) if decay > 0 else None  # from the pre-trained weights
+    return policy, optimizer, scheduler, generators, run, average
 
 
 def _epoch_steps(policy: Policy, optimizer, scheduler, source, config: Any, aug: AugmentParams,
                  generators: dict[str, torch.Generator], frozen: bool, bar, diverged: Callable[[int, dict], Any],
-                 steps_per_epoch: int):
+                 steps_per_epoch: int, average: WeightAverage | None = None):
     """One epoch's optimiser steps over the batches of `source`: (the mean loss terms, the
-    pooled samples, the encoder gradient norms of the first batch, the last step's lr).
+    pooled samples, the encoder gradient norms of the first batch, the last step's lr), the
+    weight `average` (``ema_decay``) updated after each step.
     `diverged(step, terms)` is called (and raises) when the loss stops being finite."""
     sums: dict[str, float] = defaultdict(float)
     pool, grad_norms, lr = SamplePool(), {}, optimizer.param_groups[0]["lr"]
@@ -297,6 +311,8 @@ def _epoch_steps(policy: Policy, optimizer, scheduler, source, config: Any, aug:
         lr = optimizer.param_groups[0]["lr"]
         optimizer.step()
         scheduler.step()
+        if average is not None:
+            average.update(policy)
         for name, value in {"loss": float(loss.detach()), **terms}.items():
             sums[name] += value / steps_per_epoch
         bar.update()

@@ -72,19 +72,22 @@ def preserved_rng() -> Iterator[None]:
 
 def save_state(out: Path, policy: Policy, optimizer: torch.optim.Optimizer,
                 scheduler: torch.optim.lr_scheduler.LRScheduler,
-                generators: dict[str, torch.Generator], run: dict) -> None:
-    """Write everything `resume` needs, atomically."""
+                generators: dict[str, torch.Generator], run: dict, average: Any = None) -> None:
+    """Write everything `resume` needs, atomically (the weight average too, when there is one)."""
     state = {"model": policy.state_dict(), "optimizer": optimizer.state_dict(),
              "scheduler": scheduler.state_dict(),
              "generators": {k: g.get_state() for k, g in generators.items()},
              "rng": _rng_states(), "run": json.dumps(run)}
+    if average is not None:
+        state["average"] = average.state_dict()
     atomic_write(out / STATE_FILE, lambda f: torch.save(state, f), binary=True)
 
 
 def resume(out: Path, config: Any, policy: Policy, optimizer: torch.optim.Optimizer,
             scheduler: torch.optim.lr_scheduler.LRScheduler,
-            generators: dict[str, torch.Generator]) -> dict:
-    """Restore a run from `out/training_state` into the given objects; returns its counters.
+            generators: dict[str, torch.Generator], average: Any = None) -> dict:
+    """Restore a run from `out/training_state` into the given objects (and `average`, a
+    :class:`~mgu_policy.training.weight_average.WeightAverage`, when given); returns its counters.
 
     Raises:
         ValueError: the run was made with another config, or its state is unreadable.
@@ -108,6 +111,10 @@ def resume(out: Path, config: Any, policy: Policy, optimizer: torch.optim.Optimi
         scheduler.load_state_dict(state["scheduler"])
     for name, g in generators.items():
         g.set_state(state["generators"][name])
+    if average is not None:
+        if "average" not in state:
+            raise ValueError(f"{out / STATE_FILE} holds no weight average; delete the training_state folder to start over")
+        average.load_state_dict(state["average"])
     _set_rng_states(state["rng"])
     run = json.loads(state["run"])
     lines = (out / "metrics.jsonl").read_text().splitlines()
