@@ -213,17 +213,18 @@ def train(
 
         record = {"epoch": epoch + 1, "lr": lr, **{f"train_{k}": v for k, v in sums.items()},
                   **pool.statistics(), **grad_norms}
-        bad = [name for name, p in policy.named_parameters() if not bool(torch.isfinite(p).all())]
-        if bad:
-            _diverged(out, run, epoch, steps_per_epoch - 1, {"non-finite weights": bad[:5]}, what="the weights are")
-        saving = cache is None or (epoch + 1) % FEATURE_SAVE_EVERY == 0 or epoch + 1 == config.epochs
         with averaged(average, policy):  # with ema_decay, what is validated, scored and saved is the average
             record.update({f"val_{k}": v for k, v in validate(policy, val_data, config.batch_size, dev,
                                                               meta.action_names,
                                                               None if cache is None else cache.val).items()})
             if eval_fn is not None and ((epoch + 1) % eval_every == 0 or epoch + 1 == config.epochs):
                 record["success_rate"] = _evaluate(eval_fn, policy)
-            _append_jsonl(out / "metrics.jsonl", record)
+        bad = [name for name, p in policy.named_parameters() if not bool(torch.isfinite(p).all())]
+        if bad:
+            _diverged(out, run, epoch, steps_per_epoch - 1, {"non-finite weights": bad[:5]}, what="the weights are")
+        _append_jsonl(out / "metrics.jsonl", record)
+        saving = cache is None or (epoch + 1) % FEATURE_SAVE_EVERY == 0 or epoch + 1 == config.epochs
+        with averaged(average, policy):
             _update_best(out, run, record, policy, selecting=None if keep == "final" else
                          ("success" if eval_fn is not None else "val_loss"))
             if saving:
