@@ -114,7 +114,8 @@ def train(
     Writes into ``out_dir``: ``config.json``; ``last/`` and ``best/`` checkpoints (``best`` is
     the one evaluated later: with ``keep="best"`` selected by ``eval_fn`` success with ties
     broken by val loss when given, else by val loss; with ``keep="final"`` the last epoch's
-    weights, written when training ends, ``eval_fn`` then only recording the success curve);
+    weights, written when training ends, ``eval_fn`` then only recording the success curve; with
+    the config's ``ema_decay`` both hold the weight average, which validation and ``eval_fn`` see too);
     ``metrics.jsonl`` (one line per epoch); ``summary.json``; ``training_state/``.
 
     A line of ``metrics.jsonl`` holds ``epoch``, ``lr`` (of the epoch's last step), the mean
