@@ -9,7 +9,7 @@ from pathlib import Path
 
 
 def checkpoint_diagnostics(run: Path, data: Path, which: str = "best") -> dict[str, float]:
-    """`mgu_policy.training.loop.validate` of ``run/which`` on the val split of ``data``.
+    """`mgu_policy.training.validation.validate` of ``run/which`` on the val split of ``data``.
 
     Raises:
         FileNotFoundError: no checkpoint ``run/which``.
@@ -17,7 +17,7 @@ def checkpoint_diagnostics(run: Path, data: Path, which: str = "best") -> dict[s
     """
     from mgu_policy import checkpoint
     from mgu_policy.training.data import load_split, read_meta
-    from mgu_policy.training.loop import validate
+    from mgu_policy.training.validation import validate
 
     if not (Path(run) / which / "model.safetensors").is_file():
         raise FileNotFoundError(f"no checkpoint {Path(run) / which}; train one with `mgu train --out {run}`")

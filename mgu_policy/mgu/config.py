@@ -307,8 +307,6 @@ class MGUConfig(PolicyConfig):
         check(self.lr > 0, f"lr must be > 0, got {self.lr}")
 
 
-
-
 def check_layout_columns(c: MGUConfig) -> None:
     """``layout_columns`` names tasks of ``task_names`` and, for each, distinct columns of the
     ``layout_dim`` targets, at least one.

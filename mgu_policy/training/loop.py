@@ -7,7 +7,7 @@ import math
 import os
 import time
 from collections import defaultdict
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,6 @@ from mgu_policy.training.cached_features import (
     freeze_image_encoders,
 )
 from mgu_policy.training.data import (
-    EpisodeData,
     LayoutFn,
     batches,
     check_compatible,
@@ -38,7 +37,7 @@ from mgu_policy.training.data import (
     read_manifest,
     read_meta,
 )
-from mgu_policy.training.diagnostics import SamplePool, joint_rmse, term_grad_norms
+from mgu_policy.training.diagnostics import SamplePool, term_grad_norms
 from mgu_policy.training.pretrain import PretrainFn, pretrain_run
 from mgu_policy.training.schedule import make_scheduler
 from mgu_policy.training.splits import prepared_splits
@@ -50,6 +49,7 @@ from mgu_policy.training.state import (
     save_state,
     seed_everything,
 )
+from mgu_policy.training.validation import validate
 from mgu_policy.training.weight_average import WeightAverage, averaged
 from mgu_policy.variants import build_policy, make_config
 
@@ -320,31 +320,6 @@ def _epoch_steps(policy: Policy, optimizer, scheduler, source, config: Any, aug:
         bar.update()
         bar.set_postfix({k: f"{v:.3g}" for k, v in terms.items()}, refresh=False)
     return sums, pool, grad_norms, lr
-
-
-@torch.no_grad()
-def validate(policy: Policy, data: EpisodeData, batch_size: int, device: torch.device,
-             action_names: Sequence[str] = (), features: dict[str, torch.Tensor] | None = None) -> dict[str, float]:
-    """Mean loss terms over a split in eval mode (latent means, no augmentation),
-    ``rmse_<action name>`` per joint in physical units where the model gives its errors, and
-    the model's sample statistics (:data:`mgu_policy.training.diagnostics.EPOCH_STATISTICS`);
-    from ``features`` (a frozen encoder's, :mod:`mgu_policy.training.cached_features`) when given."""
-    if len(data) == 0:
-        return {}
-    policy.eval()
-    sums: dict[str, float] = defaultdict(float)
-    pool = SamplePool()
-    source = batches(data, batch_size, device=device) if features is None else feature_batches(data, features, batch_size)
-    for batch in source:
-        objective = policy.objective(batch)
-        weight = len(batch["task"]) / len(data)
-        for name, value in {"loss": float(objective.loss.detach()), **objective.metrics}.items():
-            sums[name] += value * weight
-        pool.add(objective.samples)
-    sq_err = pool.pooled("action_sq_err")
-    if sq_err is not None and len(sq_err):
-        sums.update(joint_rmse(sq_err, policy.action_std.tolist(), action_names))
-    return {**sums, **pool.statistics()}
 
 
 def _evaluate(eval_fn: EvalFn, policy: Policy) -> float:
