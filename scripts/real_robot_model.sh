@@ -6,24 +6,32 @@
 # results/real_robot/cells/ (to commit) and exported. Steps run in order and a finished one is
 # skipped; rerun to resume. Usage:
 #   scripts/real_robot_model.sh [data|train|score|export ...]   # default: all four
-# Needs data/noisy_corr and the winner's run (runs/encoders/$CELL, `scripts/encoders_study.sh $CELL`).
+# Needs the winner's run (runs/encoders/$CELL, `scripts/encoders_study.sh $CELL`) and its data (the
+# `--data` of results/encoders/$CELL/train_command.json); the recipe's options are read from there too.
 set -euo pipefail
 # One { } block: bash reads it whole before running it, so an edit changes the next run only.
 {
 cd "$(dirname "$0")/.."
 mgu=.venv/bin/mgu
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # one thread, as the study's cells: minutes comparable
-CELL=${CELL:-det_frozen_fast}                # the study's winner, trained on the nominal images
+CELL=${CELL:-det_frozen_wide_ema}            # the study's winner, trained on the nominal images
 ROLLOUTS=${ROLLOUTS:-10}                      # per task per condition: 50 per condition
-ROOT=${ROOT:-runs/real_robot}
-RESULTS=${RESULTS:-results/real_robot}
-NOMINAL=data/noisy_corr
-RANDOMISED=data/noisy_corr_randomised
+sub=/$CELL; [ "$CELL" != det_frozen_fast ] || sub=  # the first winner's folders predate per-cell ones
+ROOT=${ROOT:-runs/real_robot$sub}
+RESULTS=${RESULTS:-results/real_robot$sub}
+EXPORT=runs/export/real_robot$sub
+recipe=results/encoders/$CELL/train_command.json
+[ -f "$recipe" ] || { echo "no finished cell $CELL: $recipe is missing" >&2; exit 2; }
+NOMINAL=$(.venv/bin/python -c 'import json, sys; print(json.load(open(sys.argv[1]))["args"]["data"])' "$recipe")
+RANDOMISED=${NOMINAL}_randomised
 source scripts/randomisation.sh  # RERENDER: the robustness study's randomisation
-# The winner's recipe at its optimiser steps on 4x the episodes: 38 image epochs of 32 batches
-# (1,216 steps, det_frozen_fast's 1,200), then 413 cached-feature epochs (13,216 steps, its 13,200).
-RECIPE=(--set sample_latents=false --set frozen_encoder_epoch=38 --set compile_recurrence=true
-        --epochs 451 --eval-every 150)
+# The winner's options at its optimiser steps on 4x the episodes: 38 image epochs of 32 batches
+# (1,216 steps, the cell's 1,200), then 413 cached-feature epochs (13,216 steps, its 13,200).
+mapfile -t RECIPE < <(.venv/bin/python -c 'import json, sys
+for field in json.load(open(sys.argv[1]))["args"]["set"]:
+    name = field.split("=")[0]
+    print("--set"); print("frozen_encoder_epoch=38" if name == "frozen_encoder_epoch" else field)' "$recipe")
+RECIPE+=(--epochs 451 --eval-every 150)
 CONDITIONS=(camera_rot_1deg camera_rot_2deg camera_shift_1cm camera_shift_2cm light_30pct colours_20pct)
 
 steps=("$@")
@@ -52,8 +60,8 @@ for s in "${steps[@]}"; do
             --rollouts "$ROLLOUTS" --workers 2 --data "$NOMINAL" --out "$RESULTS/$kind"
       done ;;
     export)  # the exported policy (ONNX, torch-free runtime) on the nominal scene, the suite's seeds
-      $mgu export --run "$ROOT/randomised/proposed_seed0" --out runs/export/real_robot
-      $mgu eval --exported runs/export/real_robot --rollouts "$ROLLOUTS" --workers 2 \
+      $mgu export --run "$ROOT/randomised/proposed_seed0" --out "$EXPORT"
+      $mgu eval --exported "$EXPORT" --rollouts "$ROLLOUTS" --workers 2 \
           --out "$RESULTS/exported.json" ;;
     *) echo "unknown step $s: data, train, score or export" >&2; exit 2 ;;
   esac
