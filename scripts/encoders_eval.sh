@@ -2,7 +2,8 @@
 # The aiming study's winner on the evaluation seeds (results/encoders.md, "how a winner goes to the
 # evaluation seeds"): the cell's recipe trained with seeds 1 and 2 beside the cell's own run
 # (seed 0), each scored on 20 evaluation seeds per task (`mgu eval`, the default seed range) and
-# probed with `research.sensitivity`; the small results go to results/encoders/eval/CELL-sK/, where
+# probed with `research.sensitivity`, and scored on the study's tuning seeds too (the cells' 40 per
+# task; seed 0's are the cell's own); the small results go to results/encoders/eval/CELL-sK/, where
 # `python -m research.encoders_report` reads them. A finished seed is skipped; rerun to resume.
 # Usage:
 #   scripts/encoders_eval.sh CELL [SEED ...]      # default seeds: 0 1 2
@@ -15,6 +16,7 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # as the cells: one thread, the mi
 cell=${1:?usage: scripts/encoders_eval.sh CELL [SEED ...]}
 shift
 ROLLOUTS=${ROLLOUTS:-20}  # evaluation rollouts per task per seed
+TUNING_ROLLOUTS=${TUNING_ROLLOUTS:-40}  # tuning rollouts per task per seed, as the cells' ROLLOUTS=40
 ROOT=${ROOT:-runs/encoders}
 RESULTS=${RESULTS:-results/encoders}
 [ -f "$RESULTS/$cell/train_command.json" ] || { echo "no finished cell $cell in $RESULTS" >&2; exit 2; }
@@ -45,6 +47,20 @@ print(shlex.join(words[1:] + ["--seed", sys.argv[3]]))' "$RESULTS/$cell/train_co
   cp "$run"/{summary.json,config.json,train_command.json,eval.json,eval_config.json} "$run"/sensitivity.{json,md} "$out.tmp/"
   rm -rf "$out" && mv "$out.tmp" "$out"
   echo "$cell seed $seed: finished ($(date -u +%H:%M))"
+done
+# Every seed on the study's tuning rollouts too, for the two-seed rule's comparisons (results/encoders.md,
+# 03:54, thirteenth session); seed 0's are the cell's own. Nothing is chosen from the evaluation seeds.
+for seed in "${seeds[@]}"; do
+  out=$RESULTS/eval/$cell-s$seed
+  [ ! -f "$out/tuning.json" ] || continue
+  if [ "$seed" = 0 ]; then
+    cp "$RESULTS/$cell"/{tuning.json,tuning_config.json} "$out/"
+  else
+    run=$ROOT/eval/$cell-s$seed
+    echo "$cell seed $seed: scoring on the tuning seeds ($(date -u +%H:%M))"
+    $mgu eval --run "$run" --seed-range tuning --rollouts "$TUNING_ROLLOUTS" --workers 2 --out "$run/tuning.json"
+    cp "$run"/{tuning.json,tuning_config.json} "$out/"
+  fi
 done
 exit
 }
