@@ -6,8 +6,9 @@
 # results/real_robot/cells/ (to commit) and exported. Steps run in order and a finished one is
 # skipped; rerun to resume. Usage:
 #   scripts/real_robot_model.sh [data|train|score|export ...]   # default: all four
-# Needs the winner's run (runs/encoders/$CELL, `scripts/encoders_study.sh $CELL`) and its data (the
-# `--data` of results/encoders/$CELL/train_command.json); the recipe's options are read from there too.
+# Needs the winner's run (runs/encoders/$CELL, `scripts/encoders_study.sh $CELL`, or another seed of
+# its recipe given as NOMINAL_RUN=DIR) and its data (the `--data` of
+# results/encoders/$CELL/train_command.json); the recipe's options are read from there too.
 set -euo pipefail
 # One { } block: bash reads it whole before running it, so an edit changes the next run only.
 {
@@ -20,6 +21,7 @@ sub=/$CELL; [ "$CELL" != det_frozen_fast ] || sub=  # the first winner's folders
 ROOT=${ROOT:-runs/real_robot$sub}
 RESULTS=${RESULTS:-results/real_robot$sub}
 EXPORT=runs/export/real_robot$sub
+NOMINAL_RUN=${NOMINAL_RUN:-runs/encoders/$CELL}  # the recipe's run on the nominal images, scored beside
 recipe=results/encoders/$CELL/train_command.json
 [ -f "$recipe" ] || { echo "no finished cell $CELL: $recipe is missing" >&2; exit 2; }
 NOMINAL=$(.venv/bin/python -c 'import json, sys; print(json.load(open(sys.argv[1]))["args"]["data"])' "$recipe")
@@ -52,8 +54,10 @@ for s in "${steps[@]}"; do
       cp "$run"/{summary.json,metrics.jsonl,config.json,train_command.json} "$RESULTS/cells/proposed-randomised-s0/"
       cp "$run"/best/* "$RESULTS/cells/proposed-randomised-s0/best/" ;;
     score)
+      [ -f "$NOMINAL_RUN/summary.json" ] || {
+        echo "no finished run in $NOMINAL_RUN: train it (scripts/encoders_study.sh $CELL) or name another seed's run by NOMINAL_RUN=DIR" >&2; exit 2; }
       mkdir -p "$ROOT/nominal"
-      [ -e "$ROOT/nominal/proposed_seed0" ] || ln -s "$(pwd)/runs/encoders/$CELL" "$ROOT/nominal/proposed_seed0"
+      [ -e "$ROOT/nominal/proposed_seed0" ] || ln -s "$(pwd)/$NOMINAL_RUN" "$ROOT/nominal/proposed_seed0"
       for kind in nominal randomised; do
         echo "score: the model trained on $kind images ($(date -u +%H:%M))"
         $mgu robustness --runs "$ROOT/$kind" --variants proposed --conditions "${CONDITIONS[@]}" \
