@@ -24,6 +24,10 @@ and ``OUT.json``: ``{"chosen": the winner's encoder, "winner": its cell, "paper_
 demonstrations per task on the evaluation seeds, pooled over its training seeds) and
 ``object_gain`` are read from ``ROOT/eval/<cell>-s<seed>/`` when those cells exist, else null:
 the evaluation seeds are scored only once the rule has picked a winner on the tuning seeds.
+``paper_budget`` also pools the winner's seeds on the tuning seeds (``tuning_pooled``, from each
+``ROOT/eval/<cell>-s<seed>/tuning.json``: the two-seed rule of 03:54, thirteenth session, compares
+with its seeds 0 and 1), and ``--against CELL`` adds the paired bootstrap of the winner's
+evaluation rollouts against another cell's (``against``: a reading, nothing is chosen from it).
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ import statistics
 import sys
 from pathlib import Path
 
+from benchmarks.protocol.paired import outcomes_of, paired_bootstrap
 from benchmarks.protocol.stats import wilson
 
 
@@ -120,13 +125,46 @@ def challenge(cells: dict[str, dict], incumbent: str | None, incumbent_k: int | 
     return min(tied, key=lambda name: (tied[name]["privileged"], -tied[name]["k"], tied[name]["minutes"], name))
 
 
+def evaluation_cells(root: Path, cell: str) -> list[tuple[Path, dict]]:
+    """The scored evaluation-seed folders of ``cell`` (``ROOT/eval/<cell>-s<seed>/eval.json``), by seed."""
+    folders = sorted((root / "eval").glob(f"{cell}-s*")) if (root / "eval").is_dir() else []
+    scored = [(f, _read(f / "eval.json")) for f in folders]
+    return [(f, e) for f, e in scored if e is not None]
+
+
+def tuning_pooled(scored: list[tuple[Path, dict]]) -> dict | None:
+    """The evaluation cells' seeds pooled on the tuning seeds, where every one was scored there."""
+    tunings = [_read(f / "tuning.json") for f, _ in scored]
+    if not tunings or any(t is None for t in tunings):
+        return None
+    k = sum(t["summary"]["overall"]["k"] for t in tunings)
+    n = sum(t["summary"]["overall"]["n"] for t in tunings)
+    return {"k": k, "n": n, "rate": round(k / n, 4), "per_seed": [t["summary"]["overall"]["k"] for t in tunings],
+            "train_seeds": len(tunings)}
+
+
+def against(root: Path, winner: str | None, others: list[str]) -> dict:
+    """The paired bootstrap (`benchmarks.protocol.paired`) of the winner's evaluation rollouts
+    minus each other cell's, on the episodes both were scored on."""
+    mine = evaluation_cells(root, winner) if winner and others else []
+    if not mine:
+        return {}
+    outcomes = outcomes_of({i: e["rollouts"] for i, (_, e) in enumerate(mine)})
+    result = {}
+    for other in others:
+        theirs = evaluation_cells(root, other)
+        if not theirs:
+            raise ValueError(f"--against {other}: no scored cell in {root}/eval/{other}-s*/eval.json")
+        test = paired_bootstrap(outcomes, outcomes_of({i: e["rollouts"] for i, (_, e) in enumerate(theirs)}))
+        result[other] = {k: round(v, 4) if isinstance(v, float) else v for k, v in test.items()}
+    return result
+
+
 def evaluation(root: Path, winner: str | None) -> tuple[dict | None, float | None]:
     """``paper_budget`` and the median object gain of the winner's evaluation-seed cells, if any."""
     if winner is None:
         return None, None
-    folders = sorted((root / "eval").glob(f"{winner}-s*")) if (root / "eval").is_dir() else []
-    scored = [(f, _read(f / "eval.json")) for f in folders]
-    scored = [(f, e) for f, e in scored if e is not None]
+    scored = evaluation_cells(root, winner)
     if not scored:
         return None, None
     k = sum(e["summary"]["overall"]["k"] for _, e in scored)
@@ -135,7 +173,8 @@ def evaluation(root: Path, winner: str | None) -> tuple[dict | None, float | Non
     gains = [g for f, _ in scored
              if (g := ((_read(f / "sensitivity.json") or {}).get("summary", {}).get("all", {})).get("object_gain")) is not None]
     budget = {"eval_pooled_rate": round(k / n, 4), "k": k, "n": n, "wilson95": [round(x, 4) for x in wilson(k, n)],
-              "train_seeds": len(scored), "train_minutes_median": round(statistics.median(minutes), 1)}
+              "train_seeds": len(scored), "train_minutes_median": round(statistics.median(minutes), 1),
+              "per_seed": [e["summary"]["overall"]["k"] for _, e in scored], "tuning_pooled": tuning_pooled(scored)}
     return budget, (round(statistics.median(gains), 3) if gains else None)
 
 
@@ -219,6 +258,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--baseline", type=str, action="append", default=[], metavar="NAME=CELL_FOLDER",
                    help="a finished cell from elsewhere that takes part in the choice, e.g. "
                         "recipe=results/recipe/proposed_corrnoise (repeatable)")
+    p.add_argument("--against", action="append", default=[], metavar="CELL",
+                   help="another cell scored on the evaluation seeds (ROOT/eval/CELL-s*): the paired "
+                        "difference of the winner's rollouts against its, reported (repeatable)")
     args = p.parse_args(argv)
     if not args.root.is_dir():
         p.error(f"no study folder at {args.root}; run scripts/encoders_study.sh first")
@@ -240,9 +282,13 @@ def main(argv: list[str] | None = None) -> int:
     winner = challenge(candidates, winner, on_200["summary"]["overall"]["k"] if on_200 else None,
                        args.max_minutes, args.challenge_margin)
     budget, gain = evaluation(args.root, winner)
+    try:
+        paired = against(args.root, winner, args.against)
+    except ValueError as e:
+        p.error(str(e))
     command = " ".join(["python -m research.encoders_report", *(sys.argv[1:] if argv is None else argv)])
     report = {"command": command, "chosen": cells[winner]["encoder"] if winner else None, "winner": winner,
-              "paper_budget": budget, "object_gain": gain, "cells": cells}
+              "paper_budget": budget, "object_gain": gain, "against": paired, "cells": cells}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     Path(f"{args.out}.json").write_text(json.dumps(report, indent=1) + "\n")
     text = markdown(cells, winner)

@@ -138,3 +138,42 @@ def test_the_plot_names_the_winner_and_no_two_crowded_cells():
     named = encoders_report.labelled_cells(cells, winner="w")
     assert named == {"w", "c"}  # a and b crowd the winner; c lies 29 points below
     assert encoders_report.labelled_cells(cells, winner=None) == {"b", "c"}
+
+
+def _eval_cell(root, name, seed, successes, tuning_k=None):
+    folder = root / "eval" / f"{name}-s{seed}"
+    folder.mkdir(parents=True)
+    rollouts = [{"task": "a", "seed": 1000000 + i, "success": bool(s)} for i, s in enumerate(successes)]
+    k = sum(successes)
+    (folder / "eval.json").write_text(json.dumps({"summary": {"overall": {"k": k, "n": len(successes)}},
+                                                  "rollouts": rollouts}))
+    (folder / "summary.json").write_text(json.dumps({"train_seconds": 25 * 60}))
+    if tuning_k is not None:
+        (folder / "tuning.json").write_text(_tuning(tuning_k, 200))
+
+
+def test_the_winners_seeds_pool_on_the_tuning_seeds_and_pair_against_another_cell(tmp_path):
+    root = tmp_path / "encoders"
+    _cell(root, "new", 90, 25)
+    _cell(root, "old", 70, 30)
+    for seed in (0, 1):
+        _eval_cell(root, "new", seed, [1] * 15 + [0] * 5, tuning_k=180 - 30 * seed)
+        _eval_cell(root, "old", seed, [1] * 18 + [0] * 2)
+    assert encoders_report.main([str(root), "--out", str(tmp_path / "out"), "--against", "old"]) == 0
+    report = json.loads((tmp_path / "out.json").read_text())
+    assert report["winner"] == "new"
+    assert report["paper_budget"]["per_seed"] == [15, 15]
+    assert report["paper_budget"]["tuning_pooled"] == {"k": 330, "n": 400, "rate": 0.825, "per_seed": [180, 150],
+                                                       "train_seeds": 2}
+    paired = report["against"]["old"]
+    assert paired["difference"] == pytest.approx(-0.15) and paired["low"] < -0.05 and paired["high"] <= 0
+    assert paired["episodes"] == 20 and paired["train_seeds_row"] == 2
+
+
+def test_against_a_cell_without_evaluation_seeds_is_one_clear_error(tmp_path, capsys):
+    root = tmp_path / "encoders"
+    _cell(root, "new", 90, 25)
+    _eval_cell(root, "new", 0, [1, 0])
+    with pytest.raises(SystemExit):
+        encoders_report.main([str(root), "--out", str(tmp_path / "out"), "--against", "nowhere"])
+    assert "--against nowhere: no scored cell" in capsys.readouterr().err
