@@ -145,7 +145,8 @@ def tuning_pooled(scored: list[tuple[Path, dict]]) -> dict | None:
 
 def against(root: Path, winner: str | None, others: list[str]) -> dict:
     """The paired bootstrap (`benchmarks.protocol.paired`) of the winner's evaluation rollouts
-    minus each other cell's, on the episodes both were scored on."""
+    minus each other cell's; every training seed of both must hold the same episodes (else a
+    ValueError naming the first missing one)."""
     mine = evaluation_cells(root, winner) if winner and others else []
     if not mine:
         return {}

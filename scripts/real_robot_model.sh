@@ -3,7 +3,7 @@
 # model"): the study's recipe trained on randomised re-renderings of the recipe's data at the same
 # optimiser steps, then it and the recipe's nominal-image run scored by `mgu robustness` under the
 # camera, light and colour conditions the rule reads; the randomised model's weights are kept in
-# results/real_robot/cells/ (to commit) and exported. Steps run in order and a finished one is
+# results/real_robot/$CELL/cells/ (to commit; det_frozen_fast's in results/real_robot/cells/) and exported. Steps run in order and a finished one is
 # skipped; rerun to resume. Usage:
 #   scripts/real_robot_model.sh [data|train|score|export ...]   # default: all four
 # Needs the winner's run (runs/encoders/$CELL, `scripts/encoders_study.sh $CELL`, or another seed of
