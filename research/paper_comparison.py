@@ -15,14 +15,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from collections import Counter
 from pathlib import Path
 
 from benchmarks.study.paper import PAPER_TABLE1, ROW_LABELS
 from kitchen_sim.dataset import atomic_write_text
-
-REFERENCE = "proposed"
+from research.study_report import MATCH, REFERENCE
 
 
 def parse_table(spec: str) -> tuple[str, Path]:
@@ -98,7 +98,8 @@ def markdown(record: dict, command: str) -> str:
     lines = ["# The paper's Table I beside this project's", "", f"Command: `{command}`", "",
              "Each cell: the row's pooled success on the evaluation seeds; then its paired difference from "
              "`proposed` (points, 95 % interval) and how that reads the paper's ordering: *reproduced* (the "
-             "difference holds with the paper's sign), *reversed*, *not reproduced* (equal within ±10 points) "
+             "difference holds with the paper's sign), *reversed*, *not reproduced* (equal within "
+             f"±{100 * MATCH:.0f} points) "
              "or *not settled* (`research.study_report`, the rule of `results/study.md`). The paper's column "
              "is the real robot, 10 trials per task.", "",
              "| Row | paper (real robot) | " + " | ".join(tables) + " |",
@@ -107,7 +108,7 @@ def markdown(record: dict, command: str) -> str:
         cells = [_cell(t["rows"].get(variant)) for t in tables.values()]
         lines.append(f"| {ROW_LABELS.get(variant, variant)} | {paper['k']}/{paper['n']} "
                      f"({100 * paper['k'] / paper['n']:.0f} %) | " + " | ".join(cells) + " |")
-    lines += ["", "Readings of the paper's six orderings against `proposed`, per table:", ""]
+    lines += ["", "Readings of the paper's orderings against `proposed`, per table:", ""]
     for name, t in tables.items():
         counts = ", ".join(f"{k} {n}" for k, n in t["readings"].items()) or "none yet"
         lines.append(f"- {name} (`{t['source']}`): {counts}.")
@@ -129,8 +130,7 @@ def main(argv: list[str] | None = None) -> None:
                    help="a study report's JSON (`research.study_report`) and the column's name")
     p.add_argument("--out", type=Path, default=Path("results/paper_comparison"))
     args = p.parse_args(argv)
-    command = " ".join(["python -m research.paper_comparison",
-                        *(f"'{a}'" if " " in a else a for a in (sys.argv[1:] if argv is None else argv))])
+    command = shlex.join(["python", "-m", "research.paper_comparison", *(sys.argv[1:] if argv is None else argv)])
     try:
         write_report(args.tables, args.out, command)
     except ValueError as e:
