@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from collections import Counter
 from pathlib import Path
@@ -30,10 +31,10 @@ from kitchen_sim.tasks import make_task
 COORDINATES = ("x", "y", "distance from the mean place")
 
 
-def miss_counts(cells: Path) -> tuple[dict[str, Counter], dict[str, set[int]], int]:
-    """Per task: how many cells fail each seed, the seeds scored, and the number of cells read."""
+def miss_counts(cells: Path) -> tuple[dict[str, Counter], int]:
+    """Per task: how many cells fail each seed (every scored seed a key, 0 if none fails it), and
+    the number of cells read."""
     misses: dict[str, Counter] = {}
-    seeds: dict[str, set[int]] = {}
     files = sorted(cells.glob("*_seed*/rollouts.json"))
     if not files:
         raise FileNotFoundError(f"no <row>_seed<N>/rollouts.json under {cells}; give a table's cells folder")
@@ -42,9 +43,8 @@ def miss_counts(cells: Path) -> tuple[dict[str, Counter], dict[str, set[int]], i
             if rollout["condition"] != "none":
                 continue
             task, seed = rollout["task"], int(rollout["seed"])
-            seeds.setdefault(task, set()).add(seed)
             misses.setdefault(task, Counter())[seed] += 0 if rollout["success"] else 1
-    return misses, seeds, len(files)
+    return misses, len(files)
 
 
 def target_places(task: str, seeds: list[int], protocol: int = 1) -> np.ndarray:
@@ -77,19 +77,23 @@ def rank_correlation(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def permutation_p(a: np.ndarray, b: np.ndarray, permutations: int, rng: np.random.Generator) -> float:
-    """Two-sided p of ``rank_correlation(a, b)`` against shuffling ``b``."""
-    rho = abs(rank_correlation(a, b))
-    hits = sum(abs(rank_correlation(a, rng.permutation(b))) >= rho - 1e-12 for _ in range(permutations))
+    """Two-sided p of ``rank_correlation(a, b)`` against shuffling ``b`` (ranked once: the ranks of
+    a shuffled ``b`` are its ranks shuffled)."""
+    ra, rb = _ranks(np.asarray(a, float)), _ranks(np.asarray(b, float))
+    if ra.std() == 0 or rb.std() == 0:
+        return 1.0
+    rho = abs(np.corrcoef(ra, rb)[0, 1])
+    hits = sum(abs(np.corrcoef(ra, rng.permutation(rb))[0, 1]) >= rho - 1e-12 for _ in range(permutations))
     return (hits + 1) / (permutations + 1)
 
 
 def report(cells: Path, protocol: int = 1, permutations: int = 2000, seed: int = 0) -> dict:
     """The record OUT.json holds (module docstring)."""
-    misses, seeds, n_cells = miss_counts(cells)
+    misses, n_cells = miss_counts(cells)
     rng = np.random.default_rng(seed)
     tasks = {}
     for task, counts in misses.items():
-        order = sorted(seeds[task])
+        order = sorted(counts)
         m = np.array([counts[s] for s in order], float)
         places = target_places(task, order, protocol)
         values = {"x": places[:, 0], "y": places[:, 1],
@@ -134,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         record = report(args.cells, args.protocol, args.permutations)
     except FileNotFoundError as e:
         p.error(str(e))
-    command = " ".join(["python -m research.shared_misses", *(sys.argv[1:] if argv is None else argv)])
+    command = shlex.join(["python", "-m", "research.shared_misses", *(sys.argv[1:] if argv is None else argv)])
     record["command"] = command
     args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(Path(f"{args.out}.json"), json.dumps(record, indent=1) + "\n")

@@ -23,9 +23,9 @@ def _cell(folder, outcomes: dict[tuple[str, int], bool], blanked_fail: bool = Tr
 def test_misses_counted_per_seed_from_nominal_rollouts_only(tmp_path):
     _cell(tmp_path / "proposed_seed0", {("ball_transport", 7): False, ("ball_transport", 8): True})
     _cell(tmp_path / "mgu_only_seed1", {("ball_transport", 7): False, ("ball_transport", 8): False})
-    misses, seeds, n = miss_counts(tmp_path)
+    misses, n = miss_counts(tmp_path)
     assert n == 2
-    assert seeds == {"ball_transport": {7, 8}}
+    assert {task: set(c) for task, c in misses.items()} == {"ball_transport": {7, 8}}
     assert misses["ball_transport"][7] == 2 and misses["ball_transport"][8] == 1
 
 
