@@ -1,5 +1,6 @@
 """Where the arm is when the gripper closes: a trained policy against the scripted expert on the
-same tuning seeds (tool-point offset from the grasp point, waist angle, step of the close)."""
+same tuning seeds (tool-point offset from the grasp point, split into reach and aim, waist angle,
+step of the close), the policy's offsets also apart for its successes and its misses."""
 
 from __future__ import annotations
 
@@ -16,14 +17,25 @@ from kitchen_sim import seeds
 CLOSE_BELOW = (C.GRIPPER_OPEN + C.GRIPPER_CLOSED) / 2  # m: a gripper command below this closes
 
 
+def reach_and_aim(offset_xy: np.ndarray, grasp_xy: np.ndarray) -> tuple[float, float]:
+    """A horizontal offset split along (radial) and across (tangential, anticlockwise) the line
+    from the waist axis at the origin to the grasp point."""
+    along = grasp_xy / np.linalg.norm(grasp_xy)
+    across = np.array([-along[1], along[0]])
+    return float(offset_xy @ along), float(offset_xy @ across)
+
+
 def probe_episode(agent, env, seed: int) -> dict:
     """Roll `agent` out on `env` from `seed`; the state at its first closing command.
 
     Returns:
         `{"task", "seed", "success", "stages", "close"}`; `close` is None if the gripper was never
         commanded shut, else the `step` and, measured as the command is given: `planar` (m, tool
-        point to grasp point in the horizontal plane), `height` (m, tool point above the grasp
-        point), `waist` (rad, measured).
+        point to grasp point in the horizontal plane), its parts `radial` (m, along the line from
+        the waist axis, the world origin, to the grasp point: positive beyond it, a reach error)
+        and `tangential` (m, across that line, positive anticlockwise seen from above: an aim
+        error of the waist), `height` (m, tool point above the grasp point), `waist` (rad,
+        measured).
     """
     obs, info = env.reset(seed=seed)
     agent.begin(env)
@@ -32,9 +44,11 @@ def probe_episode(agent, env, seed: int) -> dict:
         action = np.asarray(agent.act(obs), dtype=np.float64)
         if close is None and action[4] < CLOSE_BELOW:
             p = env.physics
-            offset = p.tool_pos() - env.task.grasp_point(p)
-            close = {"step": step, "planar": float(np.linalg.norm(offset[:2])), "height": float(offset[2]),
-                     "waist": float(p.arm_state()[0])}
+            grasp = env.task.grasp_point(p)
+            offset = p.tool_pos() - grasp
+            radial, tangential = reach_and_aim(offset[:2], grasp[:2])
+            close = {"step": step, "planar": float(np.linalg.norm(offset[:2])), "radial": radial,
+                     "tangential": tangential, "height": float(offset[2]), "waist": float(p.arm_state()[0])}
         obs, _, terminated, truncated, info = env.step(action.astype(np.float32))
         agent.after_step()
         if terminated or truncated:
@@ -68,17 +82,26 @@ def _median(values: list[float]) -> float | None:
 
 
 def summarise(records: list[dict]) -> dict[str, dict]:
-    """Per task: how often each closed, and the medians of the offsets and of the policy's
-    difference from the expert (waist, step) on the seeds where both closed."""
+    """Per task: how often each closed, the medians of the offsets and of the policy's difference
+    from the expert (waist, step) on the seeds where both closed, and the policy's planar offset
+    on its successes and on its misses, the misses' also split into reach and aim (absolute
+    values; every seed where the policy closed)."""
     out = {}
     for task in dict.fromkeys(r["policy"]["task"] for r in records):
         pairs = [(r["policy"]["close"], r["expert"]["close"]) for r in records if r["policy"]["task"] == task]
         both = [(p, e) for p, e in pairs if p and e]
+        closed = [r["policy"] for r in records if r["policy"]["task"] == task and r["policy"]["close"]]
+        hits = [r["close"] for r in closed if r["success"]]
+        misses = [r["close"] for r in closed if not r["success"]]
         out[task] = {
             "episodes": len(pairs), "policy_closed": sum(p is not None for p, _ in pairs),
             "policy_success": sum(r["policy"]["success"] for r in records if r["policy"]["task"] == task),
             "policy_planar_mm": _median([1000 * p["planar"] for p, _ in both]),
             "expert_planar_mm": _median([1000 * e["planar"] for _, e in both]),
+            "policy_planar_mm_success": _median([1000 * c["planar"] for c in hits]),
+            "policy_planar_mm_miss": _median([1000 * c["planar"] for c in misses]),
+            "policy_radial_mm_miss": _median([1000 * abs(c["radial"]) for c in misses if "radial" in c]),
+            "policy_tangential_mm_miss": _median([1000 * abs(c["tangential"]) for c in misses if "tangential" in c]),
             "policy_height_mm": _median([1000 * p["height"] for p, _ in both]),
             "expert_height_mm": _median([1000 * e["height"] for _, e in both]),
             "waist_diff_mrad": _median([1000 * abs(p["waist"] - e["waist"]) for p, e in both]),
@@ -89,10 +112,13 @@ def summarise(records: list[dict]) -> dict[str, dict]:
 
 def markdown(summary: dict[str, dict], command: str) -> str:
     cols = ["episodes", "policy_success", "policy_closed", "policy_planar_mm", "expert_planar_mm",
-            "policy_height_mm", "expert_height_mm", "waist_diff_mrad", "step_diff"]
+            "policy_planar_mm_success", "policy_planar_mm_miss", "policy_radial_mm_miss",
+            "policy_tangential_mm_miss", "policy_height_mm", "expert_height_mm", "waist_diff_mrad", "step_diff"]
     lines = [f"Made by `{command}` (tuning seeds). Medians over the seeds where both closed the gripper; "
              "planar/height: tool point minus grasp point at the first closing command; waist_diff: "
-             "|policy - expert| waist angle then; step_diff: policy's close step minus the expert's.", "",
+             "|policy - expert| waist angle then; step_diff: policy's close step minus the expert's; "
+             "`_success`/`_miss`: the policy's own successes and misses wherever it closed; radial/tangential: "
+             "the misses' |offset| along and across the line from the waist axis to the grasp point.", "",
              "| task | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
     for task, s in summary.items():
         lines.append(f"| {task} | " + " | ".join("–" if s[c] is None else f"{s[c]:.3g}" for c in cols) + " |")

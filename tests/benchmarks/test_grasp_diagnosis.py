@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from research.grasp_diagnosis import probe_episode, summarise
@@ -37,3 +38,22 @@ def test_the_summary_pairs_policy_and_expert_by_seed():
     assert (s["episodes"], s["policy_closed"], s["policy_success"]) == (3, 2, 1)
     assert s["policy_planar_mm"] == pytest.approx(16.0) and s["expert_planar_mm"] == pytest.approx(2.0)
     assert s["waist_diff_mrad"] == pytest.approx(50.0) and s["step_diff"] == 4
+
+
+def test_an_offset_splits_into_reach_and_aim():
+    from research.grasp_diagnosis import reach_and_aim
+
+    grasp = np.array([0.3, 0.3])  # 45 degrees to the left of straight ahead
+    radial, tangential = reach_and_aim(np.array([0.01, 0.01]), grasp)  # 1.4 cm too far out
+    assert radial == pytest.approx(0.01 * 2**0.5) and tangential == pytest.approx(0.0)
+    radial, tangential = reach_and_aim(np.array([-0.01, 0.01]), grasp)  # turned 1.4 cm anticlockwise
+    assert radial == pytest.approx(0.0) and tangential == pytest.approx(0.01 * 2**0.5)
+
+
+def test_the_summary_splits_the_policys_successes_from_its_misses():
+    expert = {"step": 20, "planar": 0.002, "radial": 0.0, "tangential": 0.002, "height": 0.0, "waist": 0.5}
+    hit = {"step": 21, "planar": 0.004, "radial": 0.004, "tangential": 0.0, "height": 0.0, "waist": 0.5}
+    miss = {"step": 22, "planar": 0.025, "radial": 0.007, "tangential": -0.024, "height": 0.0, "waist": 0.6}
+    s = summarise([_pair("a", hit, expert, success=True), _pair("a", miss, expert), _pair("a", miss, None)])["a"]
+    assert s["policy_planar_mm_success"] == pytest.approx(4.0) and s["policy_planar_mm_miss"] == pytest.approx(25.0)
+    assert s["policy_radial_mm_miss"] == pytest.approx(7.0) and s["policy_tangential_mm_miss"] == pytest.approx(24.0)
