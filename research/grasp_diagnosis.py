@@ -81,11 +81,24 @@ def _median(values: list[float]) -> float | None:
     return statistics.median(values) if values else None
 
 
+def close_step_slope(both: list[tuple[dict, dict]]) -> float | None:
+    """The least-squares slope of the policy's close step on the expert's, over seeds where both
+    closed: 1 when the policy closes later exactly where the target takes the expert longer to
+    reach, 0 when it closes at the same step whatever the layout (by the clock). None with fewer
+    than three seeds or when the expert always closes at one step."""
+    if len(both) < 3:
+        return None
+    expert = np.array([e["step"] for _, e in both], dtype=float)
+    policy = np.array([p["step"] for p, _ in both], dtype=float)
+    spread = float(((expert - expert.mean()) ** 2).sum())
+    return None if spread == 0 else float(((expert - expert.mean()) * (policy - policy.mean())).sum() / spread)
+
+
 def summarise(records: list[dict]) -> dict[str, dict]:
     """Per task: how often each closed, the medians of the offsets and of the policy's difference
-    from the expert (waist, step) on the seeds where both closed, and the policy's planar offset
-    on its successes and on its misses, the misses' also split into reach and aim (absolute
-    values; every seed where the policy closed)."""
+    from the expert (waist, step) and the close step's slope on the seeds where both closed, and
+    the policy's planar offset on its successes and on its misses, the misses' also split into
+    reach and aim (absolute values; every seed where the policy closed)."""
     out = {}
     for task in dict.fromkeys(r["policy"]["task"] for r in records):
         pairs = [(r["policy"]["close"], r["expert"]["close"]) for r in records if r["policy"]["task"] == task]
@@ -106,6 +119,7 @@ def summarise(records: list[dict]) -> dict[str, dict]:
             "expert_height_mm": _median([1000 * e["height"] for _, e in both]),
             "waist_diff_mrad": _median([1000 * abs(p["waist"] - e["waist"]) for p, e in both]),
             "step_diff": _median([p["step"] - e["step"] for p, e in both]),
+            "close_step_slope": close_step_slope(both),
         }
     return out
 
@@ -113,12 +127,15 @@ def summarise(records: list[dict]) -> dict[str, dict]:
 def markdown(summary: dict[str, dict], command: str) -> str:
     cols = ["episodes", "policy_success", "policy_closed", "policy_planar_mm", "expert_planar_mm",
             "policy_planar_mm_success", "policy_planar_mm_miss", "policy_radial_mm_miss",
-            "policy_tangential_mm_miss", "policy_height_mm", "expert_height_mm", "waist_diff_mrad", "step_diff"]
+            "policy_tangential_mm_miss", "policy_height_mm", "expert_height_mm", "waist_diff_mrad", "step_diff",
+            "close_step_slope"]
     lines = [f"Made by `{command}` (tuning seeds). Medians over the seeds where both closed the gripper; "
              "planar/height: tool point minus grasp point at the first closing command; waist_diff: "
              "|policy - expert| waist angle then; step_diff: policy's close step minus the expert's; "
              "`_success`/`_miss`: the policy's own successes and misses wherever it closed; radial/tangential: "
-             "the misses' |offset| along and across the line from the waist axis to the grasp point.", "",
+             "the misses' |offset| along and across the line from the waist axis to the grasp point; "
+             "close_step_slope: the slope of the policy's close step on the expert's over the seeds (1: it "
+             "closes when the target is reached, 0: at one step whatever the layout).", "",
              "| task | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
     for task, s in summary.items():
         lines.append(f"| {task} | " + " | ".join("–" if s[c] is None else f"{s[c]:.3g}" for c in cols) + " |")

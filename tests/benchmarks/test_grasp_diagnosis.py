@@ -57,3 +57,15 @@ def test_the_summary_splits_the_policys_successes_from_its_misses():
     s = summarise([_pair("a", hit, expert, success=True), _pair("a", miss, expert), _pair("a", miss, None)])["a"]
     assert s["policy_planar_mm_success"] == pytest.approx(4.0) and s["policy_planar_mm_miss"] == pytest.approx(25.0)
     assert s["policy_radial_mm_miss"] == pytest.approx(7.0) and s["policy_tangential_mm_miss"] == pytest.approx(24.0)
+
+
+def test_the_close_step_slope_tells_closing_by_the_clock_from_closing_at_the_target():
+    from research.grasp_diagnosis import close_step_slope
+
+    def closes(policy_steps, expert_steps):
+        return [({"step": p}, {"step": e}) for p, e in zip(policy_steps, expert_steps, strict=True)]
+
+    assert close_step_slope(closes([16, 21, 26], [15, 20, 25])) == pytest.approx(1.0)  # at the target, a step late
+    assert close_step_slope(closes([17, 17, 17], [15, 20, 25])) == pytest.approx(0.0)  # by the clock
+    assert close_step_slope(closes([17, 18], [15, 25])) is None  # too few seeds to say
+    assert close_step_slope(closes([17, 18, 19], [20, 20, 20])) is None  # the expert gives no spread
