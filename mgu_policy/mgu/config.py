@@ -187,6 +187,12 @@ class MGUConfig(PolicyConfig):
       optimiser step (:class:`mgu_policy.training.weight_average.WeightAverage`); training steps
       on the live weights, and validation, the closed-loop checks and the saved ``best`` and
       ``last`` checkpoints use the average (as Diffusion Policy and LeRobot do).
+    - ``hidden_reset_prob`` (0: never, the paper's): in training only, before each step of each
+      sequence the recurrent state h_{t-1} is set to zero with this chance (drawn from the run's
+      data generator; :func:`mgu_policy.training.data.hidden_resets`), so that step and those
+      after it must act from the frames they see rather than from how many steps have passed:
+      a policy that closes the gripper at the demonstrations' usual step, whatever the layout,
+      has learnt the clock. Validation, rollouts and the exported model never reset.
     """
 
     model: str = "mgu"
@@ -241,6 +247,7 @@ class MGUConfig(PolicyConfig):
     epochs: int = 150
     weight_decay: float = 0.01
     ema_decay: float = 0.0
+    hidden_reset_prob: float = 0.0
     train_window: int = 0
     window_warmup: int = 8
     pretrain_steps: int = 0
@@ -302,6 +309,8 @@ class MGUConfig(PolicyConfig):
                      "pretrain_steps"):
             check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
         check(0.0 <= self.ema_decay < 1.0, f"ema_decay must be in [0, 1) (0: no weight average), got {self.ema_decay}")
+        check(0.0 <= self.hidden_reset_prob < 1.0,
+              f"hidden_reset_prob must be in [0, 1) (0: never reset h), got {self.hidden_reset_prob}")
         check(self.kl_clip > 0, f"kl_clip (alpha) must be > 0, got {self.kl_clip}")
         check(self.min_variance > 0, f"min_variance must be > 0, got {self.min_variance}")
         check(self.lr > 0, f"lr must be > 0, got {self.lr}")

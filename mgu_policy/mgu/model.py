@@ -303,7 +303,9 @@ class MGUPolicy(Policy):
     def sequence(self, batch: Batch, sample: bool) -> tuple[dict[str, torch.Tensor], Step]:
         """The recurrence over a batch of demonstration sequences (teacher-forced: every step
         sees the recorded frames): the frames as floats ``{camera: (B, T, 3, H, W)}`` and every
-        step's :class:`Step`, stacked to ``(B, T, ...)``; latents sampled when ``sample``."""
+        step's :class:`Step`, stacked to ``(B, T, ...)``; latents sampled when ``sample``. With
+        ``batch["hidden_keep"]`` (``(B, T)``, training's ``hidden_reset_prob``) h_{t-1} is
+        multiplied by it before each step: 0 starts that step afresh."""
         c = self.config
         b, t_len = batch["mask"].shape
         if "features" in batch:  # the image features, computed before (a frozen encoder's)
@@ -318,8 +320,11 @@ class MGUPolicy(Policy):
         task_onehot = F.one_hot(batch["task"], c.num_tasks).to(batch["action"].dtype)
         hidden = batch["action"].new_zeros(b, c.gru_hidden)
         stacked = self.stacked_view_weights() if self.batched_views else None
+        keep = batch.get("hidden_keep")  # (B, T): 0 where training forgets h (hidden_reset_prob)
         steps = []
         for t in range(t_len):
+            if keep is not None:
+                hidden = hidden * keep[:, t, None].to(hidden.dtype)
             steps.append(self.step([f[:, t] for f in features], hidden, task_onehot,
                                    sample, stacked=stacked))
             hidden = steps[-1].hidden

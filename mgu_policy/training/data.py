@@ -332,6 +332,15 @@ def batches(
         yield batch
 
 
+def hidden_resets(mask: torch.Tensor, prob: float, generator: torch.Generator) -> torch.Tensor:
+    """Where training forgets the recurrent state (``hidden_reset_prob``): ``(B, T)`` floats, 0
+    before a step whose h_{t-1} is set to zero, else 1, each step drawn with chance ``prob``
+    from ``generator`` (on the CPU). The first step always starts from zero, so it is 1 there."""
+    keep = (torch.rand(mask.shape, generator=generator) >= prob).to(torch.float32)
+    keep[:, 0] = 1.0
+    return keep
+
+
 def crop_windows(batch: Batch, window: int, warmup: int, generator: torch.Generator) -> Batch:
     """Truncated training sequences: each sequence of ``batch`` cut to a random window.
 

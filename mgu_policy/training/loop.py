@@ -34,6 +34,7 @@ from mgu_policy.training.data import (
     check_compatible,
     crop_windows,
     dataset_fingerprint,
+    hidden_resets,
     read_manifest,
     read_meta,
 )
@@ -298,6 +299,9 @@ def _epoch_steps(policy: Policy, optimizer, scheduler, source, config: Any, aug:
     for step, batch in enumerate(source):
         if getattr(config, "train_window", 0) > 0:
             batch = crop_windows(batch, config.train_window, config.window_warmup, generators["data"])
+        if getattr(config, "hidden_reset_prob", 0.0) > 0:
+            keep = hidden_resets(batch["mask"], config.hidden_reset_prob, generators["data"])
+            batch = {**batch, "hidden_keep": keep.to(batch["mask"].device)}
         if not frozen:  # cached features were augmented when the cache was built (cached_features)
             batch, generator = policy.training_view(batch, generators["augment"])
             batch = augment_batch(batch, aug, generator)
