@@ -122,7 +122,8 @@ def test_a_run_freezes_at_its_epoch_and_resumes_bit_identical(tiny_dataset, tmp_
     assert not torch.equal(seen[recurrent], final[recurrent])  # still learning
 
 
-def test_the_compiled_recurrence_gives_the_uncompiled_loss_and_gradients(tiny_dataset, tiny_meta):
+@pytest.mark.parametrize("resets", [False, True], ids=["whole", "hidden_resets"])
+def test_the_compiled_recurrence_gives_the_uncompiled_loss_and_gradients(tiny_dataset, tiny_meta, resets):
     from mgu_policy.training.cached_features import compile_recurrence
 
     torch.manual_seed(0)
@@ -135,6 +136,9 @@ def test_the_compiled_recurrence_gives_the_uncompiled_loss_and_gradients(tiny_da
     steps = 6  # the compile time grows with the unrolled steps: a short window keeps the test quick
     batch = {"task": full["task"], "action": full["action"][:, :steps], "mask": full["mask"][:, :steps],
              "features": {cam: x[:, :steps] for cam, x in full["features"].items()}}
+    if resets:  # hidden_reset_prob's keep mask goes through the compiled graph as an input
+        batch["hidden_keep"] = torch.ones(batch["mask"].shape)
+        batch["hidden_keep"][:, 3] = 0.0
     compile_recurrence(compiled)
     losses = []
     for policy in (eager, compiled):
