@@ -130,10 +130,10 @@ declare -A CELLS=(  # name -> "dataset|variant|extra mgu train arguments"
   [det_frozen_wide_ema]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set ema_decay=0.999 --epochs 1800 --eval-every 300"
   # added 01:46, before it ran: the own columns read from the fused latent
   [det_frozen_wide_pre_fused_own]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set pretrain_steps=1500 --set layout_weight=1000 --set layout_stage=fused --set layout_columns=task_own --epochs 1800 --eval-every 300"
-)
   # added 14:17 (eighteenth session), before it ran: the winner with its recurrent state forgotten
   # at random training steps (the ball's close comes by the clock: results/table1_aim.md, 14:14)
   [det_frozen_wide_ema_reset]="data/noisy_corr_wide|proposed|--set sample_latents=false --set frozen_encoder_epoch=150 --set compile_recurrence=true --set ema_decay=0.999 --set hidden_reset_prob=0.05 --epochs 1800 --eval-every 300"
+)
 ORDER=(kp_det_layout det kp_det det_layout kp det_steps det_pre det_window det_clean steps pre keyframe det_keyframe det_layout_head det_data4 det_refit det_window4 det_long det_mean det_mean_window det_frozen det_frozen144 det_frozen600 det_frozen_fast det_frozen144_fast det_frozen_pre det_frozen_shift det_frozen_nokl det_frozen_wd det_frozen_props det_frozen_copies det_frozen_wide kp_det_frozen_wide det_frozen_wide_pre_views det_frozen_wide_nocrop det_frozen_wide_pre_views100 det_frozen_wide_pre_views100_nocrop det_frozen_wide_x15 det_frozen_wide_pre_shared det_frozen_wide_pre_views_lat32 det_frozen_wide_pre_shared300 det_frozen_wide_s1 det_frozen_wide_pre_prior det_frozen_wide_miss det_frozen_wide_pre_shared_early det_frozen_wide_keyframe det_frozen_wide_pre_views_own det_frozen_wide_pre_shared_own det_frozen_wide_ema det_frozen_wide_pre_fused_own det_frozen_wide_ema_reset)
 for cell in "${@:-${ORDER[@]}}"; do
   spec=${CELLS[$cell]:?"unknown cell $cell; cells: ${ORDER[*]}"}
