@@ -101,14 +101,14 @@ def summarise(records: list[dict]) -> dict[str, dict]:
     reach and aim (absolute values; every seed where the policy closed)."""
     out = {}
     for task in dict.fromkeys(r["policy"]["task"] for r in records):
+        policy = [r["policy"] for r in records if r["policy"]["task"] == task]
         pairs = [(r["policy"]["close"], r["expert"]["close"]) for r in records if r["policy"]["task"] == task]
         both = [(p, e) for p, e in pairs if p and e]
-        closed = [r["policy"] for r in records if r["policy"]["task"] == task and r["policy"]["close"]]
-        hits = [r["close"] for r in closed if r["success"]]
-        misses = [r["close"] for r in closed if not r["success"]]
+        hits = [r["close"] for r in policy if r["close"] and r["success"]]
+        misses = [r["close"] for r in policy if r["close"] and not r["success"]]
         out[task] = {
             "episodes": len(pairs), "policy_closed": sum(p is not None for p, _ in pairs),
-            "policy_success": sum(r["policy"]["success"] for r in records if r["policy"]["task"] == task),
+            "policy_success": sum(r["success"] for r in policy),
             "policy_planar_mm": _median([1000 * p["planar"] for p, _ in both]),
             "expert_planar_mm": _median([1000 * e["planar"] for _, e in both]),
             "policy_planar_mm_success": _median([1000 * c["planar"] for c in hits]),

@@ -68,22 +68,24 @@ def _ranks(values: np.ndarray) -> np.ndarray:
     return ranks
 
 
-def rank_correlation(a: np.ndarray, b: np.ndarray) -> float:
-    """Spearman's rho (0 when either side is constant)."""
-    ra, rb = _ranks(np.asarray(a, float)), _ranks(np.asarray(b, float))
+def _correlation_of_ranks(ra: np.ndarray, rb: np.ndarray) -> float:
+    """Pearson's r of two rank vectors (0 when either is constant)."""
     if ra.std() == 0 or rb.std() == 0:
         return 0.0
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
+def rank_correlation(a: np.ndarray, b: np.ndarray) -> float:
+    """Spearman's rho (0 when either side is constant)."""
+    return _correlation_of_ranks(_ranks(np.asarray(a, float)), _ranks(np.asarray(b, float)))
+
+
 def permutation_p(a: np.ndarray, b: np.ndarray, permutations: int, rng: np.random.Generator) -> float:
     """Two-sided p of ``rank_correlation(a, b)`` against shuffling ``b`` (ranked once: the ranks of
-    a shuffled ``b`` are its ranks shuffled)."""
+    a shuffled ``b`` are its ranks shuffled; 1 when either side is constant)."""
     ra, rb = _ranks(np.asarray(a, float)), _ranks(np.asarray(b, float))
-    if ra.std() == 0 or rb.std() == 0:
-        return 1.0
-    rho = abs(np.corrcoef(ra, rb)[0, 1])
-    hits = sum(abs(np.corrcoef(ra, rng.permutation(rb))[0, 1]) >= rho - 1e-12 for _ in range(permutations))
+    rho = abs(_correlation_of_ranks(ra, rb))
+    hits = sum(abs(_correlation_of_ranks(ra, rng.permutation(rb))) >= rho - 1e-12 for _ in range(permutations))
     return (hits + 1) / (permutations + 1)
 
 
